@@ -1,0 +1,1 @@
+"""cubeprobe HTTP service over the renderer."""

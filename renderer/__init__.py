@@ -1,0 +1,1 @@
+"""cubeprobe renderer: request model, GL rendering, layouts and encoders (no HTTP)."""

@@ -1,0 +1,22 @@
+"""Request limits, read from the environment (CUBEPROBE_*) and validated at start-up."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class RenderLimits(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="CUBEPROBE_", extra="ignore")
+
+    max_size: int = Field(2048, ge=2, le=16384, description="Largest face edge in texels.")
+    max_objects: int = Field(10_000, ge=1, description="Most objects in one scene.")
+    max_triangles: int = Field(2_000_000, ge=1, description="Most triangles in one scene.")
+    max_lights: int = Field(64, ge=0, le=256, description="Most lights in one scene.")
+
+
+@lru_cache(maxsize=1)
+def default_limits() -> RenderLimits:
+    return RenderLimits()

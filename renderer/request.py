@@ -1,0 +1,341 @@
+"""The render request: one pydantic model shared by the CLI, the service and batches.
+
+Structural rules (types, ranges, unknown fields, finite numbers) live on the models;
+rules that need the limits or span several fields live in `validate_request`, which
+reports them with the location of the offending field, exactly like pydantic does.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from .conventions import CONVENTIONS_VERSION
+from .limits import RenderLimits, default_limits
+
+SPHERE_SEGMENTS_DEFAULT = (32, 16)
+
+
+def _reject_non_numbers(value: Any) -> Any:
+    # pydantic's lax mode would turn "2" or true into numbers; a probe request should not.
+    if isinstance(value, bool | str | bytes):
+        raise PydanticCustomError("number_type", "Input should be a number")
+    return value
+
+
+Float = Annotated[float, BeforeValidator(_reject_non_numbers)]
+Int = Annotated[int, BeforeValidator(_reject_non_numbers)]
+NonNeg = Annotated[Float, Field(ge=0)]
+Positive = Annotated[Float, Field(gt=0)]
+Unit = Annotated[Float, Field(ge=0, le=1)]
+Vec3 = tuple[Float, Float, Float]
+Color = tuple[NonNeg, NonNeg, NonNeg]
+Albedo = tuple[Unit, Unit, Unit]
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+
+def _nonzero(v: tuple[float, ...]) -> tuple[float, ...]:
+    n = math.sqrt(sum(c * c for c in v))
+    if n < 1e-12:
+        raise ValueError("must not be the zero vector")
+    return tuple(c / n for c in v)
+
+
+class Material(Strict):
+    """Metallic-roughness material; colours are linear RGB."""
+
+    color: Albedo = Field((0.8, 0.8, 0.8), description="Base colour (albedo), linear RGB in [0, 1].",
+                          examples=[(0.8, 0.2, 0.2)])
+    emissive: Color = Field((0.0, 0.0, 0.0), description="Emitted radiance, linear RGB, >= 0.",
+                            examples=[(0.0, 0.0, 0.0)])
+    roughness: Unit = Field(0.5, description="Perceptual roughness in [0, 1] (GGX alpha = r^2).",
+                            examples=[0.5])
+    metallic: Unit = Field(0.0, description="Metalness in [0, 1].", examples=[0.0])
+
+
+class ColorBackground(Strict):
+    """A constant sky."""
+
+    type: Literal["color"] = Field(description="Background kind.", examples=["color"])
+    color: Color = Field((0.5, 0.7, 1.0), description="Sky radiance, linear RGB.",
+                         examples=[(0.5, 0.7, 1.0)])
+
+
+class GradientBackground(Strict):
+    """Zenith to horizon above the horizon, horizon to ground colour below it."""
+
+    type: Literal["gradient"] = Field(description="Background kind.", examples=["gradient"])
+    zenith: Color = Field((0.2, 0.4, 0.9), description="Radiance straight up.", examples=[(0.2, 0.4, 0.9)])
+    horizon: Color = Field((0.8, 0.85, 0.9), description="Radiance at the horizon.",
+                           examples=[(0.8, 0.85, 0.9)])
+    ground: Color = Field((0.25, 0.22, 0.2), description="Radiance below the horizon.",
+                          examples=[(0.25, 0.22, 0.2)])
+
+
+class DirectionBackground(Strict):
+    """Debug sky: radiance = 0.5*d + 0.5 for the unit view direction d."""
+
+    type: Literal["direction"] = Field(description="Background kind.", examples=["direction"])
+
+
+Background = Annotated[
+    ColorBackground | GradientBackground | DirectionBackground, Field(discriminator="type")
+]
+
+
+class DirectionalLight(Strict):
+    """Light arriving from infinitely far away; `direction` is the way the light travels."""
+
+    type: Literal["directional"] = Field(description="Light kind.", examples=["directional"])
+    direction: Vec3 = Field((0.0, -1.0, 0.0), description="Direction the light travels (normalised).",
+                            examples=[(-0.4, -1.0, -0.3)])
+    color: Color = Field((1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)])
+    intensity: NonNeg = Field(3.0, description="Illuminance scale (lux-like).", examples=[3.0])
+
+    _unit = field_validator("direction")(_nonzero)
+
+
+class PointLight(Strict):
+    """Omnidirectional light with inverse-square falloff, smoothly windowed to zero at `range`."""
+
+    type: Literal["point"] = Field(description="Light kind.", examples=["point"])
+    position: Vec3 = Field(description="World position, metres.", examples=[(0.0, 3.0, 0.0)])
+    color: Color = Field((1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)])
+    intensity: NonNeg = Field(20.0, description="Intensity (candela-like).", examples=[20.0])
+    range: Positive | None = Field(None, description="Distance where the light fades to zero; "
+                                   "null for pure inverse-square.", examples=[10.0])
+
+
+Light = Annotated[DirectionalLight | PointLight, Field(discriminator="type")]
+
+
+class Sphere(Strict):
+    """UV sphere tessellated with `segments` (longitude, latitude) subdivisions."""
+
+    type: Literal["sphere"] = Field(description="Object kind.", examples=["sphere"])
+    center: Vec3 = Field(description="Centre, metres.", examples=[(0.0, 1.0, -3.0)])
+    radius: Positive = Field(1.0, description="Radius, metres (> 0).", examples=[1.0])
+    segments: tuple[Annotated[Int, Field(ge=3, le=512)], Annotated[Int, Field(ge=2, le=256)]] = Field(
+        SPHERE_SEGMENTS_DEFAULT, description="Longitude and latitude subdivisions.", examples=[(32, 16)])
+    material: Material = Field(default_factory=Material, description="Surface material.")
+
+
+class Box(Strict):
+    """Box centred at `center` with edge lengths `size`, rotated by a unit quaternion."""
+
+    type: Literal["box"] = Field(description="Object kind.", examples=["box"])
+    center: Vec3 = Field(description="Centre, metres.", examples=[(2.0, 0.5, 0.0)])
+    size: tuple[Positive, Positive, Positive] = Field((1.0, 1.0, 1.0), description="Edge lengths, metres.",
+                                                       examples=[(1.0, 1.0, 1.0)])
+    rotation: tuple[Float, Float, Float, Float] = Field(
+        (0.0, 0.0, 0.0, 1.0), description="Quaternion (x, y, z, w); normalised on input.",
+        examples=[(0.0, 0.0, 0.0, 1.0)])
+    material: Material = Field(default_factory=Material, description="Surface material.")
+
+    _unit = field_validator("rotation")(_nonzero)
+
+
+class Plane(Strict):
+    """Two-sided rectangle. Width runs along u = normalize(Y x n) (+X when n is parallel to Y),
+    height along v = n x u."""
+
+    type: Literal["plane"] = Field(description="Object kind.", examples=["plane"])
+    center: Vec3 = Field((0.0, 0.0, 0.0), description="Centre, metres.", examples=[(0.0, 0.0, 0.0)])
+    normal: Vec3 = Field((0.0, 1.0, 0.0), description="Normal (normalised on input).",
+                         examples=[(0.0, 1.0, 0.0)])
+    size: tuple[Positive, Positive] = Field((10.0, 10.0), description="Width and height, metres.",
+                                            examples=[(20.0, 20.0)])
+    material: Material = Field(default_factory=Material, description="Surface material.")
+
+    _unit = field_validator("normal")(_nonzero)
+
+
+class Mesh(Strict):
+    """Indexed triangle mesh in world space."""
+
+    type: Literal["mesh"] = Field(description="Object kind.", examples=["mesh"])
+    positions: list[Vec3] = Field(min_length=3, description="Vertex positions, metres.",
+                                  examples=[[(0, 0, 0), (1, 0, 0), (0, 1, 0)]])
+    indices: list[tuple[Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)],
+                        Annotated[Int, Field(ge=0)]]] = Field(
+        min_length=1, description="Triangles as vertex index triples.", examples=[[(0, 1, 2)]])
+    normals: list[Vec3] | None = Field(None, description="Per-vertex normals; flat normals when absent.",
+                                       examples=[None])
+    material: Material = Field(default_factory=Material, description="Surface material.")
+
+
+SceneObject = Annotated[Sphere | Box | Plane | Mesh, Field(discriminator="type")]
+
+
+class Scene(Strict):
+    """What the probe sees."""
+
+    background: Background = Field(default_factory=lambda: ColorBackground(type="color"),
+                                   description="Sky seen where no object is hit.")
+    ambient: Color = Field((0.03, 0.03, 0.03), description="Constant ambient radiance.",
+                           examples=[(0.03, 0.03, 0.03)])
+    lights: list[Light] = Field(default_factory=list, description="Punctual lights.")
+    objects: list[SceneObject] = Field(default_factory=list, description="Geometry.")
+
+
+Layout = Literal["cross-horizontal", "cross-vertical", "strip-horizontal", "strip-vertical",
+                 "equirect", "faces"]
+
+
+class RenderRequest(Strict):
+    """One cube-map probe: where it sits, what it sees and how it is delivered."""
+
+    size: Int = Field(256, ge=1, description="Face edge in texels.", examples=[256])
+    position: Vec3 = Field((0.0, 0.0, 0.0), description="Probe centre in world space "
+                           "(right-handed, +Y up, metres).", examples=[(0.0, 1.5, 0.0)])
+    near: Positive = Field(0.05, description="Near clip distance, metres.", examples=[0.05])
+    far: Positive = Field(1000.0, description="Far clip distance, metres (> near).", examples=[1000.0])
+    seam: Literal["fov", "none"] = Field("fov", description="'fov': fov = 2*atan(s/(s-0.5)), "
+                                         "s = size/2, edge texels shared by adjacent faces; "
+                                         "'none': 90 degrees.", examples=["fov"])
+    format: Literal["png", "ktx2"] = Field("png", description="Output container.", examples=["png"])
+    layout: Layout = Field("cross-horizontal", description="PNG only: how the six faces are arranged.",
+                           examples=["cross-horizontal"])
+    pixel: Literal["rgba8", "rgba16f"] = Field("rgba8", description="'rgba8' sRGB-encoded; "
+                                               "'rgba16f' linear half floats (ktx2 only).",
+                                               examples=["rgba8"])
+    mipmaps: bool = Field(False, description="KTX2 only: full chain down to 1x1, each level seam-free.",
+                          examples=[False])
+    supercompression: Literal["none", "zstd"] = Field("none", description="KTX2 only: per-level zstd.",
+                                                      examples=["none"])
+    samples: Literal[1, 4, 8] = Field(1, description="Anti-aliasing samples per texel.", examples=[1])
+    exposure: Positive = Field(1.0, description="Scale applied to all radiance before encoding.",
+                               examples=[1.0])
+    scene: Scene = Field(default_factory=Scene, description="The scene to render.")
+
+    @property
+    def extension(self) -> str:
+        if self.format == "ktx2":
+            return "ktx2"
+        return "zip" if self.layout == "faces" else "png"
+
+    @property
+    def media_type(self) -> str:
+        return {"ktx2": "image/ktx2", "zip": "application/zip", "png": "image/png"}[self.extension]
+
+
+def triangle_count(obj: Sphere | Box | Plane | Mesh) -> int:
+    if isinstance(obj, Sphere):
+        u, v = obj.segments
+        return 2 * u * (v - 1)
+    if isinstance(obj, Box):
+        return 12
+    if isinstance(obj, Plane):
+        return 2
+    return len(obj.indices)
+
+
+def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError("value_error", msg), loc=loc, input=value)
+
+
+PNG_ONLY = ("layout",)
+KTX2_ONLY = ("mipmaps", "supercompression")
+
+
+def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
+    """Rules that depend on the limits or on several fields."""
+    errors: list[InitErrorDetails] = []
+    if req.size > limits.max_size:
+        errors.append(_err(("size",), f"must be at most {limits.max_size}", req.size))
+    if req.size < 2 and req.seam == "fov":
+        errors.append(_err(("size",), "must be at least 2 with seam 'fov' (the formula has no "
+                            "value at 1)", req.size))
+    if req.far <= req.near:
+        errors.append(_err(("far",), "must be greater than near", req.far))
+    defaults = RenderRequest.model_fields
+    if req.format == "ktx2":
+        for name in PNG_ONLY:
+            if getattr(req, name) != defaults[name].default:
+                errors.append(_err((name,), "applies to format 'png' only", getattr(req, name)))
+    else:
+        for name in KTX2_ONLY:
+            if getattr(req, name) != defaults[name].default:
+                errors.append(_err((name,), "applies to format 'ktx2' only", getattr(req, name)))
+        if req.pixel != "rgba8":
+            errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2'", req.pixel))
+    scene = req.scene
+    if len(scene.objects) > limits.max_objects:
+        errors.append(_err(("scene", "objects"), f"at most {limits.max_objects} objects",
+                           len(scene.objects)))
+    if len(scene.lights) > limits.max_lights:
+        errors.append(_err(("scene", "lights"), f"at most {limits.max_lights} lights",
+                           len(scene.lights)))
+    total = 0
+    for i, obj in enumerate(scene.objects):
+        total += triangle_count(obj)
+        if isinstance(obj, Mesh):
+            errors.extend(_mesh_errors(obj, ("scene", "objects", i)))
+    if total > limits.max_triangles:
+        errors.append(_err(("scene", "objects"), f"{total} triangles in all, at most "
+                           f"{limits.max_triangles}", total))
+    return errors
+
+
+def _mesh_errors(mesh: Mesh, loc: tuple[str | int, ...]) -> list[InitErrorDetails]:
+    n = len(mesh.positions)
+    for t, tri in enumerate(mesh.indices):
+        for k, idx in enumerate(tri):
+            if idx >= n:
+                return [_err((*loc, "indices", t, k), f"vertex index {idx} out of range "
+                             f"(mesh has {n} positions)", idx)]
+    if mesh.normals is not None and len(mesh.normals) != n:
+        return [_err((*loc, "normals"), f"needs one normal per position ({n})", len(mesh.normals))]
+    return []
+
+
+def validate_request(data: Any, limits: RenderLimits | None = None) -> RenderRequest:
+    """Parse and fully validate a request (dict, JSON text or model); raises ValidationError."""
+    limits = limits or default_limits()
+    if isinstance(data, str | bytes | bytearray):
+        req = RenderRequest.model_validate_json(data)
+    elif isinstance(data, RenderRequest):
+        req = data
+    else:
+        req = RenderRequest.model_validate(data)
+    errors = semantic_errors(req, limits)
+    if errors:
+        raise ValidationError.from_exception_data("RenderRequest", errors)
+    return req
+
+
+def _normalise(value: Any) -> Any:
+    if isinstance(value, float):
+        return value + 0.0  # folds -0.0 into 0.0
+    if isinstance(value, dict):
+        return {k: _normalise(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_normalise(v) for v in value]
+    return value
+
+
+def canonical_json(req: RenderRequest) -> str:
+    """Sorted-key JSON of the validated request with every default filled in."""
+    return json.dumps(_normalise(req.model_dump(mode="json")), sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
+
+
+def cache_key(req: RenderRequest) -> str:
+    import hashlib
+
+    payload = f"{CONVENTIONS_VERSION}\n{canonical_json(req)}".encode()
+    return hashlib.sha256(payload).hexdigest()
