@@ -58,12 +58,19 @@ def _nonzero(v: tuple[float, ...]) -> tuple[float, ...]:
 class Material(Strict):
     """Metallic-roughness material; colours are linear RGB."""
 
-    color: Albedo = Field((0.8, 0.8, 0.8), description="Base colour (albedo), linear RGB in [0, 1].",
-                          examples=[(0.8, 0.2, 0.2)])
-    emissive: Color = Field((0.0, 0.0, 0.0), description="Emitted radiance, linear RGB, >= 0.",
-                            examples=[(0.0, 0.0, 0.0)])
-    roughness: Unit = Field(0.5, description="Perceptual roughness in [0, 1] (GGX alpha = r^2).",
-                            examples=[0.5])
+    color: Albedo = Field(
+        (0.8, 0.8, 0.8),
+        description="Base colour (albedo), linear RGB in [0, 1].",
+        examples=[(0.8, 0.2, 0.2)],
+    )
+    emissive: Color = Field(
+        (0.0, 0.0, 0.0),
+        description="Emitted radiance, linear RGB, >= 0.",
+        examples=[(0.0, 0.0, 0.0)],
+    )
+    roughness: Unit = Field(
+        0.5, description="Perceptual roughness in [0, 1] (GGX alpha = r^2).", examples=[0.5]
+    )
     metallic: Unit = Field(0.0, description="Metalness in [0, 1].", examples=[0.0])
 
 
@@ -71,19 +78,24 @@ class ColorBackground(Strict):
     """A constant sky."""
 
     type: Literal["color"] = Field(description="Background kind.", examples=["color"])
-    color: Color = Field((0.5, 0.7, 1.0), description="Sky radiance, linear RGB.",
-                         examples=[(0.5, 0.7, 1.0)])
+    color: Color = Field(
+        (0.5, 0.7, 1.0), description="Sky radiance, linear RGB.", examples=[(0.5, 0.7, 1.0)]
+    )
 
 
 class GradientBackground(Strict):
     """Zenith to horizon above the horizon, horizon to ground colour below it."""
 
     type: Literal["gradient"] = Field(description="Background kind.", examples=["gradient"])
-    zenith: Color = Field((0.2, 0.4, 0.9), description="Radiance straight up.", examples=[(0.2, 0.4, 0.9)])
-    horizon: Color = Field((0.8, 0.85, 0.9), description="Radiance at the horizon.",
-                           examples=[(0.8, 0.85, 0.9)])
-    ground: Color = Field((0.25, 0.22, 0.2), description="Radiance below the horizon.",
-                          examples=[(0.25, 0.22, 0.2)])
+    zenith: Color = Field(
+        (0.2, 0.4, 0.9), description="Radiance straight up.", examples=[(0.2, 0.4, 0.9)]
+    )
+    horizon: Color = Field(
+        (0.8, 0.85, 0.9), description="Radiance at the horizon.", examples=[(0.8, 0.85, 0.9)]
+    )
+    ground: Color = Field(
+        (0.25, 0.22, 0.2), description="Radiance below the horizon.", examples=[(0.25, 0.22, 0.2)]
+    )
 
 
 class DirectionBackground(Strict):
@@ -101,9 +113,14 @@ class DirectionalLight(Strict):
     """Light arriving from infinitely far away; `direction` is the way the light travels."""
 
     type: Literal["directional"] = Field(description="Light kind.", examples=["directional"])
-    direction: Vec3 = Field((0.0, -1.0, 0.0), description="Direction the light travels (normalised).",
-                            examples=[(-0.4, -1.0, -0.3)])
-    color: Color = Field((1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)])
+    direction: Vec3 = Field(
+        (0.0, -1.0, 0.0),
+        description="Direction the light travels (normalised).",
+        examples=[(-0.4, -1.0, -0.3)],
+    )
+    color: Color = Field(
+        (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
+    )
     intensity: NonNeg = Field(3.0, description="Illuminance scale (lux-like).", examples=[3.0])
 
     _unit = field_validator("direction")(_nonzero)
@@ -114,10 +131,15 @@ class PointLight(Strict):
 
     type: Literal["point"] = Field(description="Light kind.", examples=["point"])
     position: Vec3 = Field(description="World position, metres.", examples=[(0.0, 3.0, 0.0)])
-    color: Color = Field((1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)])
+    color: Color = Field(
+        (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
+    )
     intensity: NonNeg = Field(20.0, description="Intensity (candela-like).", examples=[20.0])
-    range: Positive | None = Field(None, description="Distance where the light fades to zero; "
-                                   "null for pure inverse-square.", examples=[10.0])
+    range: Positive | None = Field(
+        None,
+        description="Distance where the light fades to zero; null for pure inverse-square.",
+        examples=[10.0],
+    )
 
 
 Light = Annotated[DirectionalLight | PointLight, Field(discriminator="type")]
@@ -129,8 +151,13 @@ class Sphere(Strict):
     type: Literal["sphere"] = Field(description="Object kind.", examples=["sphere"])
     center: Vec3 = Field(description="Centre, metres.", examples=[(0.0, 1.0, -3.0)])
     radius: Positive = Field(1.0, description="Radius, metres (> 0).", examples=[1.0])
-    segments: tuple[Annotated[Int, Field(ge=3, le=512)], Annotated[Int, Field(ge=2, le=256)]] = Field(
-        SPHERE_SEGMENTS_DEFAULT, description="Longitude and latitude subdivisions.", examples=[(32, 16)])
+    segments: tuple[Annotated[Int, Field(ge=3, le=512)], Annotated[Int, Field(ge=2, le=256)]] = (
+        Field(
+            SPHERE_SEGMENTS_DEFAULT,
+            description="Longitude and latitude subdivisions.",
+            examples=[(32, 16)],
+        )
+    )
     material: Material = Field(default_factory=Material, description="Surface material.")
 
 
@@ -139,11 +166,14 @@ class Box(Strict):
 
     type: Literal["box"] = Field(description="Object kind.", examples=["box"])
     center: Vec3 = Field(description="Centre, metres.", examples=[(2.0, 0.5, 0.0)])
-    size: tuple[Positive, Positive, Positive] = Field((1.0, 1.0, 1.0), description="Edge lengths, metres.",
-                                                       examples=[(1.0, 1.0, 1.0)])
+    size: tuple[Positive, Positive, Positive] = Field(
+        (1.0, 1.0, 1.0), description="Edge lengths, metres.", examples=[(1.0, 1.0, 1.0)]
+    )
     rotation: tuple[Float, Float, Float, Float] = Field(
-        (0.0, 0.0, 0.0, 1.0), description="Quaternion (x, y, z, w); normalised on input.",
-        examples=[(0.0, 0.0, 0.0, 1.0)])
+        (0.0, 0.0, 0.0, 1.0),
+        description="Quaternion (x, y, z, w); normalised on input.",
+        examples=[(0.0, 0.0, 0.0, 1.0)],
+    )
     material: Material = Field(default_factory=Material, description="Surface material.")
 
     _unit = field_validator("rotation")(_nonzero)
@@ -155,10 +185,12 @@ class Plane(Strict):
 
     type: Literal["plane"] = Field(description="Object kind.", examples=["plane"])
     center: Vec3 = Field((0.0, 0.0, 0.0), description="Centre, metres.", examples=[(0.0, 0.0, 0.0)])
-    normal: Vec3 = Field((0.0, 1.0, 0.0), description="Normal (normalised on input).",
-                         examples=[(0.0, 1.0, 0.0)])
-    size: tuple[Positive, Positive] = Field((10.0, 10.0), description="Width and height, metres.",
-                                            examples=[(20.0, 20.0)])
+    normal: Vec3 = Field(
+        (0.0, 1.0, 0.0), description="Normal (normalised on input).", examples=[(0.0, 1.0, 0.0)]
+    )
+    size: tuple[Positive, Positive] = Field(
+        (10.0, 10.0), description="Width and height, metres.", examples=[(20.0, 20.0)]
+    )
     material: Material = Field(default_factory=Material, description="Surface material.")
 
     _unit = field_validator("normal")(_nonzero)
@@ -168,13 +200,19 @@ class Mesh(Strict):
     """Indexed triangle mesh in world space."""
 
     type: Literal["mesh"] = Field(description="Object kind.", examples=["mesh"])
-    positions: list[Vec3] = Field(min_length=3, description="Vertex positions, metres.",
-                                  examples=[[(0, 0, 0), (1, 0, 0), (0, 1, 0)]])
-    indices: list[tuple[Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)],
-                        Annotated[Int, Field(ge=0)]]] = Field(
-        min_length=1, description="Triangles as vertex index triples.", examples=[[(0, 1, 2)]])
-    normals: list[Vec3] | None = Field(None, description="Per-vertex normals; flat normals when absent.",
-                                       examples=[None])
+    positions: list[Vec3] = Field(
+        min_length=3,
+        description="Vertex positions, metres.",
+        examples=[[(0, 0, 0), (1, 0, 0), (0, 1, 0)]],
+    )
+    indices: list[
+        tuple[Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)]]
+    ] = Field(
+        min_length=1, description="Triangles as vertex index triples.", examples=[[(0, 1, 2)]]
+    )
+    normals: list[Vec3] | None = Field(
+        None, description="Per-vertex normals; flat normals when absent.", examples=[None]
+    )
     material: Material = Field(default_factory=Material, description="Surface material.")
 
 
@@ -184,42 +222,67 @@ SceneObject = Annotated[Sphere | Box | Plane | Mesh, Field(discriminator="type")
 class Scene(Strict):
     """What the probe sees."""
 
-    background: Background = Field(default_factory=lambda: ColorBackground(type="color"),
-                                   description="Sky seen where no object is hit.")
-    ambient: Color = Field((0.03, 0.03, 0.03), description="Constant ambient radiance.",
-                           examples=[(0.03, 0.03, 0.03)])
+    background: Background = Field(
+        default_factory=lambda: ColorBackground(type="color"),
+        description="Sky seen where no object is hit.",
+    )
+    ambient: Color = Field(
+        (0.03, 0.03, 0.03), description="Constant ambient radiance.", examples=[(0.03, 0.03, 0.03)]
+    )
     lights: list[Light] = Field(default_factory=list, description="Punctual lights.")
     objects: list[SceneObject] = Field(default_factory=list, description="Geometry.")
 
 
-Layout = Literal["cross-horizontal", "cross-vertical", "strip-horizontal", "strip-vertical",
-                 "equirect", "faces"]
+Layout = Literal[
+    "cross-horizontal", "cross-vertical", "strip-horizontal", "strip-vertical", "equirect", "faces"
+]
 
 
 class RenderRequest(Strict):
     """One cube-map probe: where it sits, what it sees and how it is delivered."""
 
     size: Int = Field(256, ge=1, description="Face edge in texels.", examples=[256])
-    position: Vec3 = Field((0.0, 0.0, 0.0), description="Probe centre in world space "
-                           "(right-handed, +Y up, metres).", examples=[(0.0, 1.5, 0.0)])
+    position: Vec3 = Field(
+        (0.0, 0.0, 0.0),
+        description="Probe centre in world space (right-handed, +Y up, metres).",
+        examples=[(0.0, 1.5, 0.0)],
+    )
     near: Positive = Field(0.05, description="Near clip distance, metres.", examples=[0.05])
-    far: Positive = Field(1000.0, description="Far clip distance, metres (> near).", examples=[1000.0])
-    seam: Literal["fov", "none"] = Field("fov", description="'fov': fov = 2*atan(s/(s-0.5)), "
-                                         "s = size/2, edge texels shared by adjacent faces; "
-                                         "'none': 90 degrees.", examples=["fov"])
+    far: Positive = Field(
+        1000.0, description="Far clip distance, metres (> near).", examples=[1000.0]
+    )
+    seam: Literal["fov", "none"] = Field(
+        "fov",
+        description="'fov': fov = 2*atan(s/(s-0.5)), "
+        "s = size/2, edge texels shared by adjacent faces; "
+        "'none': 90 degrees.",
+        examples=["fov"],
+    )
     format: Literal["png", "ktx2"] = Field("png", description="Output container.", examples=["png"])
-    layout: Layout = Field("cross-horizontal", description="PNG only: how the six faces are arranged.",
-                           examples=["cross-horizontal"])
-    pixel: Literal["rgba8", "rgba16f"] = Field("rgba8", description="'rgba8' sRGB-encoded; "
-                                               "'rgba16f' linear half floats (ktx2 only).",
-                                               examples=["rgba8"])
-    mipmaps: bool = Field(False, description="KTX2 only: full chain down to 1x1, each level seam-free.",
-                          examples=[False])
-    supercompression: Literal["none", "zstd"] = Field("none", description="KTX2 only: per-level zstd.",
-                                                      examples=["none"])
-    samples: Literal[1, 4, 8] = Field(1, description="Anti-aliasing samples per texel.", examples=[1])
-    exposure: Positive = Field(1.0, description="Scale applied to all radiance before encoding.",
-                               examples=[1.0])
+    layout: Layout = Field(
+        "cross-horizontal",
+        description="PNG only: how the six faces are arranged.",
+        examples=["cross-horizontal"],
+    )
+    pixel: Literal["rgba8", "rgba16f"] = Field(
+        "rgba8",
+        description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats (ktx2 only).",
+        examples=["rgba8"],
+    )
+    mipmaps: bool = Field(
+        False,
+        description="KTX2 only: full chain down to 1x1, each level seam-free.",
+        examples=[False],
+    )
+    supercompression: Literal["none", "zstd"] = Field(
+        "none", description="KTX2 only: per-level zstd.", examples=["none"]
+    )
+    samples: Literal[1, 4, 8] = Field(
+        1, description="Anti-aliasing samples per texel.", examples=[1]
+    )
+    exposure: Positive = Field(
+        1.0, description="Scale applied to all radiance before encoding.", examples=[1.0]
+    )
     scene: Scene = Field(default_factory=Scene, description="The scene to render.")
 
     @property
@@ -258,8 +321,13 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
     if req.size > limits.max_size:
         errors.append(_err(("size",), f"must be at most {limits.max_size}", req.size))
     if req.size < 2 and req.seam == "fov":
-        errors.append(_err(("size",), "must be at least 2 with seam 'fov' (the formula has no "
-                            "value at 1)", req.size))
+        errors.append(
+            _err(
+                ("size",),
+                "must be at least 2 with seam 'fov' (the formula has no value at 1)",
+                req.size,
+            )
+        )
     if req.far <= req.near:
         errors.append(_err(("far",), "must be greater than near", req.far))
     defaults = RenderRequest.model_fields
@@ -275,19 +343,26 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
             errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2'", req.pixel))
     scene = req.scene
     if len(scene.objects) > limits.max_objects:
-        errors.append(_err(("scene", "objects"), f"at most {limits.max_objects} objects",
-                           len(scene.objects)))
+        errors.append(
+            _err(("scene", "objects"), f"at most {limits.max_objects} objects", len(scene.objects))
+        )
     if len(scene.lights) > limits.max_lights:
-        errors.append(_err(("scene", "lights"), f"at most {limits.max_lights} lights",
-                           len(scene.lights)))
+        errors.append(
+            _err(("scene", "lights"), f"at most {limits.max_lights} lights", len(scene.lights))
+        )
     total = 0
     for i, obj in enumerate(scene.objects):
         total += triangle_count(obj)
         if isinstance(obj, Mesh):
             errors.extend(_mesh_errors(obj, ("scene", "objects", i)))
     if total > limits.max_triangles:
-        errors.append(_err(("scene", "objects"), f"{total} triangles in all, at most "
-                           f"{limits.max_triangles}", total))
+        errors.append(
+            _err(
+                ("scene", "objects"),
+                f"{total} triangles in all, at most {limits.max_triangles}",
+                total,
+            )
+        )
     return errors
 
 
@@ -296,8 +371,13 @@ def _mesh_errors(mesh: Mesh, loc: tuple[str | int, ...]) -> list[InitErrorDetail
     for t, tri in enumerate(mesh.indices):
         for k, idx in enumerate(tri):
             if idx >= n:
-                return [_err((*loc, "indices", t, k), f"vertex index {idx} out of range "
-                             f"(mesh has {n} positions)", idx)]
+                return [
+                    _err(
+                        (*loc, "indices", t, k),
+                        f"vertex index {idx} out of range (mesh has {n} positions)",
+                        idx,
+                    )
+                ]
     if mesh.normals is not None and len(mesh.normals) != n:
         return [_err((*loc, "normals"), f"needs one normal per position ({n})", len(mesh.normals))]
     return []
@@ -330,8 +410,12 @@ def _normalise(value: Any) -> Any:
 
 def canonical_json(req: RenderRequest) -> str:
     """Sorted-key JSON of the validated request with every default filled in."""
-    return json.dumps(_normalise(req.model_dump(mode="json")), sort_keys=True,
-                      separators=(",", ":"), allow_nan=False)
+    return json.dumps(
+        _normalise(req.model_dump(mode="json")),
+        sort_keys=True,
+        separators=(",", ":"),
+        allow_nan=False,
+    )
 
 
 def cache_key(req: RenderRequest) -> str:
@@ -339,3 +423,27 @@ def cache_key(req: RenderRequest) -> str:
 
     payload = f"{CONVENTIONS_VERSION}\n{canonical_json(req)}".encode()
     return hashlib.sha256(payload).hexdigest()
+
+
+_TAGS = {"sphere", "box", "plane", "mesh", "color", "gradient", "direction", "directional", "point"}
+
+
+def field_path(loc: tuple[str | int, ...]) -> str:
+    """('scene', 'objects', 3, 'sphere', 'radius') -> 'scene.objects[3].radius'."""
+    out = ""
+    prev: str | int | None = None
+    for part in loc:
+        if (
+            isinstance(part, str)
+            and part in _TAGS
+            and (isinstance(prev, int) or prev == "background")
+        ):
+            prev = part
+            continue  # the discriminator value pydantic adds for tagged unions
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+        prev = part
+    return out or "body"
+
+
+def error_lines(exc: ValidationError) -> list[str]:
+    return [f"{field_path(tuple(e['loc']))}: {e['msg']}" for e in exc.errors()]

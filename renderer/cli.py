@@ -1,0 +1,150 @@
+"""`cubeprobe render`: render one probe from a scene or request file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from .request import RenderRequest, error_lines, validate_request
+
+EXIT_INVALID = 2
+
+# CLI option -> request field; each option overrides the file's value.
+_FIELD_OPTIONS = (
+    "size",
+    "near",
+    "far",
+    "seam",
+    "format",
+    "layout",
+    "pixel",
+    "supercompression",
+    "samples",
+    "exposure",
+)
+
+
+def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    fields = RenderRequest.model_fields
+    p = sub.add_parser(
+        "render",
+        help="render one cube-map probe to a file",
+        description="Render a probe. SCENE.json holds a scene or a whole request; "
+        "'-' reads standard input.",
+    )
+    p.add_argument("scene", nargs="?", metavar="SCENE.json", help="scene or request JSON, or '-'")
+    p.add_argument("--demo", action="store_true", help="render the built-in demo scene")
+    p.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="OUT",
+        help="output file (.png, .ktx2, .zip); '-' for standard output",
+    )
+    p.add_argument("--size", type=int, help=fields["size"].description)
+    p.add_argument(
+        "--position",
+        type=float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        help=fields["position"].description,
+    )
+    p.add_argument("--near", type=float, help=fields["near"].description)
+    p.add_argument("--far", type=float, help=fields["far"].description)
+    p.add_argument("--seam", choices=["fov", "none"], help=fields["seam"].description)
+    p.add_argument("--format", choices=["png", "ktx2"], help="default: from OUT's extension")
+    p.add_argument("--layout", help=fields["layout"].description)
+    p.add_argument("--pixel", choices=["rgba8", "rgba16f"], help=fields["pixel"].description)
+    p.add_argument(
+        "--mipmaps",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help=fields["mipmaps"].description,
+    )
+    p.add_argument(
+        "--supercompression", choices=["none", "zstd"], help=fields["supercompression"].description
+    )
+    p.add_argument("--samples", type=int, help=fields["samples"].description)
+    p.add_argument("--exposure", type=float, help=fields["exposure"].description)
+    p.add_argument("--server", metavar="URL", help="send the request to a cubeprobe server")
+    p.set_defaults(func=run_render)
+    return p
+
+
+def _load(args: argparse.Namespace) -> dict[str, Any]:
+    if args.demo:
+        from .demo import demo_request
+
+        data: dict[str, Any] = demo_request()
+    elif args.scene is None:
+        raise SystemExit("cubeprobe render: give SCENE.json, '-' or --demo")
+    else:
+        text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
+        data = json.loads(text)
+        if not isinstance(data, dict):
+            raise ValueError("the file must hold a JSON object")
+        if "scene" not in data:  # a bare scene
+            data = {"scene": data}
+    return data
+
+
+def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
+    data = _load(args)
+    for name in _FIELD_OPTIONS:
+        value = getattr(args, name)
+        if value is not None:
+            data[name] = value
+    if args.position is not None:
+        data["position"] = args.position
+    if args.mipmaps is not None:
+        data["mipmaps"] = args.mipmaps
+    suffix = Path(args.output).suffix.lower()
+    if args.format is None and "format" not in data:
+        if suffix == ".ktx2":
+            data["format"] = "ktx2"
+        elif suffix == ".zip" and "layout" not in data:
+            data["layout"] = "faces"
+    return data
+
+
+def run_render(args: argparse.Namespace) -> int:
+    try:
+        data = build_request_data(args)
+        req = validate_request(data)
+    except ValidationError as exc:
+        for line in error_lines(exc):
+            print(f"invalid request: {line}", file=sys.stderr)
+        return EXIT_INVALID
+    except (OSError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
+        print(f"cannot read the request: {exc}", file=sys.stderr)
+        return EXIT_INVALID
+    if args.server:
+        from app.client import CubeprobeClient
+
+        body = CubeprobeClient(args.server).render(data)
+    else:
+        from .pipeline import render_request
+
+        body = render_request(req).data
+    if args.output == "-":
+        sys.stdout.buffer.write(body)
+    else:
+        Path(args.output).write_bytes(body)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="cubeprobe", description="Seam-free cube-map probes.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_render_parser(sub)
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

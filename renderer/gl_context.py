@@ -1,0 +1,36 @@
+"""One headless OpenGL context per process (EGL), created on first use and reused."""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import moderngl
+
+_lock = threading.Lock()
+_ctx: moderngl.Context | None = None
+
+
+class GLUnavailable(RuntimeError):
+    """No usable OpenGL 3.3 context could be created."""
+
+
+def get_context() -> moderngl.Context:
+    global _ctx
+    with _lock:
+        if _ctx is None:
+            backend = os.environ.get("CUBEPROBE_GL_BACKEND", "egl")
+            try:
+                _ctx = moderngl.create_standalone_context(require=330, backend=backend)
+            except Exception as exc:  # moderngl raises plain Exception subclasses
+                raise GLUnavailable(f"cannot create an OpenGL context ({backend}): {exc}") from exc
+        return _ctx
+
+
+def renderer_string() -> str:
+    info = get_context().info
+    return f"{info['GL_RENDERER']} ({info['GL_VERSION']})"
+
+
+def max_texture_size() -> int:
+    return int(get_context().info["GL_MAX_TEXTURE_SIZE"])

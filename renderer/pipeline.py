@@ -1,0 +1,53 @@
+"""request -> render faces -> encode: the one function both the CLI and the workers call."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .face_render import render_levels
+from .request import RenderRequest, cache_key
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    data: bytes
+    key: str
+    media_type: str
+    extension: str
+    render_ms: float  # GL work and readback, every level
+    encode_ms: float  # layout and container
+
+
+def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
+    if req.format == "ktx2":
+        from .ktx2 import encode_ktx2
+
+        return encode_ktx2(
+            levels, pixel=req.pixel, supercompression=req.supercompression, seam=req.seam
+        )
+    from .layouts import arrange, faces_zip
+    from .png_encode import encode_png
+
+    if req.layout == "faces":
+        return faces_zip(levels[0])
+    return encode_png(arrange(levels[0], req.layout, req.seam))
+
+
+def render_request(req: RenderRequest) -> RenderResult:
+    """Render and encode a validated request."""
+    t0 = time.perf_counter()
+    levels = render_levels(req)
+    t1 = time.perf_counter()
+    data = encode_levels(req, levels)
+    t2 = time.perf_counter()
+    return RenderResult(
+        data=data,
+        key=cache_key(req),
+        media_type=req.media_type,
+        extension=req.extension,
+        render_ms=(t1 - t0) * 1e3,
+        encode_ms=(t2 - t1) * 1e3,
+    )
