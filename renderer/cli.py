@@ -10,7 +10,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from .request import RenderRequest, error_lines, validate_request
+from .request import RenderRequest
+from .validate import error_lines, validate_request
 
 EXIT_INVALID = 2
 

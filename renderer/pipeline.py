@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .face_render import render_levels
-from .request import RenderRequest, cache_key
+from .cache_key import cache_key
+from .render.face_render import render_levels
+from .request import RenderRequest
 
 
 @dataclass(frozen=True)

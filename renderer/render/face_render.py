@@ -17,13 +17,13 @@ from dataclasses import dataclass
 import moderngl
 import numpy as np
 
+from ..conventions import FACE_BASIS, half_tangent, level_sizes
+from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest, Scene
+from ..srgb import linear_to_srgb8
 from . import shaders
-from .conventions import FACE_BASIS, half_tangent, level_sizes
 from .geometry import SceneGeometry, build_geometry
 from .gl_context import get_context
-from .request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest, Scene
 from .seams import average_edges
-from .srgb import linear_to_srgb8
 
 MAX_SUPERSAMPLE = 16
 GL_SRGB8_ALPHA8 = 0x8C43

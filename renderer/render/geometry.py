@@ -11,7 +11,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .request import Box, Material, Mesh, Plane, Scene, Sphere
+from ..request import Box, Material, Mesh, Plane, Scene, Sphere
 
 FLOATS_PER_VERTEX = 14
 

@@ -1,0 +1,139 @@
+"""Validate: structural rules live on the models; this adds the rules that need the limits
+or span several fields, reported with the location of the offending field exactly like
+pydantic's own errors."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from .limits import RenderLimits, default_limits
+from .request import Box, Mesh, Plane, RenderRequest, Sphere
+
+
+def triangle_count(obj: Sphere | Box | Plane | Mesh) -> int:
+    if isinstance(obj, Sphere):
+        u, v = obj.segments
+        return 2 * u * (v - 1)
+    if isinstance(obj, Box):
+        return 12
+    if isinstance(obj, Plane):
+        return 2
+    return len(obj.indices)
+
+
+def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError("value_error", msg), loc=loc, input=value)
+
+
+PNG_ONLY = ("layout",)
+KTX2_ONLY = ("mipmaps", "supercompression")
+
+
+def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
+    """Rules that depend on the limits or on several fields."""
+    errors: list[InitErrorDetails] = []
+    if req.size > limits.max_size:
+        errors.append(_err(("size",), f"must be at most {limits.max_size}", req.size))
+    if req.size < 2 and req.seam == "fov":
+        errors.append(
+            _err(
+                ("size",),
+                "must be at least 2 with seam 'fov' (the formula has no value at 1)",
+                req.size,
+            )
+        )
+    if req.far <= req.near:
+        errors.append(_err(("far",), "must be greater than near", req.far))
+    defaults = RenderRequest.model_fields
+    if req.format == "ktx2":
+        for name in PNG_ONLY:
+            if getattr(req, name) != defaults[name].default:
+                errors.append(_err((name,), "applies to format 'png' only", getattr(req, name)))
+    else:
+        for name in KTX2_ONLY:
+            if getattr(req, name) != defaults[name].default:
+                errors.append(_err((name,), "applies to format 'ktx2' only", getattr(req, name)))
+        if req.pixel != "rgba8":
+            errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2'", req.pixel))
+    scene = req.scene
+    if len(scene.objects) > limits.max_objects:
+        errors.append(
+            _err(("scene", "objects"), f"at most {limits.max_objects} objects", len(scene.objects))
+        )
+    if len(scene.lights) > limits.max_lights:
+        errors.append(
+            _err(("scene", "lights"), f"at most {limits.max_lights} lights", len(scene.lights))
+        )
+    total = 0
+    for i, obj in enumerate(scene.objects):
+        total += triangle_count(obj)
+        if isinstance(obj, Mesh):
+            errors.extend(_mesh_errors(obj, ("scene", "objects", i)))
+    if total > limits.max_triangles:
+        errors.append(
+            _err(
+                ("scene", "objects"),
+                f"{total} triangles in all, at most {limits.max_triangles}",
+                total,
+            )
+        )
+    return errors
+
+
+def _mesh_errors(mesh: Mesh, loc: tuple[str | int, ...]) -> list[InitErrorDetails]:
+    n = len(mesh.positions)
+    for t, tri in enumerate(mesh.indices):
+        for k, idx in enumerate(tri):
+            if idx >= n:
+                return [
+                    _err(
+                        (*loc, "indices", t, k),
+                        f"vertex index {idx} out of range (mesh has {n} positions)",
+                        idx,
+                    )
+                ]
+    if mesh.normals is not None and len(mesh.normals) != n:
+        return [_err((*loc, "normals"), f"needs one normal per position ({n})", len(mesh.normals))]
+    return []
+
+
+def validate_request(data: Any, limits: RenderLimits | None = None) -> RenderRequest:
+    """Parse and fully validate a request (dict, JSON text or model); raises ValidationError."""
+    limits = limits or default_limits()
+    if isinstance(data, str | bytes | bytearray):
+        req = RenderRequest.model_validate_json(data)
+    elif isinstance(data, RenderRequest):
+        req = data
+    else:
+        req = RenderRequest.model_validate(data)
+    errors = semantic_errors(req, limits)
+    if errors:
+        raise ValidationError.from_exception_data("RenderRequest", errors)
+    return req
+
+
+_TAGS = {"sphere", "box", "plane", "mesh", "color", "gradient", "direction", "directional", "point"}
+
+
+def field_path(loc: tuple[str | int, ...]) -> str:
+    """('scene', 'objects', 3, 'sphere', 'radius') -> 'scene.objects[3].radius'."""
+    out = ""
+    prev: str | int | None = None
+    for part in loc:
+        if (
+            isinstance(part, str)
+            and part in _TAGS
+            and (isinstance(prev, int) or prev == "background")
+        ):
+            prev = part
+            continue  # the discriminator value pydantic adds for tagged unions
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+        prev = part
+    return out or "body"
+
+
+def error_lines(exc: ValidationError) -> list[str]:
+    return [f"{field_path(tuple(e['loc']))}: {e['msg']}" for e in exc.errors()]
