@@ -24,13 +24,13 @@ class RenderResult:
 
 def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
     if req.format == "ktx2":
-        from .ktx2 import encode_ktx2
+        from .encode.ktx2 import encode_ktx2
 
         return encode_ktx2(
             levels, pixel=req.pixel, supercompression=req.supercompression, seam=req.seam
         )
-    from .layouts import arrange, faces_zip
-    from .png_encode import encode_png
+    from .encode.layouts import arrange, faces_zip
+    from .encode.png_encode import encode_png
 
     if req.layout == "faces":
         return faces_zip(levels[0])

@@ -21,7 +21,7 @@ import pytest
 import zstandard
 
 from renderer.conventions import CONVENTIONS_VERSION, level_sizes
-from renderer.ktx2 import decode_ktx2, encode_ktx2
+from renderer.encode.ktx2 import decode_ktx2, encode_ktx2
 
 ROOT = Path(__file__).resolve().parents[1]
 DUMP = ROOT / "tests" / "js" / "ktx_dump.mjs"

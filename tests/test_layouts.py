@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer import layouts
+from renderer.encode import layouts
 from renderer.conventions import face_directions
-from renderer.srgb import (
+from renderer.encode.srgb import (
     SRGB8_TO_LINEAR,
     linear_to_srgb,
     linear_to_srgb8,

@@ -11,8 +11,8 @@ import png  # pypng: pure-Python reader, independent of zlib-backed C decoders' 
 import pytest
 from PIL import Image
 
-from renderer import png_encode
-from renderer.png_encode import adler32_combine, encode_png
+from renderer.encode import png_encode
+from renderer.encode.png_encode import adler32_combine, encode_png
 
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -190,8 +190,8 @@ def test_empty_regions_are_cheap() -> None:
     assert len(encode_png(empty)) < empty.nbytes // 200
     # In a cross half the area is empty; it should cost little more than the six faces alone.
     from renderer.conventions import face_directions
-    from renderer.layouts import cross_horizontal, strip_horizontal
-    from renderer.srgb import linear_to_srgb8
+    from renderer.encode.layouts import cross_horizontal, strip_horizontal
+    from renderer.encode.srgb import linear_to_srgb8
 
     n = 128
     faces = np.full((6, n, n, 4), 255, dtype=np.uint8)

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..conventions import FACE_BASIS, half_tangent, level_sizes
 from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest, Scene
-from ..srgb import linear_to_srgb8
+from ..encode.srgb import linear_to_srgb8
 from . import shaders
 from .geometry import SceneGeometry, build_geometry
 from .gl_context import get_context

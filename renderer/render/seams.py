@@ -13,7 +13,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..conventions import face_directions
-from ..srgb import SRGB8_TO_LINEAR, linear_to_srgb8
+from ..encode.srgb import SRGB8_TO_LINEAR, linear_to_srgb8
 
 
 @lru_cache(maxsize=32)

@@ -12,7 +12,7 @@ and the adler32 of all filtered bytes (combined from per-piece checksums) it is 
 payload. Every piece depends only on its own rows, so the output bytes do not depend on
 thread timing or on the number of worker threads.
 
-Choices, measured on a rendered sky/ground/spheres cross (see `python -m renderer.png_encode`):
+Choices, measured on a rendered sky/ground/spheres cross (see `python -m renderer.encode.png_encode`):
 filter Sub on every row beats None, Up, Average and Paeth in size with isal and costs one
 vectorised subtraction; per-row adaptive selection (minimum sum of absolute values over
 None/Sub/Up/Paeth) saved under 3 % at several times the filtering cost, so it is not used.
@@ -178,7 +178,7 @@ def encode_png(
 
 def _bench_faces(n: int) -> np.ndarray:
     """A rendered-looking probe: gradient sky with a sun, fogged checker ground, lit spheres."""
-    from .conventions import face_directions
+    from ..conventions import face_directions
     from .srgb import linear_to_srgb8
 
     d = face_directions(n, "fov")

@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .conventions import FACE_NAMES, SeamMode, direction_to_face
+from ..conventions import FACE_NAMES, SeamMode, direction_to_face
 from .png_encode import encode_png
 from .srgb import SRGB8_TO_LINEAR, linear_to_srgb8
 

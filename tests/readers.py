@@ -1,0 +1,107 @@
+"""Independent readers for our outputs: Pillow for PNG, zipfile + Pillow for `faces`,
+ktx-parse under Node for KTX2. Layout slicing here follows the issue's text directly,
+not renderer/layouts.py, so a wrong layout cannot be hidden by a matching inverse."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+ROOT = Path(__file__).resolve().parents[1]
+KTX_DUMP = ROOT / "tests" / "js" / "ktx_dump.mjs"
+FACE_FILES = ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"]
+# (row, column) of each face in the horizontal cross: middle row -X +Z +X -Z.
+CROSS_H = {0: (1, 2), 1: (1, 0), 2: (0, 1), 3: (2, 1), 4: (1, 1), 5: (1, 3)}
+CROSS_V = {0: (1, 2), 1: (1, 0), 2: (0, 1), 3: (2, 1), 4: (1, 1), 5: (3, 1)}
+
+
+def png_pixels(data: bytes) -> np.ndarray:
+    img = Image.open(io.BytesIO(data))
+    assert img.format == "PNG" and img.mode == "RGBA", (img.format, img.mode)
+    return np.asarray(img)
+
+
+def faces_from_image(img: np.ndarray, layout: str) -> np.ndarray:
+    h, w = img.shape[:2]
+    if layout == "cross-horizontal":
+        n = w // 4
+        assert (w, h) == (4 * n, 3 * n)
+        return np.stack(
+            [img[r * n : (r + 1) * n, c * n : (c + 1) * n] for r, c in CROSS_H.values()]
+        )
+    if layout == "cross-vertical":
+        n = w // 3
+        assert (w, h) == (3 * n, 4 * n)
+        tiles = [img[r * n : (r + 1) * n, c * n : (c + 1) * n] for r, c in CROSS_V.values()]
+        tiles[5] = tiles[5][::-1, ::-1]  # -Z is stored rotated by 180 degrees
+        return np.stack(tiles)
+    if layout == "strip-horizontal":
+        n = h
+        assert w == 6 * n
+        return np.stack([img[:, f * n : (f + 1) * n] for f in range(6)])
+    if layout == "strip-vertical":
+        n = w
+        assert h == 6 * n
+        return img.reshape(6, n, n, 4)
+    raise ValueError(layout)
+
+
+def empty_cells(img: np.ndarray, layout: str) -> list[np.ndarray]:
+    n = img.shape[1] // (4 if layout == "cross-horizontal" else 3)
+    rows, cols = (3, 4) if layout == "cross-horizontal" else (4, 3)
+    used = set((CROSS_H if layout == "cross-horizontal" else CROSS_V).values())
+    return [
+        img[r * n : (r + 1) * n, c * n : (c + 1) * n]
+        for r in range(rows)
+        for c in range(cols)
+        if (r, c) not in used
+    ]
+
+
+def faces_from_zip(data: bytes) -> np.ndarray:
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        assert zf.namelist() == FACE_FILES
+        return np.stack([png_pixels(zf.read(name)) for name in FACE_FILES])
+
+
+def ktx_parse(data: bytes) -> dict:
+    """ktx-parse's view of a KTX2 file (fails, never skips, when Node is missing)."""
+    node = shutil.which("node")
+    assert node, "node is required for the KTX2 reader (make test installs it)"
+    assert (ROOT / "node_modules" / "ktx-parse").is_dir(), "run `make test-deps` (npm install)"
+    with tempfile.NamedTemporaryFile(suffix=".ktx2") as f:
+        f.write(data)
+        f.flush()
+        out = subprocess.run(
+            [node, str(KTX_DUMP), f.name], capture_output=True, check=True, cwd=ROOT, timeout=120
+        )
+    return json.loads(out.stdout)
+
+
+def levels_from_ktx2(data: bytes) -> list[np.ndarray]:
+    info = ktx_parse(data)
+    dtype = np.uint8 if info["vkFormat"] == 43 else np.float16
+    levels = []
+    for level, entry in enumerate(info["levels"]):
+        n = max(1, info["pixelWidth"] >> level)
+        raw = np.frombuffer(base64.b64decode(entry["data"]), dtype=dtype)
+        levels.append(raw.reshape(6, n, n, 4))
+    return levels
+
+
+def levels_from_output(req_format: str, layout: str, data: bytes) -> list[np.ndarray]:
+    """Every level as (6, n, n, 4), read back with independent readers."""
+    if req_format == "ktx2":
+        return levels_from_ktx2(data)
+    if layout == "faces":
+        return [faces_from_zip(data)]
+    return [faces_from_image(png_pixels(data), layout)]
