@@ -10,16 +10,18 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import Any
 
 import moderngl
 import numpy as np
 
 from ..conventions import FACE_BASIS, half_tangent, level_sizes
-from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest, Scene
 from ..encode.srgb import linear_to_srgb8
+from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest
 from . import shaders
 from .geometry import SceneGeometry, build_geometry
 from .gl_context import get_context
@@ -28,6 +30,7 @@ from .seams import average_edges
 MAX_SUPERSAMPLE = 16
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_FRAMEBUFFER_SRGB = 0x8DB9
+VERTEX_FORMAT = ("3f 3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_emissive", "in_rm")
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,7 @@ def plan_passes(req: RenderRequest, max_samples: int) -> list[Pass]:
     return passes
 
 
-def _view_proj(face: int, eye: np.ndarray, tan: float, near: float, far: float) -> np.ndarray:
+def view_proj(face: int, eye: np.ndarray, tan: float, near: float, far: float) -> np.ndarray:
     fwd, right, down = FACE_BASIS[face]
     # GL's window y grows upwards while faces are stored top row first: the camera's
     # "up" is the face's "down", so a plain glReadPixels yields rows in face order.
@@ -73,12 +76,7 @@ def _view_proj(face: int, eye: np.ndarray, tan: float, near: float, far: float) 
     return proj @ view
 
 
-def _set(prog: moderngl.Program, name: str, value: object) -> None:
-    if name in prog:  # the GLSL compiler drops uniforms a shader does not use
-        prog[name].value = value
-
-
-def _column_major(m: np.ndarray) -> bytes:
+def column_major(m: np.ndarray) -> bytes:
     return np.ascontiguousarray(m.T, dtype="f4").tobytes()
 
 
@@ -87,8 +85,78 @@ def atlas_grid(m: int, max_dim: int) -> tuple[int, int]:
     return (1, 6) if 6 * m <= max_dim else (3, 2)
 
 
+def _set(prog: moderngl.Program, name: str, value: Any) -> None:
+    if name in prog:  # the GLSL compiler drops uniforms a program does not use
+        prog[name].value = value
+
+
+def _write(prog: moderngl.Program, name: str, values: list) -> None:
+    if values and name in prog:
+        prog[name].write(np.asarray(values, dtype="f4").tobytes())
+
+
+@contextmanager
+def _srgb_writes(ctx: moderngl.Context, on: bool) -> Iterator[None]:
+    if on:
+        ctx.enable_direct(GL_FRAMEBUFFER_SRGB)
+    try:
+        yield
+    finally:
+        if on:
+            ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
+
+
+class _Scope:
+    """Releases the GL objects of one render (scene buffers), also when it fails."""
+
+    def __init__(self) -> None:
+        self.objects: list[Any] = []
+
+    def add(self, obj: Any) -> Any:
+        self.objects.append(obj)
+        return obj
+
+    def __enter__(self) -> _Scope:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for obj in reversed(self.objects):
+            obj.release()
+        self.objects.clear()
+
+
+class _Cache:
+    """A small LRU of GL objects (programs, render targets) released on eviction.
+
+    Render targets are reused between renders of the same size: allocating a 1024 atlas
+    costs about as much as drawing it on llvmpipe. The bound keeps memory flat."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = capacity
+        self.items: OrderedDict[Any, tuple[Any, ...]] = OrderedDict()
+
+    def get(self, key: Any, make: Any) -> tuple[Any, ...]:
+        if key in self.items:
+            self.items.move_to_end(key)
+            return self.items[key]
+        value = make()
+        self.items[key] = value
+        while len(self.items) > self.capacity:
+            _, old = self.items.popitem(last=False)
+            for obj in reversed(old):
+                obj.release()
+        return value
+
+    def clear(self) -> None:
+        while self.items:
+            _, old = self.items.popitem()
+            for obj in reversed(old):
+                obj.release()
+
+
 class CubeRenderer:
-    """Owns the compiled programs; a render's buffers and targets are released after it."""
+    """Owns compiled programs and a bounded set of reusable render targets; a render's
+    scene buffers are released after it."""
 
     def __init__(self, ctx: moderngl.Context | None = None) -> None:
         self.ctx = ctx or get_context()
@@ -97,17 +165,18 @@ class CubeRenderer:
             int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]),
             int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
         )
-        self.scene_prog = self.ctx.program(
-            vertex_shader=shaders.SCENE_VS, fragment_shader=shaders.SCENE_FS
-        )
-        self.bg_prog = self.ctx.program(
-            vertex_shader=shaders.FULLSCREEN_VS, fragment_shader=shaders.BACKGROUND_FS
-        )
+        self.programs = _Cache(capacity=16)
+        self.targets = _Cache(capacity=6)
         self.post_prog = self.ctx.program(
-            vertex_shader=shaders.FULLSCREEN_VS, fragment_shader=shaders.POST_FS
+            vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
-        self.empty_vao = self.ctx.vertex_array(self.bg_prog, [])
         self.post_vao = self.ctx.vertex_array(self.post_prog, [])
+
+    def release(self) -> None:
+        self.programs.clear()
+        self.targets.clear()
+        self.post_vao.release()
+        self.post_prog.release()
 
     # -- public -------------------------------------------------------------------------
 
@@ -116,91 +185,123 @@ class CubeRenderer:
         geometry = geometry if geometry is not None else build_geometry(req.scene)
         eight_bit = req.pixel == "rgba8"
         with _Scope() as scope:
-            vao = self._upload(geometry, scope)
-            self._set_scene_uniforms(req)
+            scene_prog = self._scene_program(req)
+            vao = self._upload(geometry, scene_prog, scope)
             levels = []
             for p in plan_passes(req, self.max_samples):
                 # The 1x1 level of a seam-free map is the mean of all faces: average linearly.
                 srgb_out = eight_bit and not (p.size == 1 and req.seam == "fov")
-                level = self._render_pass(req, p, vao, scope, srgb_out)
+                level = self._render_pass(req, p, vao, srgb_out)
                 if req.seam == "fov":
                     average_edges(level)
-                levels.append(self._finish(level, eight_bit))
+                levels.append(_finish(level, eight_bit))
             return levels
 
-    # -- internals ----------------------------------------------------------------------
+    # -- programs -----------------------------------------------------------------------
 
-    def _upload(self, geometry: SceneGeometry, scope: _Scope) -> moderngl.VertexArray | None:
+    def _program(self, fs: str, vs: str) -> moderngl.Program:
+        return self._program_entry(fs, vs)[0]
+
+    def _program_entry(self, fs: str, vs: str) -> tuple[Any, ...]:
+        """(program, attribute-less VAO for full-screen passes), cached together."""
+
+        def make() -> tuple[Any, ...]:
+            prog = self.ctx.program(vertex_shader=vs, fragment_shader=fs)
+            return prog, self.ctx.vertex_array(prog, [])
+
+        return self.programs.get((vs, fs), make)
+
+    def _scene_program(self, req: RenderRequest) -> moderngl.Program:
+        scene = req.scene
+        directional = [light for light in scene.lights if isinstance(light, DirectionalLight)]
+        points = [light for light in scene.lights if not isinstance(light, DirectionalLight)]
+        prog = self._program(shaders.scene_fs(len(directional), len(points)), shaders.SCENE_VS)
+        _set(prog, "u_eye", tuple(req.position))
+        _set(prog, "u_ambient", tuple(scene.ambient))
+        _set(prog, "u_exposure", req.exposure)
+        _write(prog, "u_dir_to_light", [[-c for c in light.direction] for light in directional])
+        _write(
+            prog,
+            "u_dir_radiance",
+            [[c * light.intensity for c in light.color] for light in directional],
+        )
+        _write(
+            prog,
+            "u_point_pos",
+            [[*light.position, 1.0 / light.range**2 if light.range else 0.0] for light in points],
+        )
+        _write(
+            prog,
+            "u_point_radiance",
+            [[c * light.intensity for c in light.color] for light in points],
+        )
+        return prog
+
+    def _sky_program(self, req: RenderRequest, p: Pass) -> tuple[Any, ...] | None:
+        bg = req.scene.background
+        if isinstance(bg, ColorBackground):
+            return None  # the clear colour
+        kind = "gradient" if isinstance(bg, GradientBackground) else "direction"
+        entry = self._program_entry(
+            shaders.sky_fs(kind, snapped=p.antialias), shaders.FULLSCREEN_VS
+        )
+        prog = entry[0]
+        _set(prog, "u_exposure", req.exposure)
+        if isinstance(bg, GradientBackground):
+            _set(prog, "u_zenith", tuple(bg.zenith))
+            _set(prog, "u_horizon", tuple(bg.horizon))
+            _set(prog, "u_ground", tuple(bg.ground))
+        _set(prog, "u_size", float(p.render_size))
+        _set(prog, "u_snap", float(p.k))
+        _set(prog, "u_tan", p.tan)
+        return entry
+
+    # -- passes -------------------------------------------------------------------------
+
+    def _upload(
+        self, geometry: SceneGeometry, prog: moderngl.Program, scope: _Scope
+    ) -> moderngl.VertexArray | None:
         if geometry.triangle_count == 0:
             return None
         vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
         ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
         return scope.add(
             self.ctx.vertex_array(
-                self.scene_prog,
-                [
-                    (
-                        vbo,
-                        "3f 3f 3f 3f 2f",
-                        "in_pos",
-                        "in_normal",
-                        "in_color",
-                        "in_emissive",
-                        "in_rm",
-                    )
-                ],
+                prog,
+                [(vbo, *VERTEX_FORMAT)],
                 index_buffer=ibo,
                 index_element_size=4,
                 skip_errors=True,
             )
         )
 
-    def _set_scene_uniforms(self, req: RenderRequest) -> None:
-        scene: Scene = req.scene
-        prog = self.scene_prog
-        _set(prog, "u_eye", tuple(req.position))
-        _set(prog, "u_ambient", tuple(scene.ambient))
-        _set(prog, "u_exposure", req.exposure)
-        pos = np.zeros((shaders.MAX_LIGHTS, 4), dtype="f4")
-        col = np.zeros((shaders.MAX_LIGHTS, 4), dtype="f4")
-        for i, light in enumerate(scene.lights):
-            c = np.asarray(light.color) * light.intensity
-            if isinstance(light, DirectionalLight):
-                pos[i] = (*(-np.asarray(light.direction)), 0.0)
-                col[i] = (*c, 0.0)
-            else:
-                pos[i] = (*light.position, 1.0)
-                col[i] = (*c, light.range or 0.0)
-        _set(prog, "u_light_count", len(scene.lights))
-        if "u_light_pos" in prog:  # compiled out when unused
-            prog["u_light_pos"].write(pos.tobytes())
-            prog["u_light_color"].write(col.tobytes())
-        bg = self.bg_prog
-        bg["u_exposure"].value = req.exposure
-        background = scene.background
-        if isinstance(background, ColorBackground):
-            kind, c0, c1, c2 = 0, background.color, (0, 0, 0), (0, 0, 0)
-        elif isinstance(background, GradientBackground):
-            kind, c0, c1, c2 = 1, background.zenith, background.horizon, background.ground
-        else:
-            kind, c0, c1, c2 = 2, (0, 0, 0), (0, 0, 0), (0, 0, 0)
-        bg["u_kind"].value = kind
-        bg["u_c0"].value, bg["u_c1"].value, bg["u_c2"].value = tuple(c0), tuple(c1), tuple(c2)
+    def _target(
+        self, shape: tuple[int, int], srgb: bool, samples: int, depth: bool
+    ) -> moderngl.Framebuffer:
+        """A framebuffer: SRGB8_ALPHA8 (the driver encodes) or linear RGBA32F colour."""
 
-    def _target(self, shape: tuple[int, int], srgb: bool, samples: int, scope: _Scope):  # noqa: ANN202
-        """A colour target: SRGB8_ALPHA8 (the driver encodes) or linear RGBA32F."""
-        fmt = {"internal_format": GL_SRGB8_ALPHA8, "dtype": "f1"} if srgb else {"dtype": "f4"}
-        if samples > 1:
-            return scope.add(self.ctx.renderbuffer(shape, 4, samples=samples, **fmt))
-        return scope.add(self.ctx.texture(shape, 4, **fmt))
+        def make() -> tuple[Any, ...]:
+            fmt: dict[str, Any] = (
+                {"internal_format": GL_SRGB8_ALPHA8, "dtype": "f1"} if srgb else {"dtype": "f4"}
+            )
+            if samples > 1:
+                color = self.ctx.renderbuffer(shape, 4, samples=samples, **fmt)
+            else:
+                color = self.ctx.texture(shape, 4, **fmt)
+            parts: list[Any] = [color]
+            if depth:
+                parts.append(
+                    self.ctx.depth_renderbuffer(shape, samples=samples if samples > 1 else 0)
+                )
+            fbo = self.ctx.framebuffer(
+                color_attachments=[color], depth_attachment=parts[1] if depth else None
+            )
+            return (*parts, fbo)
+
+        return self.targets.get((shape, srgb, samples, depth), make)[-1]
 
     def _render_pass(
-        self,
-        req: RenderRequest,
-        p: Pass,
-        vao: moderngl.VertexArray | None,
-        scope: _Scope,
-        srgb_out: bool,
+        self, req: RenderRequest, p: Pass, vao: moderngl.VertexArray | None, srgb_out: bool
     ) -> np.ndarray:
         ctx = self.ctx
         m = p.render_size
@@ -208,31 +309,24 @@ class CubeRenderer:
         shape = (cols * m, rows * m)
         direct = p.k == 1 and p.msaa == 1
         # Anything filtered (MSAA resolve, box filter) stays linear float until the last step.
-        color = self._target(shape, srgb_out and direct, p.msaa, scope)
-        depth = scope.add(ctx.depth_renderbuffer(shape, samples=p.msaa if p.msaa > 1 else 0))
-        fbo = scope.add(ctx.framebuffer(color_attachments=[color], depth_attachment=depth))
+        fbo = self._target(shape, srgb_out and direct, p.msaa, depth=True)
         with _srgb_writes(ctx, srgb_out and direct):
             self._draw_faces(req, p, vao, fbo, cols)
             if direct:
                 return self._read(fbo, p.size, cols, rows, srgb_out)
-        src = color
+        src = fbo
         if p.msaa > 1:  # resolve: averages the samples in linear light
-            src = self._target(shape, False, 1, scope)
-            ctx.copy_framebuffer(scope.add(ctx.framebuffer(color_attachments=[src])), fbo)
-        out = scope.add(
-            ctx.framebuffer(
-                color_attachments=[self._target((cols * p.size, rows * p.size), srgb_out, 1, scope)]
-            )
-        )
+            src = self._target(shape, False, 1, depth=False)
+            ctx.copy_framebuffer(src, fbo)
+        out = self._target((cols * p.size, rows * p.size), srgb_out, 1, depth=False)
         with _srgb_writes(ctx, srgb_out):
             out.use()
             ctx.disable(moderngl.DEPTH_TEST)
             ctx.scissor = None
             ctx.viewport = (0, 0, cols * p.size, rows * p.size)
-            src.use(0)
+            src.color_attachments[0].use(0)
             self.post_prog["u_src"].value = 0
             self.post_prog["u_k"].value = p.k
-            self.post_prog["u_exposure"].value = 1.0
             self.post_vao.render(moderngl.TRIANGLES, vertices=3)
             return self._read(out, p.size, cols, rows, srgb_out)
 
@@ -248,93 +342,63 @@ class CubeRenderer:
         m = p.render_size
         fbo.use()
         ctx.scissor = None
-        background = req.scene.background
+        bg = req.scene.background
         # A constant sky is just the clear colour (linear; sRGB targets encode it).
         clear = (
-            tuple(req.exposure * c for c in background.color)
-            if isinstance(background, ColorBackground)
+            tuple(req.exposure * c for c in bg.color)
+            if isinstance(bg, ColorBackground)
             else (0.0, 0.0, 0.0)
         )
         ctx.clear(*clear, 1.0, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
-        bg = self.bg_prog
-        bg["u_size"].value = float(m)
-        bg["u_tan"].value = p.tan
-        bg["u_snap"].value = float(p.k) if p.antialias else 1.0
+        sky_entry = self._sky_program(req, p)
+        sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
+        scene_prog = vao.program if vao is not None else None
         eye = np.asarray(req.position, dtype=np.float64)
         for face in range(6):
             x, y = (face % cols) * m, (face // cols) * m
             ctx.viewport = (x, y, m, m)
             ctx.scissor = (x, y, m, m)
-            if vao is not None:
+            if vao is not None and scene_prog is not None:
                 ctx.depth_func = "<"
-                self.scene_prog["u_viewproj"].write(
-                    _column_major(_view_proj(face, eye, p.tan, req.near, req.far))
+                scene_prog["u_viewproj"].write(
+                    column_major(view_proj(face, eye, p.tan, req.near, req.far))
                 )
                 vao.render(moderngl.TRIANGLES)
-            if not isinstance(background, ColorBackground):
+            if sky is not None and sky_vao is not None:
                 fwd, right, down = FACE_BASIS[face]
-                bg["u_origin"].value = (float(x), float(y))
-                bg["u_fwd"].value, bg["u_right"].value, bg["u_down"].value = (
+                _set(sky, "u_origin", (float(x), float(y)))
+                sky["u_fwd"].value, sky["u_right"].value, sky["u_down"].value = (
                     tuple(fwd),
                     tuple(right),
                     tuple(down),
                 )
                 ctx.depth_func = "<="
-                self.empty_vao.render(moderngl.TRIANGLES, vertices=3)
+                sky_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.scissor = None
 
     def _read(
         self, fbo: moderngl.Framebuffer, n: int, cols: int, rows: int, srgb: bool
     ) -> np.ndarray:
-        dtype = "f1" if srgb else "f4"
         buf = np.empty((rows * n, cols * n, 4), dtype=np.uint8 if srgb else np.float32)
-        fbo.read_into(buf, viewport=(0, 0, cols * n, rows * n), components=4, dtype=dtype)
+        fbo.read_into(
+            buf, viewport=(0, 0, cols * n, rows * n), components=4, dtype="f1" if srgb else "f4"
+        )
         if cols == 1:
             return buf.reshape(6, n, n, 4)
         return np.ascontiguousarray(
             buf.reshape(rows, n, cols, n, 4).transpose(0, 2, 1, 3, 4).reshape(6, n, n, 4)
         )
 
-    @staticmethod
-    def _finish(level: np.ndarray, eight_bit: bool) -> np.ndarray:
-        if eight_bit:
-            if level.dtype != np.uint8:
-                out = linear_to_srgb8(level)
-                out[..., 3] = 255
-                return out
-            return level
+
+def _finish(level: np.ndarray, eight_bit: bool) -> np.ndarray:
+    if not eight_bit:
         return level.astype(np.float16)
-
-
-@contextmanager
-def _srgb_writes(ctx: moderngl.Context, on: bool) -> Iterator[None]:
-    if on:
-        ctx.enable_direct(GL_FRAMEBUFFER_SRGB)
-    try:
-        yield
-    finally:
-        if on:
-            ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
-
-
-class _Scope:
-    """Releases every GL object of one render, also when it fails."""
-
-    def __init__(self) -> None:
-        self.objects: list = []
-
-    def add(self, obj):  # noqa: ANN001, ANN201 - any moderngl object
-        self.objects.append(obj)
-        return obj
-
-    def __enter__(self) -> _Scope:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for obj in reversed(self.objects):
-            obj.release()
-        self.objects.clear()
+    if level.dtype == np.uint8:
+        return level
+    out = linear_to_srgb8(level)
+    out[..., 3] = 255
+    return out
 
 
 _renderer: CubeRenderer | None = None

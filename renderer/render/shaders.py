@@ -1,18 +1,18 @@
-"""GLSL sources. Shading: Lambert diffuse plus a GGX specular lobe (glTF metallic-roughness
-BRDF, height-correlated Smith visibility, Schlick Fresnel), unshadowed punctual lights,
-a constant ambient term times the base colour, and emissive on top."""
+"""GLSL sources.
+
+Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF:
+height-correlated Smith visibility, Schlick Fresnel), unshadowed punctual lights, a
+constant ambient term times the base colour, and emissive on top. Surfaces are two-sided.
+
+Programs are specialised per light count and sky kind: on llvmpipe every uniform branch
+and dynamic loop costs per fragment, so generated straight-line code is much faster.
+Targets are linear float or SRGB8_ALPHA8 with GL_FRAMEBUFFER_SRGB enabled, so the driver
+does the sRGB encoding (cheaper than pow() per fragment).
+"""
+
+from __future__ import annotations
 
 MAX_LIGHTS = 64
-
-# Targets are linear float or SRGB8_ALPHA8 with GL_FRAMEBUFFER_SRGB enabled, so the
-# driver does the sRGB encoding (much cheaper than pow() per fragment on llvmpipe).
-_COMMON = """
-#version 330
-uniform float u_exposure;
-vec4 finish(vec3 radiance) {
-    return vec4(u_exposure * radiance, 1.0);
-}
-"""
 
 SCENE_VS = """
 #version 330
@@ -37,25 +37,38 @@ void main() {
 }
 """
 
-SCENE_FS = (
-    _COMMON
-    + f"""
+_SCENE_FS_HEAD = """
+#version 330
 const float PI = 3.14159265358979;
+uniform float u_exposure;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
-uniform int u_light_count;
-uniform vec4 u_light_pos[{MAX_LIGHTS}];    // w = 0: xyz is the direction towards the light
-uniform vec4 u_light_color[{MAX_LIGHTS}];  // rgb = colour * intensity, w = range (0: none)
+{uniforms}
 in vec3 v_pos;
 in vec3 v_normal;
 flat in vec3 v_color;
 flat in vec3 v_emissive;
 flat in vec2 v_rm;
 out vec4 f_color;
+
+vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float a2, vec3 f0, vec3 diffuse) {{
+    float NdotL = max(dot(N, L), 0.0);
+    vec3 H = normalize(L + V);
+    float NdotH = max(dot(N, H), 0.0);
+    float VdotH = max(dot(V, H), 0.0);
+    float dd = NdotH * NdotH * (a2 - 1.0) + 1.0;
+    float D = a2 / (PI * dd * dd);
+    float vis = 0.5 / max(NdotL * sqrt(NdotV * NdotV * (1.0 - a2) + a2)
+                          + NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2), 1e-8);
+    float fw = pow(1.0 - VdotH, 5.0);
+    vec3 F = f0 + (1.0 - f0) * fw;
+    return ((1.0 - F) * diffuse + F * (D * vis)) * NdotL;
+}}
+
 void main() {{
     vec3 V = normalize(u_eye - v_pos);
     vec3 N = normalize(v_normal);
-    if (dot(N, V) < 0.0) N = -N;  // surfaces are two-sided
+    N = dot(N, V) < 0.0 ? -N : N;
     float metal = v_rm.y;
     float a = max(v_rm.x * v_rm.x, 1e-3);
     float a2 = a * a;
@@ -63,84 +76,115 @@ void main() {{
     vec3 diffuse = v_color * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
     vec3 lo = u_ambient * v_color;
-    for (int i = 0; i < u_light_count; ++i) {{
-        vec4 lp = u_light_pos[i];
-        vec3 L = lp.xyz;
-        vec3 E = u_light_color[i].rgb;
-        if (lp.w > 0.5) {{
-            vec3 toL = lp.xyz - v_pos;
-            float d2 = max(dot(toL, toL), 1e-8);
-            L = toL * inversesqrt(d2);
-            E /= d2;
-            float range = u_light_color[i].w;
-            if (range > 0.0) {{
-                float r = d2 / (range * range);
-                float w = clamp(1.0 - r * r, 0.0, 1.0);
-                E *= w * w;
-            }}
-        }}
-        float NdotL = dot(N, L);
-        if (NdotL <= 0.0) continue;
-        vec3 H = normalize(L + V);
-        float NdotH = max(dot(N, H), 0.0);
-        float VdotH = max(dot(V, H), 0.0);
-        float dd = NdotH * NdotH * (a2 - 1.0) + 1.0;
-        float D = a2 / (PI * dd * dd);
-        float vis = 0.5 / (NdotL * sqrt(NdotV * NdotV * (1.0 - a2) + a2)
-                         + NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2));
-        vec3 F = f0 + (1.0 - f0) * pow(1.0 - VdotH, 5.0);
-        lo += ((1.0 - F) * diffuse + F * (D * vis)) * E * NdotL;
-    }}
-    f_color = finish(lo + v_emissive);
+{body}
+    f_color = vec4(u_exposure * (lo + v_emissive), 1.0);
 }}
 """
-)
+
+_DIRECTIONAL = """
+    for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, a2, f0, diffuse) * u_dir_radiance[i];
+"""
+
+_POINT = """
+    for (int i = 0; i < {n}; ++i) {{
+        vec3 toL = u_point_pos[i].xyz - v_pos;
+        float d2 = max(dot(toL, toL), 1e-8);
+        float r = d2 * u_point_pos[i].w;  // w = 1 / range^2, 0 for no range
+        float w = clamp(1.0 - r * r, 0.0, 1.0);
+        vec3 E = u_point_radiance[i] * (w * w / d2);
+        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, a2, f0, diffuse) * E;
+    }}
+"""
+
+
+def scene_fs(n_directional: int, n_point: int) -> str:
+    uniforms, body = [], []
+    if n_directional:
+        uniforms += [
+            f"uniform vec3 u_dir_to_light[{n_directional}];",
+            f"uniform vec3 u_dir_radiance[{n_directional}];",
+        ]
+        body.append(_DIRECTIONAL.format(n=n_directional))
+    if n_point:
+        uniforms += [
+            f"uniform vec4 u_point_pos[{n_point}];",
+            f"uniform vec3 u_point_radiance[{n_point}];",
+        ]
+        body.append(_POINT.format(n=n_point))
+    return _SCENE_FS_HEAD.format(uniforms="\n".join(uniforms), body="".join(body))
+
 
 # Full-screen triangle at the far plane, drawn after the geometry with depth test LEQUAL.
+# The unnormalised view direction is affine in screen space, so it is interpolated exactly.
 FULLSCREEN_VS = """
 #version 330
+uniform float u_tan;
+uniform vec3 u_fwd;
+uniform vec3 u_right;
+uniform vec3 u_down;
+out vec3 v_dir;
 void main() {
     vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2) * 2.0 - 1.0;
+    v_dir = u_fwd + u_tan * (p.x * u_right + p.y * u_down);
     gl_Position = vec4(p, 1.0, 1.0);
 }
 """
 
-BACKGROUND_FS = (
-    _COMMON
-    + """
+_SKY_FS = """
+#version 330
+uniform float u_exposure;
+uniform vec3 u_zenith;
+uniform vec3 u_horizon;
+uniform vec3 u_ground;
 uniform vec2 u_origin;   // viewport origin inside the atlas
 uniform float u_size;    // viewport edge in pixels
-uniform float u_tan;     // tan(fov / 2)
-uniform float u_snap;    // > 1: evaluate at the centre of each u_snap x u_snap block
+uniform float u_snap;    // sub-pixels per texel when supersampling stands in for MSAA
+uniform float u_tan;
 uniform vec3 u_fwd;
 uniform vec3 u_right;
 uniform vec3 u_down;
-uniform int u_kind;      // 0 colour, 1 gradient, 2 direction
-uniform vec3 u_c0;
-uniform vec3 u_c1;
-uniform vec3 u_c2;
+in vec3 v_dir;
 out vec4 f_color;
-void main() {
-    vec2 pix = gl_FragCoord.xy - u_origin;
-    // Anti-aliasing by supersampling shades the sky once per texel, as MSAA does.
-    if (u_snap > 1.0) pix = (floor(pix / u_snap) + 0.5) * u_snap;
+vec3 view_dir() {{
+{direction}
+}}
+void main() {{
+    vec3 d = view_dir();
+{colour}
+    f_color = vec4(u_exposure * c, 1.0);
+}}
+"""
+
+_DIR_INTERPOLATED = "    return normalize(v_dir);"
+# Anti-aliasing by supersampling shades the sky once per texel, as MSAA does.
+_DIR_SNAPPED = """    vec2 pix = (floor((gl_FragCoord.xy - u_origin) / u_snap) + 0.5) * u_snap;
     vec2 ndc = pix / u_size * 2.0 - 1.0;
-    vec3 d = normalize(u_fwd + u_tan * (ndc.x * u_right + ndc.y * u_down));
-    vec3 c = u_c0;
-    if (u_kind == 1) {
-        c = d.y >= 0.0 ? mix(u_c1, u_c0, d.y) : mix(u_c1, u_c2, -d.y);
-    } else if (u_kind == 2) {
-        c = 0.5 * d + 0.5;
-    }
-    f_color = finish(c);
+    return normalize(u_fwd + u_tan * (ndc.x * u_right + ndc.y * u_down));"""
+_SKY_COLOUR = {
+    "gradient": "    vec3 c = mix(u_horizon, d.y >= 0.0 ? u_zenith : u_ground, abs(d.y));",
+    "direction": "    vec3 c = 0.5 * d + 0.5;",
+}
+
+
+def sky_fs(kind: str, snapped: bool) -> str:
+    """Sky for `kind` 'gradient' or 'direction' (a constant sky is the clear colour)."""
+    return _SKY_FS.format(
+        direction=_DIR_SNAPPED if snapped else _DIR_INTERPOLATED, colour=_SKY_COLOUR[kind]
+    )
+
+
+POST_VS = """
+#version 330
+void main() {
+    vec2 p = vec2((gl_VertexID << 1) & 2, gl_VertexID & 2) * 2.0 - 1.0;
+    gl_Position = vec4(p, 0.0, 1.0);
 }
 """
-)
 
 # Box-filters a k x k block of a linear atlas (k = 1: copy).
-POST_FS = (
-    _COMMON
-    + """
+POST_FS = """
+#version 330
 uniform sampler2D u_src;
 uniform int u_k;
 out vec4 f_color;
@@ -150,10 +194,9 @@ void main() {
     for (int y = 0; y < u_k; ++y)
         for (int x = 0; x < u_k; ++x)
             acc += texelFetch(u_src, base + ivec2(x, y), 0).rgb;
-    f_color = finish(acc / float(u_k * u_k));
+    f_color = vec4(acc / float(u_k * u_k), 1.0);
 }
 """
-)
 
 # Floors for the benchmark: constant colour, positions only.
 FLAT_VS = """
