@@ -10,6 +10,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import math
+import time
 from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -171,6 +172,9 @@ class CubeRenderer:
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
         self.post_vao = self.ctx.vertex_array(self.post_prog, [])
+        # Milliseconds of the last render: GPU work until finished, then the readback.
+        self.last_timings: dict[str, float] = {}
+        self._mark = 0.0
 
     def release(self) -> None:
         self.programs.clear()
@@ -184,6 +188,8 @@ class CubeRenderer:
         """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f."""
         geometry = geometry if geometry is not None else build_geometry(req.scene)
         eight_bit = req.pixel == "rgba8"
+        self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
+        self._mark = time.perf_counter()
         with _Scope() as scope:
             scene_prog = self._scene_program(req)
             vao = self._upload(geometry, scene_prog, scope)
@@ -381,9 +387,14 @@ class CubeRenderer:
         self, fbo: moderngl.Framebuffer, n: int, cols: int, rows: int, srgb: bool
     ) -> np.ndarray:
         buf = np.empty((rows * n, cols * n, 4), dtype=np.uint8 if srgb else np.float32)
+        self.ctx.finish()
+        t_read = time.perf_counter()
+        self.last_timings["draw_ms"] += (t_read - self._mark) * 1e3
         fbo.read_into(
             buf, viewport=(0, 0, cols * n, rows * n), components=4, dtype="f1" if srgb else "f4"
         )
+        self._mark = time.perf_counter()
+        self.last_timings["read_ms"] += (self._mark - t_read) * 1e3
         if cols == 1:
             return buf.reshape(6, n, n, 4)
         return np.ascontiguousarray(
