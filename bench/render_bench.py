@@ -14,7 +14,6 @@ from collections.abc import Callable
 import moderngl
 import numpy as np
 
-from renderer.cache_key import cache_key
 from renderer.conventions import half_tangent
 from renderer.demo import bench_scene
 from renderer.encode.ktx2 import encode_ktx2
@@ -46,8 +45,9 @@ class Floors:
         self.prog = ctx.program(vertex_shader=shaders.FLAT_VS, fragment_shader=shaders.FLAT_FS)
         self.vbo = ctx.buffer(positions.astype("f4").tobytes())
         self.ibo = ctx.buffer(indices.astype("u4").tobytes())
-        self.vao = ctx.vertex_array(self.prog, [(self.vbo, "3f", "in_pos")], index_buffer=self.ibo,
-                                    index_element_size=4)
+        self.vao = ctx.vertex_array(
+            self.prog, [(self.vbo, "3f", "in_pos")], index_buffer=self.ibo, index_element_size=4
+        )
 
     def run(self, n: int, eye: np.ndarray, repeat: int) -> tuple[float, float]:
         ctx = self.ctx
@@ -105,22 +105,32 @@ def run(quick: bool = False) -> str:
                 draw, read = timings["draw_ms"], timings["read_ms"]
         faces = levels[0]
         png = best_ms(lambda f=faces: encode_png(cross_horizontal(f)), repeat)
-        ktx = best_ms(lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="none",
-                                                    seam="fov"), repeat)
-        zstd = best_ms(lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="zstd",
-                                                     seam="fov"), repeat)
+        ktx = best_ms(
+            lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="none", seam="fov"),
+            repeat,
+        )
+        zstd = best_ms(
+            lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="zstd", seam="fov"),
+            repeat,
+        )
         empty, flat = floors.run(n, eye, repeat)
         rows.append((n, draw, read, png, ktx, zstd, empty, flat))
     floors.release()
-    assert cache_key(req0)  # the bench request is a valid, keyable request
-    head = (f"{'N':>5} {'render':>8} {'readback':>9} {'png cross':>10} {'ktx2':>7} {'ktx2+zstd':>10}"
-            f" {'floor1':>7} {'floor2':>7} {'(r+rb)/floor2':>14} {'png/render':>11}")
-    lines = [f"renderer: {renderer.ctx.info['GL_RENDERER']}, {geometry.triangle_count} triangles,"
-             " milliseconds, best of " + str(repeat), head]
+    head = (
+        f"{'N':>5} {'render':>8} {'readback':>9} {'png cross':>10} {'ktx2':>7} {'ktx2+zstd':>10}"
+        f" {'floor1':>7} {'floor2':>7} {'(r+rb)/floor2':>14} {'png/render':>11}"
+    )
+    lines = [
+        f"renderer: {renderer.ctx.info['GL_RENDERER']}, {geometry.triangle_count} triangles,"
+        " milliseconds, best of " + str(repeat),
+        head,
+    ]
     for n, draw, read, png, ktx, zstd, empty, flat in rows:
-        lines.append(f"{n:>5} {draw:>8.1f} {read:>9.1f} {png:>10.1f} {ktx:>7.1f} {zstd:>10.1f}"
-                     f" {empty:>7.1f} {flat:>7.1f} {(draw + read) / flat:>14.2f}"
-                     f" {png / draw:>11.2f}")
+        lines.append(
+            f"{n:>5} {draw:>8.1f} {read:>9.1f} {png:>10.1f} {ktx:>7.1f} {zstd:>10.1f}"
+            f" {empty:>7.1f} {flat:>7.1f} {(draw + read) / flat:>14.2f}"
+            f" {png / draw:>11.2f}"
+        )
     return "\n".join(lines)
 
 

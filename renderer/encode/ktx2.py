@@ -53,9 +53,10 @@ Seam = Literal["fov", "none"]
 
 IDENTIFIER = b"\xabKTX 20\xbb\r\n\x1a\n"
 SEAM_KEY = "cubeprobe.seam"
-# Fixed so that equal input gives equal bytes (for a given libzstd version). 9 is a middle
-# ground: 19 can be ~20x slower on a 1024^2 rgba16f probe for a modest size gain.
-ZSTD_LEVEL = 9
+# Fixed so that equal input gives equal bytes (for a given libzstd version). Measured on the
+# bench probe at 1024 (rgba8, 25 MB): level 3 24 ms / 1.04 MB, 6 84 ms / 0.83 MB,
+# 9 123 ms / 0.80 MB. 6 keeps encoding under the render time for most of the size gain.
+ZSTD_LEVEL = 6
 
 VK_FORMAT = {"rgba8": 43, "rgba16f": 97}
 TYPE_SIZE = {"rgba8": 1, "rgba16f": 2}
