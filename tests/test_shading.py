@@ -158,4 +158,4 @@ def test_object_kinds_land_where_they_should() -> None:
     pz = level[PZ, :, :, 1] > 128
     rows, cols = np.nonzero(pz)
     assert (cols.max() - cols.min()) > 3 * (rows.max() - rows.min())
-    assert level[NY, ..., :3].max() == 0  # nothing below the probe
+    assert centre(level, NY).max() == 0  # nothing straight below the probe
