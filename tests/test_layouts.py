@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.encode import layouts
 from renderer.conventions import face_directions
+from renderer.encode import layouts
 from renderer.encode.srgb import (
     SRGB8_TO_LINEAR,
     linear_to_srgb,
