@@ -18,6 +18,18 @@ from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
 KTX_DUMP = ROOT / "tests" / "js" / "ktx_dump.mjs"
+# Every face output the service offers; equirect is checked on its own.
+FACE_OUTPUTS = [
+    {"format": "png", "layout": "cross-horizontal"},
+    {"format": "png", "layout": "cross-vertical"},
+    {"format": "png", "layout": "strip-horizontal"},
+    {"format": "png", "layout": "strip-vertical"},
+    {"format": "png", "layout": "faces"},
+    {"format": "ktx2"},
+    {"format": "ktx2", "supercompression": "zstd"},
+    {"format": "ktx2", "pixel": "rgba16f"},
+    {"format": "ktx2", "pixel": "rgba16f", "supercompression": "zstd"},
+]
 FACE_FILES = ["px.png", "nx.png", "py.png", "ny.png", "pz.png", "nz.png"]
 # (row, column) of each face in the horizontal cross: middle row -X +Z +X -Z.
 CROSS_H = {0: (1, 2), 1: (1, 0), 2: (0, 1), 3: (2, 1), 4: (1, 1), 5: (1, 3)}

@@ -15,21 +15,11 @@ from tests.analytic import (
     srgb8,
     with_shared_edges_averaged,
 )
-from tests.readers import empty_cells, levels_from_output, png_pixels
+from tests.readers import FACE_OUTPUTS, empty_cells, levels_from_output, png_pixels
 
 SIZES = [2, 3, 8, 64, 257, 512]
 SEAMS = ["fov", "none"]
-OUTPUTS = [
-    {"format": "png", "layout": "cross-horizontal"},
-    {"format": "png", "layout": "cross-vertical"},
-    {"format": "png", "layout": "strip-horizontal"},
-    {"format": "png", "layout": "strip-vertical"},
-    {"format": "png", "layout": "faces"},
-    {"format": "ktx2"},
-    {"format": "ktx2", "supercompression": "zstd"},
-    {"format": "ktx2", "pixel": "rgba16f"},
-    {"format": "ktx2", "pixel": "rgba16f", "supercompression": "zstd"},
-]
+OUTPUTS = FACE_OUTPUTS
 SKY = {"background": {"type": "direction"}}
 
 

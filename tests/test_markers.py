@@ -8,19 +8,10 @@ import pytest
 
 from renderer.pipeline import render_request
 from renderer.validate import validate_request
-from tests.readers import levels_from_output, png_pixels
+from tests.readers import FACE_OUTPUTS, levels_from_output, png_pixels
 from tests.scenes import AXES, MARKER_COLOURS, markers_scene
 
-OUTPUTS = [
-    {"format": "png", "layout": "cross-horizontal"},
-    {"format": "png", "layout": "cross-vertical"},
-    {"format": "png", "layout": "strip-horizontal"},
-    {"format": "png", "layout": "strip-vertical"},
-    {"format": "png", "layout": "faces"},
-    {"format": "ktx2"},
-    {"format": "ktx2", "supercompression": "zstd"},
-    {"format": "ktx2", "pixel": "rgba16f", "mipmaps": True},
-]
+OUTPUTS = FACE_OUTPUTS + [{"format": "ktx2", "pixel": "rgba16f", "mipmaps": True}]
 
 
 @pytest.mark.parametrize("seam", ["fov", "none"])
