@@ -13,6 +13,7 @@ help:
 	@echo "make test    - install everything the suite needs and run it"
 	@echo "make bench   - print the speed tables"
 	@echo "make demo    - render the demo scene to demo.png"
+	@echo "make openapi - regenerate openapi/openapi.json from the app"
 
 system-deps:
 	@missing=$$(for p in $(SYSTEM_PACKAGES) $(EXTRA_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
@@ -49,6 +50,14 @@ bench: test-deps
 
 demo: install
 	$(BIN)/cubeprobe render --demo -o demo.png
+
+# examples/demo.json is the demo request the README's curl examples send.
+serve: install
+	@test -f examples/demo.json || $(BIN)/cubeprobe demo-request > examples/demo.json
+	$(BIN)/cubeprobe serve --host 127.0.0.1 --port 8000
+
+openapi: install
+	$(BIN)/cubeprobe openapi -o openapi/openapi.json
 
 clean:
 	rm -rf $(VENV) node_modules .pytest_cache test-output

@@ -1,0 +1,118 @@
+"""`cubeprobe`: render (local or --server), serve, demo-request, openapi."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from renderer.cli import add_render_parser
+
+EXIT_INVALID = 2
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    from .logs import configure_logging
+    from .main import create_app
+    from .settings import ServiceSettings, setting_errors
+
+    overrides: dict[str, Any] = {
+        name: value
+        for name in ("host", "port", "workers", "data_dir", "log_level")
+        if (value := getattr(args, name)) is not None
+    }
+    try:
+        settings = ServiceSettings(**overrides)
+    except ValidationError as exc:
+        for line in setting_errors(exc):
+            print(f"cubeprobe serve: invalid setting {line}", file=sys.stderr)
+        return EXIT_INVALID
+    configure_logging(settings.log_level)
+    if settings.test_render_delay_s:
+        logging.getLogger("cubeprobe").warning(
+            "CUBEPROBE_TEST_RENDER_DELAY_S=%s: every render is slowed down (testing only)",
+            settings.test_render_delay_s,
+        )
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        log_config=None,  # logs.py set up JSON lines
+        access_log=False,  # access_log.py writes one line per request
+        lifespan="on",
+        timeout_graceful_shutdown=10,
+    )
+    return 0
+
+
+def _demo_request(args: argparse.Namespace) -> int:
+    from renderer.demo import demo_request
+
+    print(json.dumps(demo_request(), indent=2))
+    return 0
+
+
+def _openapi(args: argparse.Namespace) -> int:
+    from .main import create_app
+    from .openapi_spec import spec_text
+    from .settings import ServiceSettings
+
+    # The spec does not depend on settings; defaults keep the environment out of it.
+    text = spec_text(create_app(ServiceSettings.model_construct()))
+    if args.check:
+        current = Path(args.output).read_text() if Path(args.output).exists() else ""
+        if json.loads(current or "null") != json.loads(text):
+            print(f"{args.output} is out of date: run `make openapi`", file=sys.stderr)
+            return 1
+        return 0
+    if args.output == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.output).write_text(text)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cubeprobe", description="Seam-free cube-map probes.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    add_render_parser(sub)
+
+    serve = sub.add_parser(
+        "serve",
+        help="start the HTTP service",
+        description="Start the service; every setting also reads CUBEPROBE_<NAME> "
+        "(see README, 'Service').",
+    )
+    serve.add_argument("--host", help="listen address (CUBEPROBE_HOST, default 127.0.0.1)")
+    serve.add_argument("--port", type=int, help="listen port (CUBEPROBE_PORT, default 8000)")
+    serve.add_argument("--workers", type=int, help="render processes (CUBEPROBE_WORKERS)")
+    serve.add_argument("--data-dir", type=Path, help="cache directory (CUBEPROBE_DATA_DIR)")
+    serve.add_argument(
+        "--log-level", choices=["debug", "info", "warning", "error"], help="CUBEPROBE_LOG_LEVEL"
+    )
+    serve.set_defaults(func=_serve)
+
+    demo = sub.add_parser("demo-request", help="print the demo render request as JSON")
+    demo.set_defaults(func=_demo_request)
+
+    spec = sub.add_parser("openapi", help="write the OpenAPI document")
+    spec.add_argument("-o", "--output", default="openapi/openapi.json", help="'-' for stdout")
+    spec.add_argument("--check", action="store_true", help="exit 1 if OUTPUT differs")
+    spec.set_defaults(func=_openapi)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

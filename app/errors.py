@@ -1,0 +1,178 @@
+"""The one table from exceptions to HTTP status and public message, and the handlers that
+turn them into RFC 9457 `application/problem+json` bodies.
+
+A rule's `public` text, when set, replaces the exception's own message: internal details
+(worker messages, paths, tracebacks) stay in the log. Rules are matched on the exception's
+class hierarchy, most specific first.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from http import HTTPStatus
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse, Response
+from pydantic import ValidationError
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.requests import ClientDisconnect
+
+from renderer.validate import field_path
+
+from .auth import Unauthorized
+from .negotiation import RangeNotSatisfiable
+from .output_guard import OutputTooLarge
+from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
+from .workers import (
+    QueueFull,
+    RendererUnavailable,
+    RenderFailed,
+    RenderTimeout,
+    WorkerCrashed,
+)
+
+log = logging.getLogger("cubeprobe.errors")
+
+PROBLEM_TYPE = "application/problem+json"
+MAX_FIELD_ERRORS = 50
+
+
+class NotFound(Exception):
+    """No stored result under that key (never rendered, or evicted)."""
+
+
+@dataclass(frozen=True)
+class ErrorRule:
+    exc: type[BaseException]
+    status: int
+    slug: str
+    title: str
+    public: str | None = None  # None: the exception's own (safe) message is the detail
+    retry_after: bool = False
+
+
+# fmt: off
+ERROR_TABLE: tuple[ErrorRule, ...] = (
+    ErrorRule(MalformedJSON, 400, "malformed-json", "Malformed JSON"),
+    # The client left mid-upload; nobody reads this answer, but it is not a server error.
+    ErrorRule(ClientDisconnect, 400, "incomplete-body", "Incomplete request body",
+              "the client disconnected before the body was complete"),
+    ErrorRule(Unauthorized, 401, "unauthorized", "Missing or wrong API key"),
+    ErrorRule(NotFound, 404, "not-found", "No stored result for this key",
+              "no stored result for this key: it was never rendered or has been evicted; "
+              "POST the request again"),
+    ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
+    ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
+    ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
+    ErrorRule(ValidationError, 422, "invalid-request", "Invalid request"),
+    ErrorRule(RequestValidationError, 422, "invalid-parameter", "Invalid parameter"),
+    ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
+    ErrorRule(RenderFailed, 500, "render-failed", "Render failed",
+              "the renderer failed on this request"),
+    ErrorRule(QueueFull, 503, "queue-full", "Render queue full",
+              "all workers are busy and the queue is full; retry after Retry-After seconds",
+              retry_after=True),
+    ErrorRule(WorkerCrashed, 503, "worker-crashed", "Render worker died",
+              "the worker rendering this request died; a replacement is starting, retry",
+              retry_after=True),
+    ErrorRule(RendererUnavailable, 503, "renderer-unavailable", "Renderer unavailable",
+              "no render worker is available (GL context failed, or the service is stopping)",
+              retry_after=True),
+    ErrorRule(RenderTimeout, 504, "render-timeout", "Render deadline passed",
+              "the render passed its deadline; its worker was replaced"),
+    # Starlette's own 404 (no route) and 405: status and title come from the exception.
+    ErrorRule(StarletteHTTPException, 0, "http-<status>", ""),
+    ErrorRule(Exception, 500, "internal-error", "Internal error", "internal error"),
+)
+# fmt: on
+
+
+def rule_for(exc: BaseException) -> ErrorRule:
+    for cls in type(exc).__mro__:
+        for rule in ERROR_TABLE:
+            if rule.exc is cls:
+                return rule
+    return ERROR_TABLE[-1]
+
+
+def _field_errors(exc: BaseException) -> list[dict[str, str]]:
+    if isinstance(exc, ValidationError):
+        raw = exc.errors()
+        locs = [tuple(e["loc"]) for e in raw]
+    elif isinstance(exc, RequestValidationError):
+        raw = list(exc.errors())
+        locs = [tuple(e["loc"])[1:] or tuple(e["loc"]) for e in raw]  # drop 'path'/'query'
+    else:
+        return []
+    return [
+        {"field": field_path(loc), "message": str(e["msg"])}
+        for loc, e in zip(locs, raw, strict=True)
+    ][:MAX_FIELD_ERRORS]
+
+
+def problem(
+    request: Request,
+    status: int,
+    slug: str,
+    title: str,
+    detail: str,
+    headers: dict[str, str] | None = None,
+    errors: list[dict[str, str]] | None = None,
+) -> Response:
+    body: dict[str, Any] = {
+        "type": f"urn:cubeprobe:problem:{slug}",
+        "title": title,
+        "status": status,
+        "detail": detail,
+        "instance": request.url.path,
+    }
+    if errors:
+        body["errors"] = errors
+    return JSONResponse(
+        body,
+        status_code=status,
+        media_type=PROBLEM_TYPE,
+        headers={"Cache-Control": "no-store", **(headers or {})},
+    )
+
+
+async def handle(request: Request, exc: Exception) -> Response:
+    rule = rule_for(exc)
+    headers: dict[str, str] = {}
+    if isinstance(exc, StarletteHTTPException):
+        status = exc.status_code
+        title = HTTPStatus(status).phrase
+        detail = exc.detail if isinstance(exc.detail, str) else title
+        headers.update(exc.headers or {})
+        return problem(request, status, f"http-{status}", title, detail, headers)
+    errors = _field_errors(exc)
+    if errors:
+        detail = "; ".join(f"{e['field']}: {e['message']}" for e in errors[:5])
+        if len(errors) > 5:
+            detail += f"; and {len(errors) - 5} more"
+    else:
+        detail = rule.public or str(exc) or rule.title
+    if rule.retry_after:
+        seconds = (
+            getattr(exc, "retry_after_s", None) or request.app.state.ctx.settings.retry_after_s
+        )
+        headers["Retry-After"] = str(seconds)
+    headers.update(getattr(exc, "headers", None) or {})  # e.g. WWW-Authenticate, Content-Range
+    if rule.status >= 500:
+        # The real reason goes to the log only; the client gets rule.public.
+        log.error(
+            "%s on %s: %s",
+            type(exc).__name__,
+            request.url.path,
+            exc,
+            exc_info=rule.exc is Exception,
+        )
+    return problem(request, rule.status, rule.slug, rule.title, detail, headers, errors or None)
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    for rule in ERROR_TABLE:
+        app.add_exception_handler(rule.exc, handle)  # type: ignore[arg-type]

@@ -1,0 +1,127 @@
+"""create_app: wires settings, store, worker pool, metrics and routes into one FastAPI app.
+
+Pipeline of a POST /cubemap, module by module:
+  request_body (read within limit, validate) -> renderer.cache_key -> render_service
+  (store lookup, single flight) -> workers (render faces + encode in a process) -> store
+  -> respond. errors.py maps every failure to one problem+json answer.
+
+Other code (the preview page, batch jobs) reaches the parts through `app.state.ctx`
+(an AppContext): `ctx.service.get_or_render(req, priority=Priority.BATCH)`, and protects its
+routes with `Depends(auth.require_key)`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from importlib import metadata
+
+from fastapi import FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from starlette.types import ASGIApp
+
+from .access_log import AccessLog
+from .auth import ApiKeys
+from .context import AppContext
+from .errors import install_error_handlers
+from .fast_reads import FastReads
+from .metrics import Metrics
+from .openapi_spec import build_openapi
+from .render_service import RenderService
+from .routes import cubemap, health, metrics, preview
+from .security_headers import SecurityHeaders
+from .settings import ServiceSettings
+from .store import ResultStore, build_store
+from .workers import Executor, ProcessPool
+from .workers.worker import WorkerOptions
+
+DESCRIPTION = (
+    "Renders seam-free cube-map probes (six faces of a 3D scene) with OpenGL in worker "
+    "processes, and caches every result under a key derived from the request's meaning. "
+    "Errors are RFC 9457 problem+json bodies."
+)
+
+
+def _version() -> str:
+    try:
+        return metadata.version("cubeprobe")
+    except metadata.PackageNotFoundError:
+        return "0"
+
+
+class CubeprobeAPI(FastAPI):
+    def build_middleware_stack(self) -> ASGIApp:
+        # Outside Starlette's ServerErrorMiddleware, so even a 500 gets logged and the
+        # security headers; FastReads answers plain reads of in-memory results (see there).
+        ctx: AppContext = self.state.ctx
+        inner = FastReads(super().build_middleware_stack(), ctx)
+        return AccessLog(SecurityHeaders(inner), ctx.metrics)
+
+
+def create_app(
+    settings: ServiceSettings | None = None,
+    executor: Executor | None = None,
+    store: ResultStore | None = None,
+) -> FastAPI:
+    """The service. `executor` and `store` replace the local defaults (a process pool, memory
+    + disk tiers under data_dir) when given."""
+    settings = settings or ServiceSettings()
+    metrics_ = Metrics()
+    if executor is None:
+        executor = ProcessPool(
+            workers=settings.workers,
+            queue_size=settings.queue_size,
+            batch_queue_size=settings.batch_queue_size,
+            deadline_s=settings.render_deadline_s,
+            recycle_after=settings.recycle_after,
+            retry_after_s=settings.retry_after_s,
+            start_timeout_s=settings.worker_start_timeout_s,
+            start_method=settings.worker_start_method,
+            options=WorkerOptions(test_render_delay_s=settings.test_render_delay_s),
+            on_render=metrics_.observe_render,
+        )
+    store = store or build_store(
+        settings.data_dir, settings.memory_cache_bytes, settings.disk_cache_bytes
+    )
+    service = RenderService(executor, store)
+    metrics_.bind(service)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        await store.open()
+        await executor.start()
+        try:
+            yield
+        finally:
+            await executor.stop()
+
+    app = CubeprobeAPI(
+        title="cubeprobe",
+        version=_version(),
+        description=DESCRIPTION,
+        lifespan=lifespan,
+        docs_url=None,  # Swagger UI loads from a CDN, which the CSP (rightly) forbids
+        redoc_url=None,
+        openapi_url="/openapi.json",
+    )
+    app.state.ctx = AppContext(
+        settings=settings,
+        limits=settings.render_limits(),
+        service=service,
+        metrics=metrics_,
+        api_keys=ApiKeys(settings.api_keys, settings.protect_reads),
+    )
+    install_error_handlers(app)
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "HEAD", "POST"],
+            allow_headers=["Authorization", "Content-Type", "If-None-Match", "Range", "Accept"],
+            expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
+            max_age=600,
+        )
+    for module in (cubemap, health, metrics, preview):
+        app.include_router(module.router)
+    app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
+    return app

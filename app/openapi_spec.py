@@ -1,0 +1,131 @@
+"""The OpenAPI document: FastAPI's, plus the request body schema (the route reads the body
+itself, to enforce the byte limit while reading), problem+json responses and examples for
+fields the renderer's models leave without one. `cubeprobe openapi` writes it to
+openapi/openapi.json; tests fail when the two drift."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from copy import deepcopy
+from typing import Any
+
+from fastapi import FastAPI
+from fastapi.openapi.utils import get_openapi
+from pydantic.json_schema import models_json_schema
+
+from renderer.demo import demo_request
+from renderer.request import Material, RenderRequest
+
+from .models import Problem
+
+PROBLEM_TYPE = "application/problem+json"
+_REF = "#/components/schemas/{model}"
+
+TAGS = [
+    {"name": "cubemap", "description": "Render probes and fetch stored results."},
+    {"name": "operations", "description": "Liveness, readiness and metrics."},
+]
+
+_STATUS_TEXT = {
+    400: "Malformed JSON.",
+    401: "Missing or wrong API key (only when the server has API keys).",
+    404: "No stored result for this key.",
+    413: "Request body larger than CUBEPROBE_MAX_BODY_BYTES.",
+    415: "Body not sent as application/json.",
+    416: "Range outside the file.",
+    422: "Invalid request; `detail` and `errors` name the offending fields.",
+    500: "The renderer failed on this request.",
+    503: "Queue full, worker died or no renderer; see Retry-After.",
+    504: "The render passed CUBEPROBE_RENDER_DEADLINE_S.",
+}
+
+_MATERIAL_EXAMPLE = Material().model_dump(mode="json")
+# Fields of the renderer's models that carry no example of their own (objects and lists).
+_EXTRA_EXAMPLES: dict[tuple[str, str], Any] = {
+    ("RenderRequest", "scene"): {
+        "background": {"type": "color", "color": [0.5, 0.7, 1.0]},
+        "objects": [{"type": "sphere", "center": [0, 1, -3], "radius": 1.0}],
+    },
+    ("Scene", "background"): {"type": "gradient"},
+    ("Scene", "lights"): [{"type": "directional", "direction": [-0.4, -1.0, -0.3]}],
+    ("Scene", "objects"): [{"type": "sphere", "center": [0, 1, -3], "radius": 1.0}],
+    ("Sphere", "material"): _MATERIAL_EXAMPLE,
+    ("Box", "material"): _MATERIAL_EXAMPLE,
+    ("Plane", "material"): _MATERIAL_EXAMPLE,
+    ("Mesh", "material"): _MATERIAL_EXAMPLE,
+}
+
+
+def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
+    schema = {"$ref": _REF.format(model="Problem")}
+    return {
+        status: {"description": _STATUS_TEXT[status], "content": {PROBLEM_TYPE: {"schema": schema}}}
+        for status in statuses
+    }
+
+
+def binary_responses(media_types: Iterable[str]) -> dict[str, Any]:
+    return {m: {"schema": {"type": "string", "format": "binary"}} for m in media_types}
+
+
+def request_body_spec() -> dict[str, Any]:
+    return {
+        "requestBody": {
+            "required": True,
+            "description": "The render request (limits: CUBEPROBE_MAX_SIZE, _MAX_OBJECTS, "
+            "_MAX_TRIANGLES, _MAX_LIGHTS, _MAX_BODY_BYTES, _MAX_OUTPUT_BYTES).",
+            "content": {
+                "application/json": {
+                    "schema": {"$ref": _REF.format(model="RenderRequest")},
+                    "examples": {
+                        "small": {
+                            "summary": "A 64-texel probe of one sphere",
+                            "value": {
+                                "size": 64,
+                                "scene": {"objects": [{"type": "sphere", "center": [0, 0, -3]}]},
+                            },
+                        },
+                        "demo": {"summary": "The demo probe", "value": demo_request()},
+                    },
+                }
+            },
+        }
+    }
+
+
+def _fill_examples(schemas: dict[str, Any]) -> None:
+    for name, schema in schemas.items():
+        for prop_name, prop in schema.get("properties", {}).items():
+            if "examples" in prop or "example" in prop:
+                continue
+            if (name, prop_name) in _EXTRA_EXAMPLES:
+                prop["examples"] = [deepcopy(_EXTRA_EXAMPLES[(name, prop_name)])]
+            elif "default" in prop:
+                prop["examples"] = [prop["default"]]
+
+
+def build_openapi(app: FastAPI) -> dict[str, Any]:
+    if app.openapi_schema:
+        return app.openapi_schema
+    spec = get_openapi(
+        title=app.title,
+        version=app.version,
+        description=app.description,
+        routes=app.routes,
+        tags=TAGS,
+    )
+    _, defs = models_json_schema(
+        [(RenderRequest, "validation"), (Problem, "serialization")], ref_template=_REF
+    )
+    schemas = spec.setdefault("components", {}).setdefault("schemas", {})
+    for name, schema in defs["$defs"].items():
+        schemas.setdefault(name, schema)
+    _fill_examples(schemas)
+    app.openapi_schema = spec
+    return app.openapi_schema
+
+
+def spec_text(app: FastAPI) -> str:
+    """The committed form: stable key order, two-space indent, final newline."""
+    return json.dumps(build_openapi(app), indent=2, ensure_ascii=False) + "\n"

@@ -1,0 +1,90 @@
+"""cache key -> store -> (single flight) render -> store: the part of the pipeline between a
+validated request and a response. Routes and batch jobs both call `get_or_render`.
+
+A batch job does: `await service.get_or_render(req, priority=Priority.BATCH)`; it shares the
+cache and the single flight with interactive requests, and its renders queue behind theirs.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Literal
+
+from renderer.cache_key import cache_key
+from renderer.request import RenderRequest
+
+from .respond import download_name
+from .singleflight import SingleFlight
+from .store import ResultStore, StoredResult
+from .workers import Executor, Priority
+
+log = logging.getLogger("cubeprobe.service")
+
+CacheStatus = Literal["hit", "miss"]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    key: str
+    result: StoredResult
+    cache: CacheStatus  # "miss" only for the one call whose request rendered
+
+
+class RenderService:
+    def __init__(self, executor: Executor, store: ResultStore) -> None:
+        self.executor = executor
+        self.store = store
+        self.flights: SingleFlight[tuple[StoredResult, bool]] = SingleFlight()
+        self.hits = 0
+        self.misses = 0
+
+    async def lookup(self, key: str) -> StoredResult | None:
+        """The stored result, or None; a failing store counts as a miss, never an error."""
+        try:
+            return await self.store.get(key)
+        except Exception:
+            log.exception("result store lookup failed; treating as a miss")
+            return None
+
+    async def get_or_render(
+        self,
+        req: RenderRequest,
+        key: str | None = None,
+        priority: Priority = Priority.INTERACTIVE,
+    ) -> Outcome:
+        key = key or cache_key(req)
+        found = await self.lookup(key)
+        if found is not None:
+            self.hits += 1
+            return Outcome(key, found, "hit")
+        (result, rendered), leader = await self.flights.run(
+            key, lambda: self._render_and_store(req, key, priority)
+        )
+        if leader and rendered:
+            self.misses += 1
+            return Outcome(key, result, "miss")
+        self.hits += 1
+        return Outcome(key, result, "hit")
+
+    async def _render_and_store(
+        self, req: RenderRequest, key: str, priority: Priority
+    ) -> tuple[StoredResult, bool]:
+        # A flight for this key may have finished while our first lookup was on disk.
+        found = await self.lookup(key)
+        if found is not None:
+            return found, False
+        out = await self.executor.render(req, priority)  # errors propagate, nothing is stored
+        result = StoredResult(
+            data=out.data,
+            media_type=req.media_type,
+            extension=req.extension,
+            render_ms=out.render_ms,
+            encode_ms=out.encode_ms,
+            filename=download_name(req, key),
+        )
+        try:
+            await self.store.put(key, result)
+        except Exception:
+            log.exception("result store write failed; serving the render uncached")
+        return result, True

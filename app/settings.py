@@ -1,0 +1,157 @@
+"""Service settings: every knob comes from a CUBEPROBE_* variable and is validated at start-up.
+
+ServiceSettings extends the renderer's RenderLimits, so CUBEPROBE_MAX_SIZE and friends mean
+the same thing to `cubeprobe render` and to the service.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic_settings import NoDecode, SettingsConfigDict
+
+from renderer.limits import RenderLimits
+
+MiB = 1 << 20
+
+
+def default_workers() -> int:
+    # Cores this process may run on (a container's cpuset), not the host's count.
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _split_list(value: Any) -> Any:
+    # Accept a JSON list or a comma-separated string, the form people type in a shell.
+    if isinstance(value, str):
+        text = value.strip()
+        if text.startswith("["):
+            return json.loads(text)
+        return [part.strip() for part in text.split(",") if part.strip()]
+    return value
+
+
+class ServiceSettings(RenderLimits):
+    """Settings of `cubeprobe serve`; each field is read from CUBEPROBE_<NAME>."""
+
+    model_config = SettingsConfigDict(env_prefix="CUBEPROBE_", extra="ignore")
+
+    host: str = Field("127.0.0.1", description="Address uvicorn listens on.")
+    port: int = Field(8000, ge=1, le=65535, description="TCP port uvicorn listens on.")
+    workers: int = Field(
+        default_factory=default_workers,
+        ge=1,
+        le=256,
+        description="Render worker processes, each with its own GL context (default: cores).",
+    )
+    queue_size: int = Field(
+        16,
+        ge=1,
+        description="Interactive renders that may wait for a worker; more get 503 + Retry-After.",
+    )
+    batch_queue_size: int = Field(
+        1024, ge=0, description="Batch renders that may wait (a separate queue; 0: no batch work)."
+    )
+    render_deadline_s: float = Field(
+        60.0, gt=0, description="Longest one render may take; past it 504 and the worker dies."
+    )
+    recycle_after: int = Field(
+        1000, ge=1, description="Renders after which a worker is replaced (bounds leaks)."
+    )
+    worker_start_timeout_s: float = Field(
+        60.0, gt=0, description="Longest a new worker may take to create its GL context."
+    )
+    worker_start_method: Literal["spawn", "forkserver"] = Field(
+        "spawn", description="multiprocessing start method; never 'fork' (GL and threads)."
+    )
+    retry_after_s: int = Field(
+        2, ge=1, description="Seconds sent in Retry-After when the queue is full."
+    )
+    max_body_bytes: int = Field(
+        32 * MiB, ge=1024, description="Largest request body; larger ones get 413."
+    )
+    max_output_bytes: int = Field(
+        512 * MiB, ge=1, description="Largest uncompressed output a request may ask for (422)."
+    )
+    data_dir: Path = Field(
+        Path("data"), description="Directory of the disk cache (created when missing)."
+    )
+    memory_cache_bytes: int = Field(
+        256 * MiB, ge=0, description="Bytes of results kept in memory (LRU); 0 disables."
+    )
+    disk_cache_bytes: int = Field(
+        4096 * MiB, ge=0, description="Bytes of results kept on disk (LRU); 0 disables."
+    )
+    api_keys: Annotated[list[SecretStr], NoDecode] = Field(
+        default_factory=list,
+        description="Bearer keys for POST and batch routes (comma-separated); empty: open.",
+    )
+    protect_reads: bool = Field(
+        False, description="Also require a key to GET stored results (only with api_keys)."
+    )
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Origins allowed by CORS (comma-separated); empty: same origin only.",
+    )
+    log_level: Literal["debug", "info", "warning", "error"] = Field(
+        "info", description="Least severe log level written."
+    )
+    test_render_delay_s: float = Field(
+        0.0,
+        ge=0,
+        le=600,
+        description="Testing only: workers sleep this long before each render.",
+    )
+
+    @field_validator("api_keys", "cors_origins", mode="before")
+    @classmethod
+    def _lists(cls, value: Any) -> Any:
+        return _split_list(value)
+
+    @field_validator("api_keys")
+    @classmethod
+    def _keys(cls, keys: list[SecretStr]) -> list[SecretStr]:
+        for key in keys:
+            if len(key.get_secret_value()) < 8:
+                raise ValueError("each API key needs at least 8 characters")
+        return keys
+
+    @field_validator("cors_origins")
+    @classmethod
+    def _origins(cls, origins: list[str]) -> list[str]:
+        for origin in origins:
+            if origin != "*" and not origin.startswith(("http://", "https://")):
+                raise ValueError(f"{origin!r} is not an origin like https://example.org")
+        return [o.rstrip("/") for o in origins]
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ServiceSettings:
+        if self.protect_reads and not self.api_keys:
+            raise ValueError("protect_reads needs api_keys")
+        return self
+
+    def render_limits(self) -> RenderLimits:
+        """The renderer's limits as this service applies them."""
+        return RenderLimits.model_validate(
+            {name: getattr(self, name) for name in RenderLimits.model_fields}
+        )
+
+
+def setting_errors(exc: Exception) -> list[str]:
+    """'CUBEPROBE_PORT: Input should be ...' lines for a settings ValidationError."""
+    from pydantic import ValidationError
+
+    if not isinstance(exc, ValidationError):
+        return [str(exc)]
+    lines = []
+    for err in exc.errors():
+        loc = [str(p) for p in err["loc"] if not isinstance(p, int)]
+        name = f"CUBEPROBE_{loc[0].upper()}" if loc else "settings"
+        lines.append(f"{name}: {err['msg']}")
+    return lines

@@ -1,0 +1,31 @@
+"""Render workers: the Executor interface (base.py) and its local process pool (pool.py)."""
+
+from .base import (
+    Executor,
+    ExecutorError,
+    ExecutorStatus,
+    Priority,
+    QueueFull,
+    RendererUnavailable,
+    RenderFailed,
+    RenderOutput,
+    RenderTimeout,
+    WorkerCrashed,
+    WorkerInfo,
+)
+from .pool import ProcessPool
+
+__all__ = [
+    "Executor",
+    "ExecutorError",
+    "ExecutorStatus",
+    "Priority",
+    "ProcessPool",
+    "QueueFull",
+    "RenderFailed",
+    "RenderOutput",
+    "RenderTimeout",
+    "RendererUnavailable",
+    "WorkerCrashed",
+    "WorkerInfo",
+]

@@ -1,0 +1,304 @@
+"""ProcessPool: the local Executor. N worker processes, each owning one GL context.
+
+One slot thread per worker sends it a job, waits on its pipe with the deadline, and replaces
+the process when it dies, overruns or has done `recycle_after` renders. Threads (not the
+event loop, not the shared thread pool) do the blocking pipe work, so the loop stays free;
+the parent never touches GL. Workers start with "spawn" (or "forkserver"): forking a process
+that has threads or a GL context is unsafe.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import multiprocessing
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+from multiprocessing.process import BaseProcess
+
+from renderer.request import RenderRequest
+
+from .base import (
+    ExecutorError,
+    ExecutorStatus,
+    Priority,
+    RendererUnavailable,
+    RenderFailed,
+    RenderOutput,
+    RenderTimeout,
+    WorkerCrashed,
+    WorkerInfo,
+)
+from .job_queue import Job, JobQueue
+from .worker import WorkerOptions, worker_main
+
+log = logging.getLogger("cubeprobe.workers")
+
+# (request, seconds, outcome) after every render attempt; outcome is ok|error|timeout|crashed.
+RenderObserver = Callable[[RenderRequest, float, str], None]
+
+_IDLE_POLL_S = 0.5  # how often an idle slot checks that its worker is still alive
+_MAX_BACKOFF_S = 30.0
+
+
+class _WorkerStartError(Exception):
+    pass
+
+
+class _Slot:
+    """One worker process and the thread that drives it."""
+
+    def __init__(self, pool: ProcessPool, index: int) -> None:
+        self.pool = pool
+        self.index = index
+        self.proc: BaseProcess | None = None
+        self.conn: Connection | None = None
+        self.state = "starting"
+        self.pid: int | None = None
+        self.renderer: str | None = None
+        self.renders = 0
+        self.error: str | None = None
+        self.thread = threading.Thread(target=self._run, name=f"cubeprobe-slot-{index}")
+        self.thread.daemon = True
+
+    def info(self) -> WorkerInfo:
+        return WorkerInfo(self.index, self.state, self.pid, self.renderer, self.renders, self.error)
+
+    # -- the slot thread -------------------------------------------------------------
+    def _run(self) -> None:
+        try:
+            self._loop()
+        except BaseException:
+            # A dead slot thread would leave its jobs waiting forever: say so loudly.
+            log.exception("worker slot %d stopped on an unexpected error", self.index)
+            self.state, self.error = "failed", "slot thread stopped"
+            raise
+
+    def _loop(self) -> None:
+        backoff = 0.5
+        pool = self.pool
+        while not pool.stopping:
+            if self.proc is None:
+                try:
+                    self._start_worker()
+                    backoff = 0.5
+                except _WorkerStartError as exc:
+                    self.state, self.error = "failed", str(exc)
+                    pool.count("start_failed")
+                    log.error("worker %d could not start: %s", self.index, exc)
+                    # Fail work rather than let it wait for a GL context that may never come.
+                    job = pool.queue.take(timeout=backoff)
+                    if job is not None and job.future.set_running_or_notify_cancel():
+                        job.future.set_exception(RendererUnavailable(str(exc)))
+                    backoff = min(backoff * 2, _MAX_BACKOFF_S)
+                    continue
+            job = pool.queue.take(timeout=_IDLE_POLL_S)
+            if job is None:
+                if self.proc is not None and self._worker_gone():
+                    self._discard_worker(None if pool.stopping else "crashed")
+                continue
+            if not job.future.set_running_or_notify_cancel():
+                continue  # nobody waits for it any more
+            if self.proc is None or self._worker_gone():
+                # Died while idle: this job is not its fault, so give it a fresh worker.
+                self._discard_worker("crashed")
+                try:
+                    self._start_worker()
+                except _WorkerStartError as exc:
+                    self.state, self.error = "failed", str(exc)
+                    job.future.set_exception(RendererUnavailable(str(exc)))
+                    continue
+            try:
+                self._run_job(job)
+            except Exception as exc:  # a bug here must fail one job, not the slot
+                log.exception("worker slot %d failed a job", self.index)
+                self._discard_worker("crashed")
+                if not job.future.done():
+                    job.future.set_exception(RenderFailed(str(exc)))
+            if self.proc is not None and self.renders >= pool.recycle_after:
+                self._discard_worker("recycled", graceful=True)
+            elif self.state == "busy":
+                self.state = "ready"
+        self._discard_worker(None, graceful=True)
+        self.state = "stopped"
+
+    def _worker_gone(self) -> bool:
+        # An idle worker never writes, so a readable pipe means EOF: it died. The pipe, not
+        # Process.is_alive(), is the truth: with forkserver, is_alive() also turns False when
+        # the fork server (not the worker) gets a signal.
+        try:
+            return self.conn is None or self.conn.poll(0)
+        except OSError:
+            return True
+
+    def _start_worker(self) -> None:
+        pool = self.pool
+        self.state, self.error = "starting", None
+        self.renderer, self.pid, self.renders = None, None, 0
+        parent_conn, child_conn = pool.ctx.Pipe(duplex=True)
+        proc = pool.ctx.Process(
+            target=worker_main,
+            args=(child_conn, pool.options),
+            name=f"cubeprobe-worker-{self.index}",
+            daemon=True,
+        )
+        try:
+            proc.start()
+        except Exception as exc:  # e.g. spawn refusing to run from an unguarded __main__
+            parent_conn.close()
+            raise _WorkerStartError(f"cannot start a worker process: {exc}") from exc
+        finally:
+            child_conn.close()  # else the parent keeps the pipe open and never sees a death
+        self.proc, self.conn, self.pid = proc, parent_conn, proc.pid
+        try:
+            if not parent_conn.poll(pool.start_timeout_s):
+                raise _WorkerStartError("timed out creating the GL context")
+            msg = parent_conn.recv()
+        except (EOFError, OSError) as exc:
+            self._discard_worker(None)
+            raise _WorkerStartError(f"worker exited during start-up ({exc!r})") from exc
+        except _WorkerStartError:
+            self._discard_worker(None)
+            raise
+        if msg[0] != "ready":
+            self._discard_worker(None)
+            raise _WorkerStartError(msg[1])
+        _, self.renderer, self.pid = msg
+        self.state = "ready"
+        log.info("worker %d ready: pid %s, %s", self.index, self.pid, self.renderer)
+
+    def _run_job(self, job: Job) -> None:
+        pool, conn = self.pool, self.conn
+        assert conn is not None
+        self.state = "busy"
+        started = time.monotonic()
+        outcome = "ok"
+        try:
+            conn.send(job.req)
+            if not conn.poll(pool.deadline_s):
+                outcome = "timeout"
+                self._discard_worker("deadline")
+                raise RenderTimeout(f"no result within {pool.deadline_s:g} s")
+            msg = conn.recv()
+            if msg[0] == "error":
+                outcome = "error"
+                raise RenderFailed(msg[1])
+            data = conn.recv_bytes()
+            self.renders += 1
+            job.future.set_result(RenderOutput(data, msg[1], msg[2], self.pid or 0))
+        except (EOFError, OSError) as exc:
+            outcome = "crashed"
+            code = self.proc.exitcode if self.proc is not None else None
+            self._discard_worker("crashed")
+            log.error("worker %d died during a render (exit code %s)", self.index, code)
+            job.future.set_exception(WorkerCrashed(f"worker died ({exc!r})"))
+        except ExecutorError as exc:
+            job.future.set_exception(exc)
+        finally:
+            pool.observe(job.req, time.monotonic() - started, outcome)
+
+    def _discard_worker(self, reason: str | None, graceful: bool = False) -> None:
+        proc, conn = self.proc, self.conn
+        self.proc = self.conn = None
+        if proc is None:
+            return
+        if reason is not None:
+            self.pool.count(f"restart_{reason}")
+            log.warning("replacing worker %d (pid %s): %s", self.index, proc.pid, reason)
+        if graceful and conn is not None and proc.is_alive():
+            try:
+                conn.send(None)
+                proc.join(timeout=5)
+            except OSError:
+                pass
+        if proc.is_alive():
+            proc.kill()
+        proc.join(timeout=5)
+        if conn is not None:
+            conn.close()
+        self.state, self.renderer = "starting", None
+
+
+class ProcessPool:
+    """Executor backed by local worker processes; see the module docstring."""
+
+    def __init__(
+        self,
+        workers: int,
+        queue_size: int,
+        batch_queue_size: int,
+        deadline_s: float,
+        recycle_after: int,
+        retry_after_s: int,
+        start_timeout_s: float = 60.0,
+        start_method: str = "spawn",
+        options: WorkerOptions | None = None,
+        on_render: RenderObserver | None = None,
+    ) -> None:
+        if start_method == "fork":
+            raise ValueError("'fork' is unsafe with threads and GL contexts")
+        self.ctx = multiprocessing.get_context(start_method)
+        self.deadline_s = deadline_s
+        self.recycle_after = recycle_after
+        self.start_timeout_s = start_timeout_s
+        self.options = options or WorkerOptions()
+        self.queue = JobQueue(
+            {Priority.INTERACTIVE: queue_size, Priority.BATCH: batch_queue_size}, retry_after_s
+        )
+        self.stopping = False
+        self._on_render = on_render
+        self._counts: Counter[str] = Counter()
+        self._lock = threading.Lock()
+        self._slots = [_Slot(self, i) for i in range(workers)]
+
+    # -- Executor ----------------------------------------------------------------------
+    async def start(self) -> None:
+        for slot in self._slots:
+            slot.thread.start()
+
+    async def stop(self) -> None:
+        self.stopping = True
+        for job in self.queue.close():
+            if job.future.set_running_or_notify_cancel():
+                job.future.set_exception(RendererUnavailable("the service is stopping"))
+        await asyncio.to_thread(self._join)
+
+    def _join(self) -> None:
+        for slot in self._slots:
+            slot.thread.join(timeout=max(10.0, self.deadline_s + 5))
+
+    async def render(
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+    ) -> RenderOutput:
+        job = Job(req, priority)
+        self.queue.put(job)  # raises QueueFull
+        return await asyncio.wrap_future(job.future)
+
+    def status(self) -> ExecutorStatus:
+        return ExecutorStatus(
+            workers=[slot.info() for slot in self._slots],
+            queued={p.name.lower(): self.queue.depth(p) for p in Priority},
+            capacity={p.name.lower(): self.queue.capacity(p) for p in Priority},
+            counters=self.stats(),
+        )
+
+    # -- bookkeeping (called from slot threads) ---------------------------------------
+    def count(self, name: str) -> None:
+        with self._lock:
+            self._counts[name] += 1
+
+    def observe(self, req: RenderRequest, seconds: float, outcome: str) -> None:
+        self.count(f"render_{outcome}")
+        if self._on_render is not None:
+            self._on_render(req, seconds, outcome)
+
+    def stats(self) -> dict[str, int]:
+        """render_ok|error|timeout|crashed, restart_crashed|deadline|recycled, start_failed,
+        rejected."""
+        with self._lock:
+            counts = dict(self._counts)
+        counts["rejected"] = self.queue.rejected
+        return counts

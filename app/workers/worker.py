@@ -1,0 +1,54 @@
+"""The worker process: creates its GL context once, then renders requests sent over a pipe.
+
+Protocol (parent -> worker): a RenderRequest, or None to exit.
+(worker -> parent): ("ready", renderer, pid) or ("failed", message) once at start; then per
+request ("ok", render_ms, encode_ms) followed by the bytes via send_bytes (no pickle copy of
+a large result), or ("error", message).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from dataclasses import dataclass
+from multiprocessing.connection import Connection
+
+
+@dataclass(frozen=True)
+class WorkerOptions:
+    test_render_delay_s: float = 0.0
+
+
+def worker_main(conn: Connection, options: WorkerOptions) -> None:
+    # Ctrl-C (and systemd's SIGTERM) reach the whole process group; the parent decides when
+    # workers stop: it sends None, or its death closes the pipe. SIGKILL still works.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    try:
+        from renderer.pipeline import render_request
+        from renderer.render.gl_context import renderer_string
+        from renderer.request import RenderRequest
+
+        renderer = renderer_string()
+        render_request(RenderRequest(size=2))  # compile shaders now, not on the first request
+    except Exception as exc:  # GLUnavailable, a missing driver, a broken install
+        conn.send(("failed", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ready", renderer, os.getpid()))
+    while True:
+        try:
+            req = conn.recv()
+        except (EOFError, OSError):
+            return  # the parent went away
+        if req is None:
+            return
+        if options.test_render_delay_s:
+            time.sleep(options.test_render_delay_s)
+        try:
+            result = render_request(req)
+        except Exception as exc:
+            conn.send(("error", f"{type(exc).__name__}: {exc}"))
+            continue
+        conn.send(("ok", result.render_ms, result.encode_ms))
+        conn.send_bytes(result.data)

@@ -1,0 +1,149 @@
+"""The worker pool used directly, as batch jobs would: priorities, the fair share, errors;
+and the single-flight primitive on its own."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+
+import pytest
+
+from app.singleflight import SingleFlight
+from app.workers import Priority, ProcessPool, QueueFull, RenderFailed
+from app.workers.job_queue import Job, JobQueue
+from app.workers.worker import WorkerOptions
+from renderer.request import RenderRequest
+
+
+def _job(priority: Priority, size: int = 2) -> Job:
+    return Job(RenderRequest(size=size), priority)
+
+
+def test_interactive_first_with_a_fair_share_for_batch() -> None:
+    queue = JobQueue(
+        {Priority.INTERACTIVE: 100, Priority.BATCH: 100}, retry_after_s=1, batch_every=3
+    )
+    for i in range(2):
+        queue.put(_job(Priority.BATCH, size=100 + i))
+    for i in range(7):
+        queue.put(_job(Priority.INTERACTIVE, size=10 + i))
+    order = []
+    while (job := queue.take(timeout=0)) is not None:
+        order.append(("I" if job.priority is Priority.INTERACTIVE else "B", job.req.size))
+    # Three interactive, one batch, three interactive, one batch, the rest.
+    assert [p for p, _ in order] == list("IIIBIIIBI")
+    assert [s for p, s in order if p == "I"] == list(range(10, 17))  # FIFO within a level
+
+
+def test_each_queue_has_its_own_bound() -> None:
+    queue = JobQueue({Priority.INTERACTIVE: 1, Priority.BATCH: 2}, retry_after_s=7)
+    queue.put(_job(Priority.INTERACTIVE))
+    with pytest.raises(QueueFull) as info:
+        queue.put(_job(Priority.INTERACTIVE))
+    assert info.value.retry_after_s == 7
+    queue.put(_job(Priority.BATCH))  # batch work does not use the interactive room
+    queue.put(_job(Priority.BATCH))
+    with pytest.raises(QueueFull):
+        queue.put(_job(Priority.BATCH))
+    assert queue.rejected == 2
+    assert len(queue.close()) == 3
+    assert queue.take(timeout=1) is None  # closed: no waiting
+
+
+def test_pool_serves_interactive_before_waiting_batch_work() -> None:
+    pool = ProcessPool(
+        workers=1,
+        queue_size=4,
+        batch_queue_size=4,
+        deadline_s=30,
+        recycle_after=100,
+        retry_after_s=1,
+        options=WorkerOptions(test_render_delay_s=0.3),
+    )
+    done: list[str] = []
+
+    async def go() -> None:
+        await pool.start()
+        try:
+            deadline = time.monotonic() + 60
+            while not pool.status().ready:
+                assert time.monotonic() < deadline, pool.status()
+                await asyncio.sleep(0.05)
+
+            async def render(name: str, size: int, priority: Priority) -> None:
+                out = await pool.render(RenderRequest(size=size), priority)
+                assert out.data.startswith(b"\x89PNG") and out.render_ms > 0
+                done.append(name)
+
+            first = asyncio.create_task(render("first", 8, Priority.INTERACTIVE))
+            await asyncio.sleep(0.1)  # the worker is busy with `first`
+            batch = asyncio.create_task(render("batch", 9, Priority.BATCH))
+            await asyncio.sleep(0.05)
+            late = asyncio.create_task(render("interactive", 10, Priority.INTERACTIVE))
+            await asyncio.wait_for(asyncio.gather(first, batch, late), timeout=60)
+            # A renderer exception fails that job only.
+            with pytest.raises(RenderFailed):
+                await pool.render(RenderRequest(size=100_000), Priority.INTERACTIVE)
+            assert (await pool.render(RenderRequest(size=4))).data
+        finally:
+            await pool.stop()
+
+    asyncio.run(go())
+    assert done == ["first", "interactive", "batch"]
+    stats = pool.stats()
+    assert stats["render_ok"] == 4 and stats["render_error"] == 1
+    assert all(w.state == "stopped" for w in pool.status().workers)
+
+
+def test_fork_is_refused() -> None:
+    with pytest.raises(ValueError, match="fork"):
+        ProcessPool(1, 1, 1, 1.0, 1, 1, start_method="fork")
+
+
+def test_single_flight_shares_and_survives_a_cancelled_waiter() -> None:
+    flights: SingleFlight[int] = SingleFlight()
+    calls = 0
+
+    async def work() -> int:
+        nonlocal calls
+        calls += 1
+        await asyncio.sleep(0.1)
+        return 42
+
+    async def go() -> None:
+        leader = asyncio.create_task(flights.run("k", work))
+        await asyncio.sleep(0)
+        followers = [asyncio.create_task(flights.run("k", work)) for _ in range(3)]
+        await asyncio.sleep(0.02)
+        leader.cancel()  # the first caller disconnects
+        results = await asyncio.gather(*followers)
+        assert results == [(42, False)] * 3
+        with pytest.raises(asyncio.CancelledError):
+            await leader
+        assert flights.in_flight() == 0
+
+    asyncio.run(go())
+    assert calls == 1 and flights.shared == 3
+
+
+def test_single_flight_does_not_cache_errors() -> None:
+    flights: SingleFlight[int] = SingleFlight()
+    attempts = 0
+
+    async def flaky() -> int:
+        nonlocal attempts
+        attempts += 1
+        await asyncio.sleep(0.01)
+        if attempts == 1:
+            raise RuntimeError("first try fails")
+        return 7
+
+    async def go() -> None:
+        both = await asyncio.gather(
+            flights.run("k", flaky), flights.run("k", flaky), return_exceptions=True
+        )
+        assert all(isinstance(r, RuntimeError) for r in both)  # one failure, shared
+        assert await flights.run("k", flaky) == (7, True)  # the next call tries again
+
+    asyncio.run(go())
+    assert attempts == 2
