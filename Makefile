@@ -5,6 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 SYSTEM_PACKAGES := $(shell grep -v '^\#' system-packages.txt)
 TEST_SYSTEM_PACKAGES := $(shell grep -v '^\#' test-system-packages.txt 2>/dev/null)
+BENCH_SYSTEM_PACKAGES := $(shell grep -v '^\#' bench-system-packages.txt 2>/dev/null)
 
 .PHONY: help install system-deps test-deps test lint bench demo serve openapi clean
 
@@ -46,6 +47,7 @@ lint: install
 	$(BIN)/ruff check renderer app tests bench
 
 bench: test-deps
+	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
 	$(BIN)/python -m bench
 
 demo: install
