@@ -1,13 +1,12 @@
 """The OpenAPI document: FastAPI's, plus the request body schema (the route reads the body
-itself, to enforce the byte limit while reading), problem+json responses and examples for
-fields the renderer's models leave without one. `cubeprobe openapi` writes it to
+itself, to enforce the byte limit while reading), problem+json responses and examples
+(defaults) for fields the renderer's models leave without one. `cubeprobe openapi` writes it to
 openapi/openapi.json; tests fail when the two drift."""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from copy import deepcopy
 from typing import Any
 
 from fastapi import FastAPI
@@ -15,7 +14,7 @@ from fastapi.openapi.utils import get_openapi
 from pydantic.json_schema import models_json_schema
 
 from renderer.demo import demo_request
-from renderer.request import Material, RenderRequest
+from renderer.request import RenderRequest
 
 from .models import Problem
 
@@ -39,23 +38,6 @@ _STATUS_TEXT = {
     503: "Queue full, worker died or no renderer; see Retry-After.",
     504: "The render passed CUBEPROBE_RENDER_DEADLINE_S.",
 }
-
-_MATERIAL_EXAMPLE = Material().model_dump(mode="json")
-# Fields of the renderer's models that carry no example of their own (objects and lists).
-_EXTRA_EXAMPLES: dict[tuple[str, str], Any] = {
-    ("RenderRequest", "scene"): {
-        "background": {"type": "color", "color": [0.5, 0.7, 1.0]},
-        "objects": [{"type": "sphere", "center": [0, 1, -3], "radius": 1.0}],
-    },
-    ("Scene", "background"): {"type": "gradient"},
-    ("Scene", "lights"): [{"type": "directional", "direction": [-0.4, -1.0, -0.3]}],
-    ("Scene", "objects"): [{"type": "sphere", "center": [0, 1, -3], "radius": 1.0}],
-    ("Sphere", "material"): _MATERIAL_EXAMPLE,
-    ("Box", "material"): _MATERIAL_EXAMPLE,
-    ("Plane", "material"): _MATERIAL_EXAMPLE,
-    ("Mesh", "material"): _MATERIAL_EXAMPLE,
-}
-
 
 def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     schema = {"$ref": _REF.format(model="Problem")}
@@ -95,13 +77,11 @@ def request_body_spec() -> dict[str, Any]:
 
 
 def _fill_examples(schemas: dict[str, Any]) -> None:
-    for name, schema in schemas.items():
-        for prop_name, prop in schema.get("properties", {}).items():
+    for schema in schemas.values():
+        for prop in schema.get("properties", {}).values():
             if "examples" in prop or "example" in prop:
                 continue
-            if (name, prop_name) in _EXTRA_EXAMPLES:
-                prop["examples"] = [deepcopy(_EXTRA_EXAMPLES[(name, prop_name)])]
-            elif "default" in prop:
+            if "default" in prop:
                 prop["examples"] = [prop["default"]]
 
 

@@ -39,6 +39,19 @@ Color = tuple[NonNeg, NonNeg, NonNeg]
 Albedo = tuple[Unit, Unit, Unit]
 
 
+MATERIAL_EXAMPLE = {
+    "color": [0.8, 0.2, 0.2],
+    "emissive": [0, 0, 0],
+    "roughness": 0.4,
+    "metallic": 0.0,
+}
+LIGHTS_EXAMPLE = [{"type": "directional", "direction": [-0.4, -1.0, -0.3], "intensity": 3.0}]
+OBJECTS_EXAMPLE = [
+    {"type": "sphere", "center": [0, 1, -3], "radius": 1.0, "material": MATERIAL_EXAMPLE},
+    {"type": "plane", "center": [0, 0, 0], "normal": [0, 1, 0], "size": [20, 20]},
+]
+
+
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
@@ -153,7 +166,9 @@ class Sphere(Strict):
             examples=[(32, 16)],
         )
     )
-    material: Material = Field(default_factory=Material, description="Surface material.")
+    material: Material = Field(
+        default_factory=Material, description="Surface material.", examples=[MATERIAL_EXAMPLE]
+    )
 
 
 class Box(Strict):
@@ -169,7 +184,9 @@ class Box(Strict):
         description="Quaternion (x, y, z, w); normalised on input.",
         examples=[(0.0, 0.0, 0.0, 1.0)],
     )
-    material: Material = Field(default_factory=Material, description="Surface material.")
+    material: Material = Field(
+        default_factory=Material, description="Surface material.", examples=[MATERIAL_EXAMPLE]
+    )
 
     _unit = field_validator("rotation")(_nonzero)
 
@@ -186,7 +203,9 @@ class Plane(Strict):
     size: tuple[Positive, Positive] = Field(
         (10.0, 10.0), description="Width and height, metres.", examples=[(20.0, 20.0)]
     )
-    material: Material = Field(default_factory=Material, description="Surface material.")
+    material: Material = Field(
+        default_factory=Material, description="Surface material.", examples=[MATERIAL_EXAMPLE]
+    )
 
     _unit = field_validator("normal")(_nonzero)
 
@@ -208,7 +227,9 @@ class Mesh(Strict):
     normals: list[Vec3] | None = Field(
         None, description="Per-vertex normals; flat normals when absent.", examples=[None]
     )
-    material: Material = Field(default_factory=Material, description="Surface material.")
+    material: Material = Field(
+        default_factory=Material, description="Surface material.", examples=[MATERIAL_EXAMPLE]
+    )
 
 
 SceneObject = Annotated[Sphere | Box | Plane | Mesh, Field(discriminator="type")]
@@ -220,12 +241,24 @@ class Scene(Strict):
     background: Background = Field(
         default_factory=lambda: ColorBackground(type="color"),
         description="Sky seen where no object is hit.",
+        examples=[
+            {
+                "type": "gradient",
+                "zenith": [0.2, 0.4, 0.9],
+                "horizon": [0.8, 0.85, 0.9],
+                "ground": [0.25, 0.22, 0.2],
+            }
+        ],
     )
     ambient: Color = Field(
         (0.03, 0.03, 0.03), description="Constant ambient radiance.", examples=[(0.03, 0.03, 0.03)]
     )
-    lights: list[Light] = Field(default_factory=list, description="Punctual lights.")
-    objects: list[SceneObject] = Field(default_factory=list, description="Geometry.")
+    lights: list[Light] = Field(
+        default_factory=list, description="Punctual lights.", examples=[LIGHTS_EXAMPLE]
+    )
+    objects: list[SceneObject] = Field(
+        default_factory=list, description="Geometry.", examples=[OBJECTS_EXAMPLE]
+    )
 
 
 Layout = Literal[
@@ -278,7 +311,17 @@ class RenderRequest(Strict):
     exposure: Positive = Field(
         1.0, description="Scale applied to all radiance before encoding.", examples=[1.0]
     )
-    scene: Scene = Field(default_factory=Scene, description="The scene to render.")
+    scene: Scene = Field(
+        default_factory=Scene,
+        description="The scene to render.",
+        examples=[
+            {
+                "background": {"type": "color", "color": [0.5, 0.7, 1.0]},
+                "lights": LIGHTS_EXAMPLE,
+                "objects": OBJECTS_EXAMPLE,
+            }
+        ],
+    )
 
     @property
     def extension(self) -> str:
