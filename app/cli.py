@@ -1,4 +1,4 @@
-"""`cubeprobe`: render (local or --server), serve, demo-request, openapi."""
+"""`cubeprobe`: render (local or --server), batch, serve, demo-request, openapi."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ from typing import Any
 from pydantic import ValidationError
 
 from renderer.cli import add_render_parser
+
+from .batches.cli import add_batch_parser
 
 EXIT_INVALID = 2
 
@@ -83,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cubeprobe", description="Seam-free cube-map probes.")
     sub = parser.add_subparsers(dest="command", required=True)
     add_render_parser(sub)
+    add_batch_parser(sub)
 
     serve = sub.add_parser(
         "serve",

@@ -6,13 +6,16 @@ import email.utils
 import json
 import os
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
 from types import TracebackType
 from typing import Any
 
 import httpx
 
 from renderer.request import RenderRequest
+
+from .batches.progress import BatchProgress, progress_events
 
 RequestData = Mapping[str, Any] | RenderRequest | str | bytes
 
@@ -88,6 +91,102 @@ class CubeprobeClient:
         """A stored result by its `url` from render_info, or by key and extension."""
         path = url_or_key if url_or_key.startswith("/") else f"/cubemap/{url_or_key}.{extension}"
         return self._send("GET", path).content
+
+    # -- batches (POST /batches and friends) ---------------------------------------------
+    def submit_batch(self, batch: Mapping[str, Any] | str | bytes) -> dict[str, Any]:
+        """Submit a batch body ({scene, defaults, probes | grid}); returns {id, total,
+        status_url, events_url, archive_url}. An invalid batch raises CubeprobeError 422."""
+        body = batch.encode() if isinstance(batch, str) else batch
+        if not isinstance(body, bytes):
+            body = json.dumps(dict(body)).encode()
+        headers = {"Content-Type": "application/json"}
+        return dict(self._send("POST", "/batches", content=body, headers=headers).json())
+
+    def batch(self, batch_id: str, offset: int = 0, limit: int | None = None) -> dict[str, Any]:
+        """The batch's state and one page of its items."""
+        params: dict[str, int] = {"offset": offset}
+        if limit is not None:
+            params["limit"] = limit
+        return dict(self._send("GET", f"/batches/{batch_id}", params=params).json())
+
+    def batch_items(self, batch_id: str, page: int = 1000) -> Iterator[dict[str, Any]]:
+        """Every item of a batch, page by page."""
+        offset = 0
+        while True:
+            state = self.batch(batch_id, offset, page)
+            yield from state["items"]
+            if not state["next"] or not state["items"]:
+                return
+            offset = state["items"][-1]["index"] + 1
+
+    def cancel_batch(self, batch_id: str) -> dict[str, Any]:
+        """Cancel what has not started; returns the batch's counts."""
+        return dict(self._send("DELETE", f"/batches/{batch_id}").json())
+
+    def events(self, batch_id: str, read_timeout: float = 120.0) -> Iterator[BatchProgress]:
+        """The batch's SSE stream, one BatchProgress per event, until `end` or the
+        connection closes (the server heartbeats well within `read_timeout`)."""
+        timeout = httpx.Timeout(self._http.timeout.connect, read=read_timeout)
+        for attempt in range(self.retries + 1):
+            with self._http.stream(
+                "GET", f"/batches/{batch_id}/events", timeout=timeout
+            ) as response:
+                if response.status_code == 503 and attempt < self.retries:
+                    wait = retry_after_seconds(response.headers.get("retry-after"))
+                    time.sleep(min(wait, self.max_wait_s))
+                    continue
+                if response.is_error:
+                    response.read()
+                    self._raise(response)
+                yield from progress_events(response.iter_lines())
+                return
+
+    def wait(
+        self,
+        batch_id: str,
+        on_progress: Callable[[BatchProgress], None] | None = None,
+        timeout: float | None = None,
+        reconnect_s: float = 1.0,
+    ) -> dict[str, Any]:
+        """Follow the batch until it ends (reconnecting if the server restarts); returns
+        its final state. TimeoutError after `timeout` seconds."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            try:
+                for progress in self.events(batch_id):
+                    if on_progress is not None:
+                        on_progress(progress)
+                    if progress.event == "end":
+                        return self.batch(batch_id, limit=0)
+                state = self.batch(batch_id, limit=0)
+                if state["ended"]:
+                    return state
+            except httpx.TransportError:
+                pass  # the server went away; it resumes the batch when it is back
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"batch {batch_id} did not end within {timeout} s")
+            time.sleep(reconnect_s)
+
+    def download(self, batch_id: str, path: str | Path) -> Path:
+        """Stream the batch's archive (finished items + manifest.json) to `path`."""
+        path = Path(path)
+        part = path.with_name(path.name + ".part")
+        with self._http.stream("GET", f"/batches/{batch_id}/archive") as response:
+            if response.is_error:
+                response.read()
+                self._raise(response)
+            with open(part, "wb") as out:
+                for chunk in response.iter_bytes():
+                    out.write(chunk)
+        part.replace(path)
+        return path
+
+    def _raise(self, response: httpx.Response) -> None:
+        try:
+            problem = response.json()
+        except ValueError:
+            problem = None
+        raise CubeprobeError(response.status_code, problem, response.text)
 
     def _post(self, request: RequestData, accept: str) -> httpx.Response:
         if isinstance(request, RenderRequest):

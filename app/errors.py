@@ -23,6 +23,7 @@ from starlette.requests import ClientDisconnect
 from renderer.validate import field_path
 
 from .auth import Unauthorized
+from .batches.errors import BatchesUnavailable, BatchNotFound
 from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
@@ -64,6 +65,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(NotFound, 404, "not-found", "No stored result for this key",
               "no stored result for this key: it was never rendered or has been evicted; "
               "POST the request again"),
+    ErrorRule(BatchNotFound, 404, "batch-not-found", "No such batch",
+              "no batch with this id on this server"),
     ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
     ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
@@ -81,6 +84,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(RendererUnavailable, 503, "renderer-unavailable", "Renderer unavailable",
               "no render worker is available (GL context failed, or the service is stopping)",
               retry_after=True),
+    ErrorRule(BatchesUnavailable, 503, "batches-unavailable", "Batches unavailable",
+              "batch storage could not be opened; see the server log"),
     ErrorRule(RenderTimeout, 504, "render-timeout", "Render deadline passed",
               "the render passed its deadline; its worker was replaced"),
     # Starlette's own 404 (no route) and 405: status and title come from the exception.

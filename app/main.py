@@ -22,6 +22,7 @@ from starlette.types import ASGIApp
 
 from .access_log import AccessLog
 from .auth import ApiKeys
+from .batches.wiring import install as install_batches
 from .context import AppContext
 from .errors import install_error_handlers
 from .fast_reads import FastReads
@@ -123,5 +124,6 @@ def create_app(
         )
     for module in (cubemap, health, metrics, preview):
         app.include_router(module.router)
+    install_batches(app, settings, service)  # routes, runner, lifespan: app/batches/
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app

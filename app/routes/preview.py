@@ -11,12 +11,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from fastapi import APIRouter
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi import APIRouter, HTTPException, Request
+from fastapi.responses import FileResponse, JSONResponse, Response
 
 from renderer.demo import demo_request
-
-from ..errors import NotFound
 
 router = APIRouter(include_in_schema=False)
 
@@ -34,41 +32,52 @@ MEDIA_TYPES = {
     ".txt": "text/plain; charset=utf-8",
     ".woff2": "font/woff2",
 }
-# Revalidate every time (FileResponse sends ETag and Last-Modified): a page edited while
-# `make serve` runs shows up on reload, and an unchanged file costs a 304.
+# Revalidate every time (ETag and Last-Modified are sent): a page edited while `make serve`
+# runs shows up on reload, and an unchanged file costs a 304.
 STATIC_CACHE = "no-cache"
 
 
 def _static_file(relative: str) -> Path:
-    """The file under STATIC_DIR that `relative` names, or NotFound (never a path outside)."""
+    """The file under STATIC_DIR that `relative` names, or a 404 (never a path outside)."""
     path = (STATIC_DIR / relative).resolve()
-    if not path.is_relative_to(STATIC_DIR) or not path.is_file():
-        raise NotFound()
-    hidden = any(part.startswith(".") for part in path.relative_to(STATIC_DIR).parts)
-    if path.suffix not in MEDIA_TYPES or hidden:
-        raise NotFound()
+    if (
+        not path.is_relative_to(STATIC_DIR)
+        or not path.is_file()
+        or path.suffix not in MEDIA_TYPES
+        or any(part.startswith(".") for part in path.relative_to(STATIC_DIR).parts)
+    ):
+        raise HTTPException(404, "no such file in the preview page")
     return path
 
 
-def _file(path: Path) -> FileResponse:
-    return FileResponse(
-        path, media_type=MEDIA_TYPES[path.suffix], headers={"Cache-Control": STATIC_CACHE}
+def _file(request: Request, path: Path) -> Response:
+    """The file, or 304 when the client's If-None-Match holds its ETag."""
+    response = FileResponse(
+        path,
+        media_type=MEDIA_TYPES[path.suffix],
+        headers={"Cache-Control": STATIC_CACHE},
+        stat_result=path.stat(),  # sets ETag and Last-Modified now
     )
+    etag = response.headers["etag"]
+    held = request.headers.get("if-none-match", "")
+    if etag in (tag.strip() for tag in held.split(",")) or held.strip() == "*":
+        return Response(status_code=304, headers={"ETag": etag, "Cache-Control": STATIC_CACHE})
+    return response
 
 
 @router.get("/")
-async def index() -> FileResponse:
-    return _file(STATIC_DIR / "index.html")
+async def index(request: Request) -> Response:
+    return _file(request, STATIC_DIR / "index.html")
 
 
 @router.get("/static/{relative:path}")
-async def static(relative: str) -> FileResponse:
-    return _file(_static_file(relative))
+async def static(request: Request, relative: str) -> Response:
+    return _file(request, _static_file(relative))
 
 
 @router.head("/static/{relative:path}")
-async def static_head(relative: str) -> FileResponse:
-    return _file(_static_file(relative))
+async def static_head(request: Request, relative: str) -> Response:
+    return _file(request, _static_file(relative))
 
 
 def _emissive(color: tuple[float, float, float]) -> dict[str, Any]:

@@ -224,6 +224,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
             "--checks", "all",
             "--exclude-checks", "positive_data_acceptance",
             "--include-method", "POST", "--include-method", "GET",
+            # A generated batch fans out into up to 10,000 renders; tests/batches covers them.
+            "--exclude-tag", "batches",
             "--max-examples", "50",
             "--seed", "20261212",
             "--request-timeout", "60",

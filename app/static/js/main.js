@@ -285,10 +285,12 @@ async function render() {
       state.lastError = res.problem;
       const errors = Array.isArray(res.problem.errors) ? res.problem.errors : [];
       editor.setFieldErrors(errors);
+      $('#result').classList.add('stale'); // what is shown is not this request's
       setStatus('error', `${res.status} ${res.problem.title}: ${res.problem.detail ?? ''}`);
       return;
     }
     editor.clearFieldErrors();
+    $('#result').classList.remove('stale');
     state.lastInfo = res.info;
     state.lastDoc = structuredClone(doc);
     const built = await showResult(res.info, doc, controller.signal);
@@ -488,8 +490,9 @@ function showMain() {
 
 function splitLabels() {
   const n = state.split.size;
-  const filtering = viewer.perFace ? 'per-face filtering' : 'seamless filtering';
-  const fix = viewer.correct ? ', lookup ×(N−1)/N' : ', no lookup fix';
+  let filtering = viewer.perFace ? 'per-face filtering' : 'seamless filtering';
+  if (viewer.error) filtering = `|per-face − seamless| ×${viewer.errorGain}`;
+  const fix = viewer.correct ? ' · lookup ×(N−1)/N' : ' · no lookup fix';
   return [`seam: fov · ${n}² · ${filtering}${fix}`, `seam: none · ${n}² · ${filtering}`];
 }
 
@@ -518,7 +521,8 @@ async function loadSplit() {
     state.split.key = key;
     setViewerStatus(
       `Left: seam fov, right: seam none, both ${state.split.size}² KTX2, magnified. ` +
-        'Turn on per-face filtering to see what hardware without seamless cube filtering shows.',
+        'Per-face filtering shows what hardware without seamless cube filtering does; ' +
+        'Seam error ×8 shows how far that strays from seamless filtering.',
       'ok',
     );
   } catch (err) {
@@ -539,6 +543,10 @@ function bindViewerControls() {
   });
   $('#opt-correct').addEventListener('change', (e) => {
     viewer.set({ correct: e.target.checked });
+    relabel();
+  });
+  $('#opt-error').addEventListener('change', (e) => {
+    viewer.set({ error: e.target.checked });
     relabel();
   });
   $('#opt-nearest').addEventListener('change', (e) => viewer.set({ nearest: e.target.checked }));
@@ -670,6 +678,11 @@ window.cubeprobeViewer = {
   lookAt: (d) => viewer.lookAt(d),
   setFov: (deg) => viewer.set({ fov: deg }),
   setMode: (mode) => viewer.set({ mode }),
+  setError: (on) => {
+    $('#opt-error').checked = on;
+    viewer.set({ error: on });
+    relabel();
+  },
   setPerFace: (on) => {
     $('#opt-perface').checked = on;
     viewer.set({ perFace: on });
@@ -683,6 +696,15 @@ window.cubeprobeViewer = {
     return setSplit(on);
   },
   read: (x, y, w, h) => Array.from(viewer.read(x, y, w, h)),
+  // The same pixels as base64 (RGBA, rows top first): quicker to move out of the page.
+  readBase64: (x, y, w, h) => {
+    const bytes = viewer.read(x, y, w, h);
+    let text = '';
+    for (let i = 0; i < bytes.length; i += 0x8000) {
+      text += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+    }
+    return btoa(text);
+  },
   viewports: () => viewer.viewports(),
   state: () => ({
     mode: viewer.mode,
@@ -690,6 +712,7 @@ window.cubeprobeViewer = {
     pitch: viewer.pitch,
     fov: viewer.fov,
     perFace: viewer.perFace,
+    errorView: viewer.error,
     frames: viewer.frames,
     width: viewer.canvas.width,
     height: viewer.canvas.height,

@@ -34,6 +34,8 @@ uniform vec3 uRight, uUp, uFwd;
 uniform vec2 uTan;          // tan of half the field of view, x and y
 uniform int uMode;          // 0 sky, 1 mirror sphere
 uniform bool uPerFace;      // emulate non-seamless (per-face, edge-clamped) filtering
+uniform bool uError;        // show |per-face - seamless| * uErrorGain instead of the probe
+uniform float uErrorGain;
 uniform bool uFovSeam;      // the probe was rendered with seam 'fov'
 uniform bool uCorrect;      // apply the (N_L-1)/N_L lookup correction
 uniform float uSize;        // base level edge, texels
@@ -43,7 +45,7 @@ uniform float uLodBias;
 
 float levelSize(float l) { return max(1.0, floor(uSize / exp2(l))); }
 
-vec3 sampleLevel(vec3 d, float l) {
+vec3 sampleLevel(vec3 d, float l, bool perFace) {
   float n = levelSize(l);
   float k = (uFovSeam && uCorrect) ? (n - 1.0) / n : 1.0;
   vec3 a = abs(d);
@@ -55,7 +57,7 @@ vec3 sampleLevel(vec3 d, float l) {
   } else {
     ma = a.z; face = d.z > 0.0 ? 4.0 : 5.0; sc = d.z > 0.0 ? d.x : -d.x; tc = -d.y;
   }
-  if (uPerFace) {
+  if (perFace) {
     vec2 uv = 0.5 * (vec2(sc, tc) * (k / ma) + 1.0);
     return textureLod(uFaces, vec3(uv, face), l).rgb;
   }
@@ -64,12 +66,19 @@ vec3 sampleLevel(vec3 d, float l) {
   return textureLod(uCube, s, l).rgb;
 }
 
-vec3 probe(vec3 d, float lod) {
+vec3 probeWith(vec3 d, float lod, bool perFace) {
   float l = clamp(lod, 0.0, uMaxLevel);
   float l0 = floor(l);
-  vec3 c = sampleLevel(d, l0);
-  if (l > l0) c = mix(c, sampleLevel(d, min(l0 + 1.0, uMaxLevel)), l - l0);
+  vec3 c = sampleLevel(d, l0, perFace);
+  if (l > l0) c = mix(c, sampleLevel(d, min(l0 + 1.0, uMaxLevel), perFace), l - l0);
   return c;
+}
+
+// What the probe shows toward d; in error mode, how far a sampler without seamless cube
+// filtering strays from a seamless one there (zero wherever the faces agree along edges).
+vec3 probe(vec3 d, float lod) {
+  if (uError) return abs(probeWith(d, lod, true) - probeWith(d, lod, false)) * uErrorGain;
+  return probeWith(d, lod, uPerFace);
 }
 
 // Texels per radian at a face centre are N/2: the level whose texel matches the footprint.
@@ -101,11 +110,12 @@ void main() {
   } else {
     color = probe(ray, lodFor(ray));
   }
-  outColor = vec4(srgb(color * uExposure), 1.0);
+  outColor = vec4(srgb(uError ? color : color * uExposure), 1.0);
 }`;
 
 const UNIFORMS = [
-  'uCube', 'uFaces', 'uRight', 'uUp', 'uFwd', 'uTan', 'uMode', 'uPerFace', 'uFovSeam',
+  'uCube', 'uFaces', 'uRight', 'uUp', 'uFwd', 'uTan', 'uMode', 'uPerFace', 'uError',
+  'uErrorGain', 'uFovSeam',
   'uCorrect', 'uSize', 'uMaxLevel', 'uExposure', 'uLodBias',
 ];
 
@@ -160,6 +170,8 @@ export class Viewer {
     this.fov = 75;
     this.mode = 'sky';
     this.perFace = false;
+    this.error = false; // show the seam error view
+    this.errorGain = 8;
     this.correct = true;
     this.nearest = false;
     this.exposure = 1;
@@ -333,6 +345,8 @@ export class Viewer {
       gl.uniform2f(u.uTan, (ty * r.w) / r.h, ty);
       gl.uniform1i(u.uMode, this.mode === 'mirror' ? 1 : 0);
       gl.uniform1i(u.uPerFace, this.perFace ? 1 : 0);
+      gl.uniform1i(u.uError, this.error ? 1 : 0);
+      gl.uniform1f(u.uErrorGain, this.errorGain);
       gl.uniform1i(u.uFovSeam, view.probe.seam === 'fov' ? 1 : 0);
       gl.uniform1i(u.uCorrect, this.correct ? 1 : 0);
       gl.uniform1f(u.uSize, view.probe.size);

@@ -1,0 +1,379 @@
+"""Batch and item state in SQLite (`<data_dir>/batches.sqlite3`): the source of truth that
+survives a kill -9.
+
+WAL with synchronous=NORMAL: a committed transaction survives the process dying at any point
+(only a power cut may lose the last few). Every call runs on one dedicated thread, so the
+connection is never shared and transitions (claim, finish, cancel) are atomic with respect
+to each other. Counters on the batch row change in the same transaction as the item, so a
+status read is one row however large the batch.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import sqlite3
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TypeVar
+
+from .expand import Item
+
+T = TypeVar("T")
+
+TERMINAL = ("done", "failed", "cancelled")
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS batches (
+    id TEXT PRIMARY KEY,
+    created_at REAL NOT NULL,
+    finished_at REAL,
+    status TEXT NOT NULL,               -- queued | running | done | failed | cancelled
+    total INTEGER NOT NULL,
+    done INTEGER NOT NULL DEFAULT 0,
+    failed INTEGER NOT NULL DEFAULT 0,
+    cancelled INTEGER NOT NULL DEFAULT 0,
+    running INTEGER NOT NULL DEFAULT 0,
+    scene TEXT NOT NULL                 -- the scene JSON as submitted
+);
+CREATE TABLE IF NOT EXISTS items (
+    batch_id TEXT NOT NULL REFERENCES batches(id) ON DELETE CASCADE,
+    idx INTEGER NOT NULL,
+    name TEXT,
+    request TEXT NOT NULL,              -- the item's fields as submitted, without the scene
+    key TEXT NOT NULL,
+    meta TEXT NOT NULL,                 -- manifest fields
+    status TEXT NOT NULL,               -- pending | running | done | failed | cancelled
+    error TEXT,
+    bytes INTEGER,
+    PRIMARY KEY (batch_id, idx)
+) WITHOUT ROWID;
+CREATE INDEX IF NOT EXISTS items_by_status ON items (batch_id, status, idx);
+"""
+
+_BATCH_COLS = "id, status, total, done, failed, cancelled, running, created_at, finished_at"
+_ITEM_COLS = "idx, name, key, meta, status, error, bytes"
+
+
+@dataclass(frozen=True)
+class BatchRow:
+    id: str
+    status: str
+    total: int
+    done: int
+    failed: int
+    cancelled: int
+    running: int
+    created_at: float
+    finished_at: float | None
+
+    @property
+    def pending(self) -> int:
+        return self.total - self.done - self.failed - self.cancelled - self.running
+
+    @property
+    def ended(self) -> bool:
+        """Nothing will change any more: a final status and no item still rendering."""
+        return self.status in TERMINAL and self.running == 0
+
+
+@dataclass(frozen=True)
+class ItemRow:
+    index: int
+    name: str | None
+    key: str
+    meta: dict[str, Any]
+    status: str
+    error: str | None
+    bytes: int | None
+
+    @property
+    def extension(self) -> str:
+        return str(self.meta["extension"])
+
+
+@dataclass(frozen=True)
+class Work:
+    """What a runner needs to resume a batch: its scene and its pending items."""
+
+    scene: dict[str, Any]
+    items: list[tuple[int, dict[str, Any]]]  # (index, request fields)
+
+
+def _batch(row: Sequence[Any]) -> BatchRow:
+    return BatchRow(*row)
+
+
+def _item(row: Sequence[Any]) -> ItemRow:
+    idx, name, key, meta, status, error, nbytes = row
+    return ItemRow(idx, name, key, json.loads(meta), status, error, nbytes)
+
+
+class BatchDB:
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cubeprobe-batch-db")
+        self._conn: sqlite3.Connection | None = None
+
+    # -- plumbing ------------------------------------------------------------------------
+    async def _call(self, fn: Callable[..., T], *args: Any) -> T:
+        return await asyncio.get_running_loop().run_in_executor(self._pool, fn, *args)
+
+    @property
+    def conn(self) -> sqlite3.Connection:
+        assert self._conn is not None, "BatchDB.open() first"
+        return self._conn
+
+    @contextmanager
+    def _tx(self) -> Iterator[sqlite3.Connection]:
+        conn = self.conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield conn
+        except BaseException:
+            conn.execute("ROLLBACK")
+            raise
+        conn.execute("COMMIT")
+
+    async def open(self) -> None:
+        await self._call(self._open)
+
+    def _open(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        conn = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        conn.execute("PRAGMA busy_timeout=5000")
+        conn.executescript(_SCHEMA)
+        self._conn = conn
+
+    async def close(self) -> None:
+        await self._call(self._close)
+        self._pool.shutdown(wait=True)
+
+    def _close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+    def _get(self, batch_id: str) -> BatchRow | None:
+        row = self.conn.execute(
+            f"SELECT {_BATCH_COLS} FROM batches WHERE id = ?", (batch_id,)
+        ).fetchone()
+        return _batch(row) if row else None
+
+    # -- reads ---------------------------------------------------------------------------
+    async def get(self, batch_id: str) -> BatchRow | None:
+        return await self._call(self._get, batch_id)
+
+    async def items(self, batch_id: str, offset: int, limit: int) -> list[ItemRow]:
+        return await self._call(self._items, batch_id, offset, limit)
+
+    def _items(self, batch_id: str, offset: int, limit: int) -> list[ItemRow]:
+        rows = self.conn.execute(
+            f"SELECT {_ITEM_COLS} FROM items WHERE batch_id = ? AND idx >= ? ORDER BY idx LIMIT ?",
+            (batch_id, offset, limit),
+        )
+        return [_item(r) for r in rows]
+
+    async def work(self, batch_id: str) -> Work:
+        return await self._call(self._work, batch_id)
+
+    def _work(self, batch_id: str) -> Work:
+        scene = self._scene(batch_id)
+        rows = self.conn.execute(
+            "SELECT idx, request FROM items WHERE batch_id = ? AND status = 'pending' ORDER BY idx",
+            (batch_id,),
+        )
+        return Work(scene, [(i, json.loads(r)) for i, r in rows])
+
+    async def scene(self, batch_id: str) -> dict[str, Any]:
+        return await self._call(self._scene, batch_id)
+
+    def _scene(self, batch_id: str) -> dict[str, Any]:
+        (scene,) = self.conn.execute(
+            "SELECT scene FROM batches WHERE id = ?", (batch_id,)
+        ).fetchone()
+        return dict(json.loads(scene))
+
+    async def item_fields(self, batch_id: str, index: int) -> dict[str, Any]:
+        """An item's request fields as submitted (to render it again)."""
+        return await self._call(self._item_fields, batch_id, index)
+
+    def _item_fields(self, batch_id: str, index: int) -> dict[str, Any]:
+        (fields,) = self.conn.execute(
+            "SELECT request FROM items WHERE batch_id = ? AND idx = ?", (batch_id, index)
+        ).fetchone()
+        return dict(json.loads(fields))
+
+    # -- transitions ---------------------------------------------------------------------
+    async def create(self, batch_id: str, scene: dict[str, Any], items: list[Item]) -> BatchRow:
+        return await self._call(self._create, batch_id, scene, items)
+
+    def _create(self, batch_id: str, scene: dict[str, Any], items: list[Item]) -> BatchRow:
+        with self._tx() as conn:
+            conn.execute(
+                "INSERT INTO batches (id, created_at, status, total, scene) "
+                "VALUES (?, ?, 'queued', ?, ?)",
+                (batch_id, time.time(), len(items), json.dumps(scene)),
+            )
+            conn.executemany(
+                "INSERT INTO items (batch_id, idx, name, request, key, meta, status) "
+                "VALUES (?, ?, ?, ?, ?, ?, 'pending')",
+                (
+                    (
+                        batch_id,
+                        it.index,
+                        it.name,
+                        json.dumps(it.request),
+                        it.key,
+                        json.dumps(it.meta),
+                    )
+                    for it in items
+                ),
+            )
+        row = self._get(batch_id)
+        assert row is not None
+        return row
+
+    async def recover(self) -> list[str]:
+        """After a restart: items left 'running' go back to pending (or to cancelled in a
+        cancelled batch). Returns the ids of unfinished batches, oldest first."""
+        return await self._call(self._recover)
+
+    def _recover(self) -> list[str]:
+        with self._tx() as conn:
+            conn.execute(
+                "UPDATE items SET status = 'pending' WHERE status = 'running' AND batch_id IN "
+                "(SELECT id FROM batches WHERE status IN ('queued', 'running'))"
+            )
+            for (batch_id,) in conn.execute(
+                "SELECT id FROM batches WHERE status = 'cancelled' AND running > 0"
+            ).fetchall():
+                n = conn.execute(
+                    "UPDATE items SET status = 'cancelled' "
+                    "WHERE batch_id = ? AND status = 'running'",
+                    (batch_id,),
+                ).rowcount
+                conn.execute(
+                    "UPDATE batches SET cancelled = cancelled + ? WHERE id = ?", (n, batch_id)
+                )
+            conn.execute("UPDATE batches SET running = 0 WHERE running != 0")
+            rows = conn.execute(
+                "SELECT id FROM batches WHERE status IN ('queued', 'running') ORDER BY created_at"
+            ).fetchall()
+        return [r[0] for r in rows]
+
+    async def start(self, batch_id: str) -> BatchRow | None:
+        """queued -> running; the row as it is after."""
+        return await self._call(self._start, batch_id)
+
+    def _start(self, batch_id: str) -> BatchRow | None:
+        with self._tx() as conn:
+            conn.execute(
+                "UPDATE batches SET status = 'running' WHERE id = ? AND status = 'queued'",
+                (batch_id,),
+            )
+        return self._get(batch_id)
+
+    async def claim(self, batch_id: str, index: int) -> bool:
+        """pending -> running; False when the item is no longer pending (cancelled)."""
+        return await self._call(self._claim, batch_id, index)
+
+    def _claim(self, batch_id: str, index: int) -> bool:
+        with self._tx() as conn:
+            n = conn.execute(
+                "UPDATE items SET status = 'running' "
+                "WHERE batch_id = ? AND idx = ? AND status = 'pending'",
+                (batch_id, index),
+            ).rowcount
+            if n:
+                conn.execute("UPDATE batches SET running = running + 1 WHERE id = ?", (batch_id,))
+        return bool(n)
+
+    async def finish(
+        self,
+        batch_id: str,
+        index: int,
+        status: str,
+        error: str | None = None,
+        nbytes: int | None = None,
+        key: str | None = None,
+    ) -> tuple[BatchRow, ItemRow] | None:
+        """pending or running -> done | failed; None when the item had already left those
+        states (cancelled meanwhile). `key` replaces the stored key (conventions changed)."""
+        return await self._call(self._finish, batch_id, index, status, error, nbytes, key)
+
+    def _finish(
+        self,
+        batch_id: str,
+        index: int,
+        status: str,
+        error: str | None,
+        nbytes: int | None,
+        key: str | None,
+    ) -> tuple[BatchRow, ItemRow] | None:
+        assert status in ("done", "failed")
+        with self._tx() as conn:
+            row = conn.execute(
+                "SELECT status FROM items WHERE batch_id = ? AND idx = ?", (batch_id, index)
+            ).fetchone()
+            if row is None or row[0] not in ("pending", "running"):
+                return None
+            conn.execute(
+                "UPDATE items SET status = ?, error = ?, bytes = ?, key = COALESCE(?, key) "
+                "WHERE batch_id = ? AND idx = ?",
+                (status, error, nbytes, key, batch_id, index),
+            )
+            was_running = 1 if row[0] == "running" else 0
+            conn.execute(
+                f"UPDATE batches SET {status} = {status} + 1, running = running - ? WHERE id = ?",
+                (was_running, batch_id),
+            )
+            item = conn.execute(
+                f"SELECT {_ITEM_COLS} FROM items WHERE batch_id = ? AND idx = ?",
+                (batch_id, index),
+            ).fetchone()
+        batch = self._get(batch_id)
+        assert batch is not None
+        return batch, _item(item)
+
+    async def cancel(self, batch_id: str) -> BatchRow | None:
+        """Pending items -> cancelled, the batch -> cancelled (unless it had ended)."""
+        return await self._call(self._cancel, batch_id)
+
+    def _cancel(self, batch_id: str) -> BatchRow | None:
+        with self._tx() as conn:
+            row = self._get(batch_id)
+            if row is None or row.status in TERMINAL:
+                return row
+            n = conn.execute(
+                "UPDATE items SET status = 'cancelled' WHERE batch_id = ? AND status = 'pending'",
+                (batch_id,),
+            ).rowcount
+            conn.execute(
+                "UPDATE batches SET status = 'cancelled', cancelled = cancelled + ?, "
+                "finished_at = ? WHERE id = ?",
+                (n, time.time(), batch_id),
+            )
+        return self._get(batch_id)
+
+    async def close_batch(self, batch_id: str) -> BatchRow | None:
+        """Once no item is pending or running: done (or failed when an item failed)."""
+        return await self._call(self._close_batch, batch_id)
+
+    def _close_batch(self, batch_id: str) -> BatchRow | None:
+        with self._tx() as conn:
+            row = self._get(batch_id)
+            if row is None or row.status in TERMINAL or row.pending or row.running:
+                return row
+            conn.execute(
+                "UPDATE batches SET status = ?, finished_at = ? WHERE id = ?",
+                ("failed" if row.failed else "done", time.time(), batch_id),
+            )
+        return self._get(batch_id)

@@ -1,0 +1,213 @@
+"""The job runner: takes batches from the database to the render service, item by item.
+
+`BatchRunner` is the interface the rest of the package uses; `LocalRunner` runs batches in
+this process. A distributed runner would take batch ids from a queue instead of tasks, and
+keep the same rules, which are what makes restarts safe:
+
+- an item is recorded done only after get_or_render returned, i.e. after the store write;
+- an item whose key is already stored is recorded done without rendering (a re-run, or a
+  resume after a kill -9, renders only what is missing);
+- at most `in_flight` batch items are handed to the executor at once, all batches together,
+  at Priority.BATCH, which queues them behind interactive jobs: an interactive request waits
+  for at most the batch renders already running, never for a whole batch.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Protocol
+
+from pydantic import ValidationError
+
+from renderer.limits import RenderLimits
+from renderer.request import RenderRequest, Scene
+from renderer.validate import error_lines, validate_request
+
+from ..errors import rule_for
+from ..render_service import RenderService
+from ..workers import ExecutorError, Priority, QueueFull, RendererUnavailable, WorkerCrashed
+from . import views
+from .db import BatchDB, BatchRow
+from .hub import Event, ProgressHub
+from .keys import SceneKeys
+
+log = logging.getLogger("cubeprobe.batches")
+
+_TRANSIENT = (QueueFull, WorkerCrashed, RendererUnavailable)
+
+
+class BatchRunner(Protocol):
+    async def start(self) -> None:
+        """Resume every unfinished batch found in the database."""
+        ...
+
+    async def stop(self) -> None:
+        """Stop taking items; items in flight stay 'running' and resume on the next start."""
+        ...
+
+    def submit(self, batch_id: str) -> None:
+        """Start (or resume) a batch already stored in the database."""
+        ...
+
+    async def cancel(self, batch_id: str) -> BatchRow | None:
+        """Cancel the items that have not started; None for an unknown batch."""
+        ...
+
+
+def error_text(exc: BaseException) -> str:
+    """The public form of an item's failure, as the single request would have been told."""
+    rule = rule_for(exc)
+    return f"{rule.slug}: {rule.public or str(exc) or rule.title}"
+
+
+class LocalRunner:
+    def __init__(
+        self,
+        db: BatchDB,
+        service: RenderService,
+        hub: ProgressHub,
+        limits: RenderLimits,
+        in_flight: int,
+        attempts: int = 3,
+        retry_delay_s: float = 1.0,
+    ) -> None:
+        self.db = db
+        self.service = service
+        self.hub = hub
+        self.limits = limits
+        self.in_flight = in_flight
+        self.attempts = attempts
+        self.retry_delay_s = retry_delay_s
+        self._slots = asyncio.Semaphore(in_flight)
+        self._tasks: dict[str, asyncio.Task[None]] = {}  # one per batch
+        self._items: set[asyncio.Task[None]] = set()  # one per item rendering
+        self._cancelled: set[str] = set()
+
+    # -- BatchRunner ---------------------------------------------------------------------
+    async def start(self) -> None:
+        resumed = await self.db.recover()
+        if resumed:
+            log.info("resuming %d unfinished batches", len(resumed))
+        for batch_id in resumed:
+            self.submit(batch_id)
+
+    async def stop(self) -> None:
+        # Item tasks too: left running they would see the executor stop and record their
+        # items failed, instead of leaving them 'running' to resume on the next start.
+        tasks = [*self._tasks.values(), *self._items]
+        for task in tasks:
+            task.cancel()
+        await asyncio.gather(*tasks, return_exceptions=True)
+
+    def submit(self, batch_id: str) -> None:
+        if batch_id in self._tasks:
+            return
+        task = asyncio.create_task(self._run(batch_id), name=f"cubeprobe-batch-{batch_id}")
+        self._tasks[batch_id] = task
+        task.add_done_callback(lambda t: self._done(batch_id, t))
+
+    async def cancel(self, batch_id: str) -> BatchRow | None:
+        if batch_id in self._tasks:
+            self._cancelled.add(batch_id)  # the task's loop stops taking items
+        row = await self.db.cancel(batch_id)
+        if row is not None:
+            self.hub.publish(batch_id, Event("progress", views.progress(row, None)))
+            if row.ended and batch_id not in self._tasks:
+                self.hub.publish(batch_id, Event("end", views.progress(row, None)))
+        return row
+
+    # -- one batch -----------------------------------------------------------------------
+    def _done(self, batch_id: str, task: asyncio.Task[None]) -> None:
+        self._tasks.pop(batch_id, None)
+        self._cancelled.discard(batch_id)
+        if not task.cancelled() and task.exception() is not None:
+            log.error("batch %s stopped on an error", batch_id, exc_info=task.exception())
+
+    async def _run(self, batch_id: str) -> None:
+        row = await self.db.start(batch_id)
+        if row is None:
+            return
+        self.hub.publish(batch_id, Event("progress", views.progress(row, None)))
+        work = await self.db.work(batch_id)
+        scene = await asyncio.to_thread(Scene.model_validate, work.scene)
+        keys = SceneKeys(scene)
+        rendering: set[asyncio.Task[None]] = set()
+        for index, fields in work.items:
+            if batch_id in self._cancelled:
+                break
+            try:
+                light = validate_request(fields, self.limits)  # limits may have changed
+            except ValidationError as exc:
+                error = "invalid-request: " + "; ".join(error_lines(exc)[:3])
+                await self._finish(batch_id, index, "failed", error=error)
+                continue
+            key = keys.key(light)  # recomputed: the conventions may have changed since
+            found = await self.service.lookup(key)
+            if found is not None:
+                await self._finish(batch_id, index, "done", nbytes=len(found.data), key=key)
+                continue
+            await self._slots.acquire()
+            if batch_id in self._cancelled or not await self.db.claim(batch_id, index):
+                self._slots.release()
+                continue
+            req = light.model_copy(update={"scene": scene})
+            task = asyncio.create_task(self._render(batch_id, index, req, key))
+            rendering.add(task)
+            self._items.add(task)
+            task.add_done_callback(rendering.discard)
+            task.add_done_callback(self._items.discard)
+        if rendering:
+            await asyncio.gather(*rendering, return_exceptions=True)
+        row = await self.db.close_batch(batch_id)
+        if row is not None and row.ended:
+            self.hub.publish(batch_id, Event("end", views.progress(row, None)))
+
+    async def _render(self, batch_id: str, index: int, req: RenderRequest, key: str) -> None:
+        """Render one claimed item; its slot (taken by the loop) is given back as soon as
+        the render is over, before the database write, to keep the workers fed."""
+        try:
+            nbytes, error = await self._attempts(batch_id, index, req, key)
+        finally:
+            self._slots.release()
+        if error is not None:
+            await self._finish(batch_id, index, "failed", error=error)
+        else:
+            # get_or_render returned: the result is in the store (or the store refused it,
+            # and the archive will render it again); only now is the item done.
+            await self._finish(batch_id, index, "done", nbytes=nbytes, key=key)
+
+    async def _attempts(
+        self, batch_id: str, index: int, req: RenderRequest, key: str
+    ) -> tuple[int, str | None]:
+        """(bytes, None) once rendered, or (0, public error); retries 503-like failures."""
+        delay = self.retry_delay_s
+        for attempt in range(1, self.attempts + 1):
+            try:
+                outcome = await self.service.get_or_render(req, key, priority=Priority.BATCH)
+                return len(outcome.result.data), None
+            except _TRANSIENT as exc:
+                if attempt == self.attempts:
+                    return 0, error_text(exc)
+                await asyncio.sleep(delay)  # holding the slot: back off, not pile on
+                delay *= 2
+            except ExecutorError as exc:
+                return 0, error_text(exc)
+            except Exception as exc:  # a bug must fail one item, not the batch
+                log.exception("batch %s item %d failed", batch_id, index)
+                return 0, error_text(exc)
+        raise AssertionError("unreachable")
+
+    async def _finish(
+        self,
+        batch_id: str,
+        index: int,
+        status: str,
+        error: str | None = None,
+        nbytes: int | None = None,
+        key: str | None = None,
+    ) -> None:
+        changed = await self.db.finish(batch_id, index, status, error, nbytes, key)
+        if changed is not None:
+            batch, item = changed
+            self.hub.publish(batch_id, Event("progress", views.progress(batch, item)))

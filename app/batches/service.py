@@ -1,0 +1,114 @@
+"""BatchService: what the routes call. Validation, persistence, runner and streams together."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import secrets
+import sqlite3
+from collections.abc import AsyncIterator
+from typing import Any
+
+from renderer.limits import RenderLimits
+
+from ..render_service import RenderService
+from .archive import archive_stream
+from .db import BatchDB, BatchRow, ItemRow
+from .errors import BatchesUnavailable, BatchNotFound
+from .expand import expand
+from .hub import ProgressHub
+from .runner import BatchRunner
+from .settings import BatchSettings
+from .sse import event_stream
+
+log = logging.getLogger("cubeprobe.batches")
+
+# Batches this small are validated on the event loop; larger ones in a thread.
+_INLINE_ITEMS = 64
+
+
+class BatchService:
+    def __init__(
+        self,
+        db: BatchDB,
+        runner: BatchRunner,
+        hub: ProgressHub,
+        render_service: RenderService,
+        settings: BatchSettings,
+        limits: RenderLimits,
+        max_item_output_bytes: int,
+    ) -> None:
+        self.db = db
+        self.runner = runner
+        self.hub = hub
+        self.render_service = render_service
+        self.settings = settings
+        self.limits = limits
+        self.max_item_output_bytes = max_item_output_bytes
+        self.available = False  # until start() opened the database
+
+    async def start(self) -> None:
+        try:
+            await self.db.open()
+        except (OSError, sqlite3.Error) as exc:
+            # Like the result store, a bad data directory must not stop single renders.
+            log.error("batches unavailable: cannot open %s: %s", self.db.path, exc)
+            self.available = False
+            return
+        self.available = True
+        await self.runner.start()
+
+    async def stop(self) -> None:
+        if self.available:
+            await self.runner.stop()
+        await self.db.close()
+
+    def _check(self) -> None:
+        if not self.available:
+            raise BatchesUnavailable()
+
+    async def create(self, data: Any) -> BatchRow:
+        """Validate every item (ValidationError / BatchOutputTooLarge), store, start."""
+        self._check()
+        args = (
+            data,
+            self.limits,
+            self.settings.batch_max_items,
+            self.settings.batch_max_output_bytes,
+            self.max_item_output_bytes,
+        )
+        probes = data.get("probes") if isinstance(data, dict) else None
+        small = isinstance(probes, list) and len(probes) <= _INLINE_ITEMS
+        expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
+        batch_id = secrets.token_hex(16)
+        row = await self.db.create(batch_id, expanded.scene, expanded.items)
+        self.runner.submit(batch_id)
+        return row
+
+    async def get(self, batch_id: str) -> BatchRow:
+        self._check()
+        row = await self.db.get(batch_id)
+        if row is None:
+            raise BatchNotFound(batch_id)
+        return row
+
+    async def page(self, batch_id: str, offset: int, limit: int) -> tuple[BatchRow, list[ItemRow]]:
+        row = await self.get(batch_id)
+        return row, await self.db.items(batch_id, offset, limit)
+
+    async def cancel(self, batch_id: str) -> BatchRow:
+        self._check()
+        row = await self.runner.cancel(batch_id)
+        if row is None:
+            raise BatchNotFound(batch_id)
+        return row
+
+    async def events(self, batch_id: str) -> AsyncIterator[bytes]:
+        await self.get(batch_id)  # 404 before the stream starts
+        return event_stream(
+            self.hub, batch_id, lambda: self.db.get(batch_id), self.settings.batch_heartbeat_s
+        )
+
+    async def archive(self, batch_id: str) -> AsyncIterator[bytes]:
+        row = await self.get(batch_id)
+        return archive_stream(self.db, self.render_service, batch_id, row.total)

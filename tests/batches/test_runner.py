@@ -1,0 +1,232 @@
+"""The runner, database, archive and event stream in-process, with a fake executor that
+counts renders per key: the rules the live tests rely on, each checked directly."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+import zipfile
+from collections import Counter
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from app.batches.db import BatchDB
+from app.batches.hub import Event, ProgressHub
+from app.batches.runner import LocalRunner
+from app.batches.service import BatchService
+from app.batches.settings import BatchSettings
+from app.batches.sse import event_stream
+from app.render_service import RenderService
+from app.store import MemoryStore, StoredResult
+from app.workers import ExecutorStatus, Priority, QueueFull, RenderFailed, RenderOutput
+from renderer.cache_key import cache_key
+from renderer.limits import RenderLimits
+from renderer.request import RenderRequest
+
+from .conftest import grid_batch
+
+Failure = Callable[[RenderRequest, int], Exception | None]  # (request, attempt) -> raise this
+
+
+class FakeExecutor:
+    def __init__(self, delay: float = 0.005, fail: Failure | None = None) -> None:
+        self.delay = delay
+        self.fail = fail
+        self.renders: Counter[str] = Counter()
+        self.attempts: Counter[str] = Counter()
+        self.priorities: set[Priority] = set()
+        self.active = self.max_active = 0
+
+    async def start(self) -> None:
+        pass
+
+    async def stop(self) -> None:
+        pass
+
+    async def render(
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+    ) -> RenderOutput:
+        key = cache_key(req)
+        self.attempts[key] += 1
+        self.priorities.add(priority)
+        self.active += 1
+        self.max_active = max(self.max_active, self.active)
+        try:
+            await asyncio.sleep(self.delay)
+            failure = self.fail(req, self.attempts[key]) if self.fail else None
+            if failure is not None:
+                raise failure
+            self.renders[key] += 1
+            return RenderOutput(key.encode(), 1.0, 1.0, 0)
+        finally:
+            self.active -= 1
+
+    def status(self) -> ExecutorStatus:
+        return ExecutorStatus([], {"interactive": 0, "batch": 0}, {"interactive": 1, "batch": 1})
+
+
+@asynccontextmanager
+async def batches(
+    tmp_path: Path, executor: FakeExecutor, store: MemoryStore | None = None
+) -> AsyncIterator[BatchService]:
+    service = RenderService(executor, store or MemoryStore(1 << 30))
+    db = BatchDB(tmp_path / "batches.sqlite3")
+    hub = ProgressHub()
+    limits = RenderLimits()
+    runner = LocalRunner(db, service, hub, limits, in_flight=2, attempts=3, retry_delay_s=0.01)
+    settings = BatchSettings(batch_heartbeat_s=0.05)
+    batch_service = BatchService(db, runner, hub, service, settings, limits, 512 << 20)
+    await batch_service.start()
+    try:
+        yield batch_service
+    finally:
+        await batch_service.stop()
+
+
+async def ended(service: BatchService, batch_id: str, timeout: float = 30.0) -> Any:
+    async with asyncio.timeout(timeout):
+        while not (row := await service.get(batch_id)).ended:
+            await asyncio.sleep(0.005)
+    return row
+
+
+def test_every_item_renders_once_at_batch_priority_a_few_at_a_time(tmp_path: Path) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        async with batches(tmp_path, executor) as service:
+            row = await service.create(grid_batch((4, 3, 2)))
+            final = await ended(service, row.id)
+            assert (final.status, final.done, final.total) == ("done", 24, 24)
+            assert sum(executor.renders.values()) == 24 and set(executor.renders.values()) == {1}
+            assert executor.priorities == {Priority.BATCH}
+            assert executor.max_active == 2
+
+    asyncio.run(main())
+
+
+def test_stored_items_are_done_without_rendering(tmp_path: Path) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        store = MemoryStore(1 << 30)
+        body = grid_batch((3, 1, 1))
+        async with batches(tmp_path, executor, store) as service:
+            first = await service.create(body)
+            await ended(service, first.id)
+            assert sum(executor.renders.values()) == 3
+            again = await ended(service, (await service.create(body)).id)
+            assert again.done == 3 and sum(executor.renders.values()) == 3
+
+    asyncio.run(main())
+
+
+def test_cancel_stops_pending_and_lets_running_finish(tmp_path: Path) -> None:
+    async def main() -> None:
+        executor = FakeExecutor(delay=0.05)
+        async with batches(tmp_path, executor) as service:
+            row = await service.create(grid_batch((5, 2, 2)))
+            async with asyncio.timeout(10):
+                while (await service.get(row.id)).done < 3:
+                    await asyncio.sleep(0.005)
+            cancelled = await service.cancel(row.id)
+            assert cancelled.status == "cancelled" and cancelled.running <= 2
+            final = await ended(service, row.id)
+            renders = sum(executor.renders.values())
+            await asyncio.sleep(0.2)
+            assert sum(executor.renders.values()) == renders == final.done
+            assert final.done + final.cancelled == 20 and final.failed == 0
+            assert (await service.cancel(row.id)).done == final.done  # nothing changes
+
+    asyncio.run(main())
+
+
+def test_transient_failures_are_retried_and_real_ones_fail_the_item(tmp_path: Path) -> None:
+    body = grid_batch((3, 1, 1))
+    bad_x = body["grid"]["min"][0]  # item 0 always fails; the others fail once, then work
+
+    def fail(req: RenderRequest, attempt: int) -> Exception | None:
+        if req.position[0] == bad_x:
+            return RenderFailed("boom")
+        return QueueFull(1) if attempt == 1 else None
+
+    async def main() -> None:
+        executor = FakeExecutor(fail=fail)
+        async with batches(tmp_path, executor) as service:
+            row = await ended(service, (await service.create(body)).id)
+            assert (row.status, row.done, row.failed) == ("failed", 2, 1)
+            _, items = await service.page(row.id, 0, 10)
+            assert items[0].status == "failed" and items[0].error is not None
+            assert items[0].error.startswith("render-failed: the renderer failed")
+            assert "boom" not in items[0].error  # internal messages stay in the log
+            assert sorted(executor.attempts.values()) == [1, 2, 2]
+
+    asyncio.run(main())
+
+
+def test_restart_resumes_and_never_renders_a_stored_item(tmp_path: Path) -> None:
+    """As after a kill -9: item 0 was rendering (claimed, not stored), item 1 was stored but
+    its completion not yet recorded. A new runner renders item 0 and the rest, never 1."""
+    body = grid_batch((4, 1, 1))
+
+    async def main() -> None:
+        store = MemoryStore(1 << 30)
+        executor = FakeExecutor(delay=5.0)  # nothing finishes before the "crash"
+        async with batches(tmp_path, executor, store) as service:
+            row = await service.create(body)
+            async with asyncio.timeout(10):
+                while (await service.get(row.id)).running < 2:
+                    await asyncio.sleep(0.005)
+            _, items = await service.page(row.id, 0, 10)
+        assert sum(executor.renders.values()) == 0
+        result = StoredResult(b"stored", "image/png", "png", 1.0, 1.0, "x.png")
+        await store.put(items[1].key, result)
+        fresh = FakeExecutor()
+        async with batches(tmp_path, fresh, store) as service:
+            final = await ended(service, row.id)
+            assert (final.status, final.done) == ("done", 4)
+            assert items[1].key not in fresh.renders
+            assert sum(fresh.renders.values()) == 3
+            _, after = await service.page(row.id, 0, 10)
+            assert after[1].bytes == len(b"stored")
+
+    asyncio.run(main())
+
+
+def test_archive_renders_evicted_items_again(tmp_path: Path) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        store = MemoryStore(1 << 30)
+        async with batches(tmp_path, executor, store) as service:
+            row = await ended(service, (await service.create(grid_batch((3, 1, 1)))).id)
+            _, items = await service.page(row.id, 0, 10)
+            store._items.pop(items[2].key)  # evicted
+            blob = b"".join([chunk async for chunk in await service.archive(row.id)])
+            zf = zipfile.ZipFile(io.BytesIO(blob))
+            doc = json.loads(zf.read("manifest.json"))
+            assert doc["count"] == 3 and doc["missing"] == []
+            assert zf.read(doc["probes"][2]["file"]) == items[2].key.encode()
+            assert executor.renders[items[2].key] == 2
+
+    asyncio.run(main())
+
+
+def test_event_stream_heartbeats_and_ends(tmp_path: Path) -> None:
+    async def main() -> None:
+        executor = FakeExecutor(delay=10.0)
+        async with batches(tmp_path, executor) as service:
+            row = await service.create(grid_batch((1, 1, 1)))
+            stream = event_stream(service.hub, row.id, lambda: service.db.get(row.id), 0.05)
+            chunks = [await anext(stream), await anext(stream)]
+            assert chunks[0].startswith(b"retry: ")
+            assert chunks[1].startswith(b"event: progress\ndata: {")
+            async with asyncio.timeout(5):  # the runner's own progress, then heartbeats
+                while chunks[-1] != b": heartbeat\n\n":
+                    chunks.append(await anext(stream))
+            service.hub.publish(row.id, Event("end", {"status": "cancelled"}))
+            rest = [chunk async for chunk in stream]
+            assert rest[-1] == b'event: end\ndata: {"status":"cancelled"}\n\n'
+            assert service.hub.listeners(row.id) == 0
+
+    asyncio.run(main())
