@@ -21,16 +21,21 @@ def _normalise(value: Any) -> Any:
     return value
 
 
+def canonical_dumps(value: Any) -> str:
+    """Sorted keys, no spaces, -0.0 folded into 0.0, tuples as lists."""
+    return json.dumps(_normalise(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
 def canonical_json(req: RenderRequest) -> str:
     """Sorted-key JSON of the validated request with every default filled in."""
-    return json.dumps(
-        _normalise(req.model_dump(mode="json")),
-        sort_keys=True,
-        separators=(",", ":"),
-        allow_nan=False,
-    )
+    return canonical_dumps(req.model_dump(mode="json"))
+
+
+def key_prefix() -> str:
+    """What the hashed payload starts with, before the canonical JSON."""
+    return f"{CONVENTIONS_VERSION}\n"
 
 
 def cache_key(req: RenderRequest) -> str:
-    payload = f"{CONVENTIONS_VERSION}\n{canonical_json(req)}".encode()
+    payload = f"{key_prefix()}{canonical_json(req)}".encode()
     return hashlib.sha256(payload).hexdigest()
