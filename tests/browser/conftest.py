@@ -11,25 +11,20 @@ from __future__ import annotations
 import base64
 import os
 import shutil
-import signal
-import socket
-import subprocess
-import sys
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import httpx
 import numpy as np
 import pytest
 
+from tests.service.conftest import LiveServer as Server
+from tests.service.conftest import run_server
+
 ROOT = Path(__file__).resolve().parents[2]
-CUBEPROBE = str(Path(sys.executable).parent / "cubeprobe")
 SCREENSHOTS = ROOT / "test-output" / "screenshots"
-START_TIMEOUT_S = 90.0
 WAIT_MS = 30_000  # longest wait for anything in the page (a render at these sizes: < 1 s)
 
 CHROMIUM_ARGS = [
@@ -59,71 +54,10 @@ def chromium_path() -> str:
     )
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-@dataclass
-class Server:
-    url: str
-    proc: subprocess.Popen[bytes]
-    log_path: Path
-
-    def log(self) -> str:
-        return self.log_path.read_text(errors="replace")
-
-
-@contextmanager
-def run_server(tmp: Path, **settings: str) -> Iterator[Server]:
-    """`cubeprobe serve` on a free loopback port with CUBEPROBE_<NAME>=value for each setting
-    (two workers, a data directory under tmp); waits for /readyz, stops it afterwards."""
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
-    values = {"workers": "2", "data_dir": str(tmp / "data"), "log_level": "warning"}
-    values.update(settings)
-    env.update({f"CUBEPROBE_{k.upper()}": v for k, v in values.items()})
-    env["CUBEPROBE_PORT"] = str(port)
-    log_path = tmp / f"server-{port}.log"
-    with open(log_path, "wb") as log:
-        proc = subprocess.Popen(
-            [CUBEPROBE, "serve"],
-            env=env,
-            cwd=tmp,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-    live = Server(f"http://127.0.0.1:{port}", proc, log_path)
-    try:
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while True:
-            if proc.poll() is not None:
-                pytest.fail(f"server exited with {proc.returncode}:\n{live.log()[-3000:]}")
-            try:
-                if httpx.get(f"{live.url}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"server not ready in {START_TIMEOUT_S} s:\n{live.log()[-3000:]}")
-            time.sleep(0.1)
-        yield live
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=10)
-
-
 @pytest.fixture(scope="package")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Server]:
     """The shared server: two workers, its own data directory."""
-    with run_server(tmp_path_factory.mktemp("preview")) as live:
+    with run_server(tmp_path_factory.mktemp("preview"), workers=2, log_level="warning") as live:
         yield live
 
 
