@@ -11,10 +11,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
-import socket
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -28,6 +25,7 @@ from typing import Any
 import httpx
 
 from app.client import CubeprobeClient
+from bench.processes import free_port, process
 from renderer.demo import demo_request
 
 BIN = Path(sys.executable).parent
@@ -35,45 +33,17 @@ ITEMS = 64
 SIZE = 128
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
 @contextmanager
 def _server(data_dir: Path, **settings: Any) -> Iterator[str]:
-    port = _free_port()
+    port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
     env.update({f"CUBEPROBE_{k.upper()}": str(v) for k, v in settings.items()})
     env.update(
         CUBEPROBE_PORT=str(port), CUBEPROBE_DATA_DIR=str(data_dir), CUBEPROBE_LOG_LEVEL="warning"
     )
     url = f"http://127.0.0.1:{port}"
-    with open(data_dir / "server.log", "wb") as log:
-        proc = subprocess.Popen(
-            [str(BIN / "cubeprobe"), "serve"], env=env, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )  # fmt: skip
-    try:
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                if httpx.get(f"{url}/readyz", timeout=2).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if proc.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"server did not start; see {data_dir / 'server.log'}")
-            time.sleep(0.1)
+    with process([str(BIN / "cubeprobe"), "serve"], env, f"{url}/readyz", data_dir / "server.log"):
         yield url
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
 
 
 def _positions() -> list[list[float]]:

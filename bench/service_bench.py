@@ -15,21 +15,17 @@ import asyncio
 import json
 import os
 import shutil
-import signal
-import socket
-import subprocess
 import sys
 import tempfile
 import textwrap
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 
+from bench.processes import free_port, process
 from renderer.demo import demo_request
 
 BIN = Path(sys.executable).parent
@@ -49,44 +45,6 @@ class Row:
     @property
     def rate(self) -> float:
         return self.requests / self.seconds if self.seconds else 0.0
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _wait_until(url: str, timeout: float = 90.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(url, timeout=2).status_code == 200:
-                return
-        except httpx.TransportError:
-            pass
-        time.sleep(0.1)
-    raise RuntimeError(f"{url} did not come up in {timeout} s")
-
-
-@contextmanager
-def _process(
-    cmd: list[str], env: dict[str, str], ready_url: str, log: Path, timeout: float = 90.0
-) -> Iterator[None]:
-    with open(log, "wb") as out:
-        proc = subprocess.Popen(
-            cmd, env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True
-        )
-    try:
-        _wait_until(ready_url, timeout)
-        yield
-    finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=10)
 
 
 _STATIC_SERVER = textwrap.dedent(
@@ -241,7 +199,7 @@ def measure(quick: bool = False) -> list[Row]:
     with tempfile.TemporaryDirectory(prefix="cubeprobe-bench-") as tmp_s:
         tmp = Path(tmp_s)
         env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
-        port = _free_port()
+        port = free_port()
         service_env = {
             **env,
             "CUBEPROBE_PORT": str(port),
@@ -250,7 +208,7 @@ def measure(quick: bool = False) -> list[Row]:
             "CUBEPROBE_LOG_LEVEL": "warning",
         }
         url = f"http://127.0.0.1:{port}"
-        with _process(
+        with process(
             [str(BIN / "cubeprobe"), "serve"], service_env, f"{url}/readyz", tmp / "service.log"
         ):
             first = httpx.post(f"{url}/cubemap", json=demo_request(), timeout=120)
@@ -265,10 +223,10 @@ def measure(quick: bool = False) -> list[Row]:
         static_dir.mkdir()
         tmp.chmod(0o755)  # nginx's workers drop to an unprivileged user when started as root
         (static_dir / "probe.png").write_bytes(data)
-        sport = _free_port()
+        sport = free_port()
         surl = f"http://127.0.0.1:{sport}"
         cmd = [sys.executable, "-c", _STATIC_SERVER, str(static_dir), str(sport)]
-        with _process(cmd, env, f"{surl}/static/probe.png", tmp / "static.log"):
+        with process(cmd, env, f"{surl}/static/probe.png", tmp / "static.log"):
             row = _get_load(surl, "/static/probe.png", seconds, len(data))
             row.case = "GET same bytes: Starlette StaticFiles"
             rows.append(row)
@@ -277,12 +235,12 @@ def measure(quick: bool = False) -> list[Row]:
             "/usr/sbin/nginx" if Path("/usr/sbin/nginx").exists() else None
         )
         if nginx:
-            nport = _free_port()
+            nport = free_port()
             conf = tmp / "nginx.conf"
             conf.write_text(_NGINX_CONF.format(dir=tmp, port=nport, root=static_dir))
             nurl = f"http://127.0.0.1:{nport}"
             cmd = [nginx, "-c", str(conf), "-p", str(tmp)]
-            with _process(cmd, env, f"{nurl}/static/probe.png", tmp / "nginx.log", timeout=15):
+            with process(cmd, env, f"{nurl}/static/probe.png", tmp / "nginx.log", timeout=15):
                 row = _get_load(nurl, "/static/probe.png", seconds, len(data))
                 row.case = "GET same bytes: nginx"
                 rows.append(row)
