@@ -19,7 +19,8 @@ from .context import AppContext
 from .respond import file_response
 
 _PATH = re.compile(r"^/cubemap/([0-9a-f]{64})\.(png|ktx2|zip)$")
-_FALL_THROUGH = (b"range", b"if-range", b"if-none-match")
+# Conditional, partial and cross-origin requests take the full stack (CORS lives there).
+_FALL_THROUGH = (b"range", b"if-range", b"if-none-match", b"origin")
 
 
 @dataclass(frozen=True)

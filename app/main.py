@@ -117,7 +117,7 @@ def create_app(
         app.add_middleware(
             CORSMiddleware,
             allow_origins=settings.cors_origins,
-            allow_methods=["GET", "HEAD", "POST"],
+            allow_methods=["GET", "HEAD", "POST", "DELETE"],
             allow_headers=["Authorization", "Content-Type", "If-None-Match", "Range", "Accept"],
             expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
             max_age=600,

@@ -39,7 +39,10 @@ STATIC_CACHE = "no-cache"
 
 def _static_file(relative: str) -> Path:
     """The file under STATIC_DIR that `relative` names, or a 404 (never a path outside)."""
-    path = (STATIC_DIR / relative).resolve()
+    try:
+        path = (STATIC_DIR / relative).resolve()
+    except (OSError, ValueError):  # e.g. an embedded NUL byte
+        raise HTTPException(404, "no such file in the preview page") from None
     if (
         not path.is_relative_to(STATIC_DIR)
         or not path.is_file()

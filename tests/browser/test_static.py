@@ -44,6 +44,7 @@ def test_index_and_static_files(server: Server) -> None:
         "/static/js/",
         "/static/missing.js",
         "/static/vendor/VERSIONS.sh",
+        "/static/js/%00.js",  # an embedded NUL byte
     ],
 )
 def test_static_refuses_what_is_not_a_page_file(server: Server, path: str) -> None:

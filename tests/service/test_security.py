@@ -70,6 +70,16 @@ def test_cors_allowlist(cors: AsgiClient) -> None:
     assert "POST" in preflight.headers["access-control-allow-methods"]
     exposed = cors.post("/cubemap", json=unique_request(size=8), headers=allowed)
     assert "etag" in exposed.headers["access-control-expose-headers"].lower()
+    # a hot stored result (served by the fast read path otherwise) still gets CORS headers
+    stored = cors.get(exposed.headers["location"], headers=allowed)
+    assert stored.status_code == 200
+    assert stored.headers["access-control-allow-origin"] == "https://probes.example.org"
+    cancel = cors.request(
+        "OPTIONS",
+        "/batches/" + "0" * 32,
+        headers={**allowed, "Access-Control-Request-Method": "DELETE"},
+    )
+    assert "DELETE" in cancel.headers["access-control-allow-methods"]
 
 
 def test_default_is_same_origin_only(tmp_path: Path) -> None:
