@@ -363,6 +363,28 @@ class BatchDB:
             )
         return self._get(batch_id)
 
+    async def fail_unfinished(self, batch_id: str, error: str) -> BatchRow | None:
+        """Pending or running items -> failed with `error`; the batch -> failed. For a runner
+        that stopped on an unexpected error, so the batch still ends."""
+        return await self._call(self._fail_unfinished, batch_id, error)
+
+    def _fail_unfinished(self, batch_id: str, error: str) -> BatchRow | None:
+        with self._tx() as conn:
+            row = self._get(batch_id)
+            if row is None or row.status in TERMINAL:
+                return row
+            n = conn.execute(
+                "UPDATE items SET status = 'failed', error = ? WHERE batch_id = ? "
+                "AND status IN ('pending', 'running')",
+                (error, batch_id),
+            ).rowcount
+            conn.execute(
+                "UPDATE batches SET status = 'failed', failed = failed + ?, "
+                "running = 0, finished_at = ? WHERE id = ?",
+                (n, time.time(), batch_id),
+            )
+        return self._get(batch_id)
+
     async def close_batch(self, batch_id: str) -> BatchRow | None:
         """Once no item is pending or running: done (or failed when an item failed)."""
         return await self._call(self._close_batch, batch_id)

@@ -8,8 +8,9 @@ keep the same rules, which are what makes restarts safe:
 - an item whose key is already stored is recorded done without rendering (a re-run, or a
   resume after a kill -9, renders only what is missing);
 - at most `in_flight` batch items are handed to the executor at once, all batches together,
-  at Priority.BATCH, which queues them behind interactive jobs: an interactive request waits
-  for at most the batch renders already running, never for a whole batch.
+  at Priority.BATCH, which queues them behind interactive jobs (but one in every eight, see
+  JobQueue): an interactive request waits for the batch renders already running and at most
+  one queued batch job per eight interactive ones, never for a whole batch.
 """
 
 from __future__ import annotations
@@ -125,6 +126,17 @@ class LocalRunner:
             log.error("batch %s stopped on an error", batch_id, exc_info=task.exception())
 
     async def _run(self, batch_id: str) -> None:
+        try:
+            await self._run_items(batch_id)
+        except Exception:
+            # An unexpected error (a database fault, a stored scene the limits now refuse):
+            # fail what is left so the batch ends and its event streams close.
+            log.exception("batch %s stopped on an error", batch_id)
+            row = await self.db.fail_unfinished(batch_id, "internal-error: the batch runner failed")
+            if row is not None:
+                self.hub.publish(batch_id, Event("end", views.progress(row, None)))
+
+    async def _run_items(self, batch_id: str) -> None:
         row = await self.db.start(batch_id)
         if row is None:
             return

@@ -43,6 +43,6 @@ class BatchSettings(BaseSettings):
     )
 
     def in_flight(self, workers: int) -> int:
-        # A queued batch job keeps its worker busy between renders; it waits behind every
-        # interactive job (JobQueue), so interactive requests still wait only for running ones.
+        # A queued batch job keeps its worker busy between renders; it waits behind interactive
+        # jobs (one in every eight excepted, JobQueue), so those wait about one render.
         return self.batch_in_flight or 2 * max(1, workers)

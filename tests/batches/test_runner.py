@@ -107,6 +107,25 @@ def test_every_item_renders_once_at_batch_priority_a_few_at_a_time(tmp_path: Pat
     asyncio.run(main())
 
 
+def test_a_runner_error_still_ends_the_batch(tmp_path: Path, monkeypatch: Any) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        async with batches(tmp_path, executor) as service:
+
+            async def broken(batch_id: str) -> Any:
+                raise RuntimeError("disk went away")
+
+            monkeypatch.setattr(service.db, "work", broken)
+            row = await service.create(grid_batch((2, 2, 1)))
+            final = await ended(service, row.id, timeout=10)
+            assert (final.status, final.failed, final.done) == ("failed", 4, 0)
+            items = await service.db.items(row.id, 0, 10)
+            assert {i.status for i in items} == {"failed"}
+            assert all("internal-error" in (i.error or "") for i in items)
+
+    asyncio.run(main())
+
+
 def test_stored_items_are_done_without_rendering(tmp_path: Path) -> None:
     async def main() -> None:
         executor = FakeExecutor()
