@@ -89,10 +89,13 @@ class _Slot:
                     self.state, self.error = "failed", str(exc)
                     pool.count("start_failed")
                     log.error("worker %d could not start: %s", self.index, exc)
-                    # Fail work rather than let it wait for a GL context that may never come.
-                    job = pool.queue.take(timeout=backoff)
-                    if job is not None and job.future.set_running_or_notify_cancel():
-                        job.future.set_exception(RendererUnavailable(str(exc)))
+                    if pool.any_ready():
+                        time.sleep(backoff)  # the healthy workers serve the queue meanwhile
+                    else:
+                        # Fail work rather than let it wait for a GL context that may never come.
+                        job = pool.queue.take(timeout=backoff)
+                        if job is not None and job.future.set_running_or_notify_cancel():
+                            job.future.set_exception(RendererUnavailable(str(exc)))
                     backoff = min(backoff * 2, _MAX_BACKOFF_S)
                     continue
             job = pool.queue.take(timeout=_IDLE_POLL_S)
@@ -253,6 +256,10 @@ class ProcessPool:
         self._counts: Counter[str] = Counter()
         self._lock = threading.Lock()
         self._slots = [_Slot(self, i) for i in range(workers)]
+
+    def any_ready(self) -> bool:
+        """Whether some worker has a GL context and can take work."""
+        return any(slot.state in ("ready", "busy") for slot in self._slots)
 
     # -- Executor ----------------------------------------------------------------------
     async def start(self) -> None:
