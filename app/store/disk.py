@@ -25,7 +25,7 @@ import uuid
 from collections import OrderedDict
 from pathlib import Path
 
-from .base import ResultStore, StoredResult, StoreStats, check_key
+from .base import KEY_RE, ResultStore, StoredResult, StoreStats, check_key
 
 log = logging.getLogger("cubeprobe.store")
 
@@ -104,7 +104,10 @@ class DiskStore(ResultStore):
                 if not sub.is_dir():
                     continue
                 for entry in os.scandir(sub):
-                    if entry.is_file() and len(entry.name) == 64:
+                    # only well-formed keys in their own folder: a stray file is not ours
+                    if entry.is_file() and KEY_RE.fullmatch(entry.name) and (
+                        entry.name[:2] == sub.name
+                    ):
                         st = entry.stat()
                         found.append((st.st_mtime, entry.name, st.st_size))
         except OSError as exc:

@@ -78,6 +78,22 @@ def test_disk_store_round_trip_bound_and_reindex(tmp_path: Path) -> None:
     assert again.get_sync(key(3)) == result(1000, fill=3)
 
 
+def test_stray_files_in_the_cache_are_not_indexed(tmp_path: Path) -> None:
+    entry_size = len(encode_entry(result(10)))
+    store = DiskStore(tmp_path, max_bytes=entry_size)
+    store.open_sync()
+    store.put_sync(key(1), result(10))
+    objects = tmp_path / "objects"
+    (objects / "zz").mkdir()
+    (objects / "zz" / ("Z" * 64)).write_bytes(b"x" * 10_000)  # 64 characters, not a key
+    (objects / "ab").mkdir()
+    (objects / "ab" / key(2)).write_bytes(b"y" * 10_000)  # a key, in the wrong folder
+    again = DiskStore(tmp_path, max_bytes=entry_size)
+    again.open_sync()  # must neither crash nor count them
+    assert again.stats()["disk"].entries == 1 and again.stats()["disk"].bytes == entry_size
+    assert again.get_sync(key(1)) == result(10)
+
+
 def test_disk_writes_are_atomic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     store = DiskStore(tmp_path, max_bytes=1 << 20)
     store.open_sync()
