@@ -46,6 +46,15 @@ class JobQueue:
             self._queues[job.priority].append(job)
             self._cond.notify()
 
+    def requeue(self, job: Job) -> bool:
+        """Put a job that was taken but not started back at the front; False once closed."""
+        with self._cond:
+            if self._closed:
+                return False
+            self._queues[job.priority].appendleft(job)
+            self._cond.notify()
+            return True
+
     def take(self, timeout: float) -> Job | None:
         """The next job, or None after `timeout` seconds or once closed."""
         deadline = time.monotonic() + timeout

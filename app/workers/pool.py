@@ -89,13 +89,15 @@ class _Slot:
                     self.state, self.error = "failed", str(exc)
                     pool.count("start_failed")
                     log.error("worker %d could not start: %s", self.index, exc)
-                    if pool.any_ready():
-                        time.sleep(backoff)  # the healthy workers serve the queue meanwhile
-                    else:
-                        # Fail work rather than let it wait for a GL context that may never come.
-                        job = pool.queue.take(timeout=backoff)
-                        if job is not None and job.future.set_running_or_notify_cancel():
-                            job.future.set_exception(RendererUnavailable(str(exc)))
+                    # Fail work rather than let it wait for a GL context that may never
+                    # come, but only while no other worker can take it.
+                    job = None if pool.any_ready() else pool.queue.take(timeout=backoff)
+                    if job is not None and pool.any_ready() and pool.queue.requeue(job):
+                        job = None  # a healthy worker came up meanwhile: it is theirs
+                    if job is None:
+                        time.sleep(backoff if pool.any_ready() else 0)
+                    elif job.future.set_running_or_notify_cancel():
+                        job.future.set_exception(RendererUnavailable(str(exc)))
                     backoff = min(backoff * 2, _MAX_BACKOFF_S)
                     continue
             job = pool.queue.take(timeout=_IDLE_POLL_S)

@@ -147,3 +147,38 @@ def test_single_flight_does_not_cache_errors() -> None:
 
     asyncio.run(go())
     assert attempts == 2
+
+
+def test_a_slot_that_cannot_start_leaves_work_to_the_healthy_ones(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from app.workers import pool as pool_module
+
+    original = pool_module._Slot._start_worker
+
+    def start(slot: pool_module._Slot) -> None:
+        if slot.index == 1:  # this one never gets a GL context
+            raise pool_module._WorkerStartError("no GL context (test)")
+        original(slot)
+
+    monkeypatch.setattr(pool_module._Slot, "_start_worker", start)
+    pool = ProcessPool(
+        workers=2, queue_size=16, batch_queue_size=4, deadline_s=30, recycle_after=100,
+        retry_after_s=1,
+    )  # fmt: skip
+
+    async def go() -> None:
+        await pool.start()
+        try:
+            deadline = time.monotonic() + 60
+            while not pool.any_ready():
+                assert time.monotonic() < deadline, pool.status()
+                await asyncio.sleep(0.05)
+            outs = await asyncio.wait_for(
+                asyncio.gather(*(pool.render(RenderRequest(size=4 + i)) for i in range(8))), 60
+            )
+            assert all(out.data.startswith(b"\x89PNG") for out in outs)
+        finally:
+            await pool.stop()
+
+    asyncio.run(go())
