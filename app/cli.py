@@ -11,7 +11,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from renderer.cli import add_render_parser
+from renderer.cli import add_render_parser, run_render
 
 from .batches.cli import add_batch_parser
 
@@ -81,10 +81,20 @@ def _openapi(args: argparse.Namespace) -> int:
     return 0
 
 
+def _render(args: argparse.Namespace) -> int:
+    if not args.server:
+        return run_render(args)
+    from .client import CubeprobeClient
+
+    return run_render(args, remote=CubeprobeClient(args.server).render)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cubeprobe", description="Seam-free cube-map probes.")
     sub = parser.add_subparsers(dest="command", required=True)
-    add_render_parser(sub)
+    render = add_render_parser(sub)
+    render.add_argument("--server", metavar="URL", help="send the request to a cubeprobe server")
+    render.set_defaults(func=_render)
     add_batch_parser(sub)
 
     serve = sub.add_parser(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -72,7 +73,6 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     )
     p.add_argument("--samples", type=int, help=fields["samples"].description)
     p.add_argument("--exposure", type=float, help=fields["exposure"].description)
-    p.add_argument("--server", metavar="URL", help="send the request to a cubeprobe server")
     p.set_defaults(func=run_render)
     return p
 
@@ -113,7 +113,11 @@ def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
     return data
 
 
-def run_render(args: argparse.Namespace) -> int:
+def run_render(
+    args: argparse.Namespace, remote: Callable[[dict[str, Any]], bytes] | None = None
+) -> int:
+    """Render locally, or hand the request data to `remote` (the app's HTTP client: this
+    package stays free of HTTP)."""
     try:
         data = build_request_data(args)
         req = validate_request(data)
@@ -124,10 +128,8 @@ def run_render(args: argparse.Namespace) -> int:
     except (OSError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
         print(f"cannot read the request: {exc}", file=sys.stderr)
         return EXIT_INVALID
-    if args.server:
-        from app.client import CubeprobeClient
-
-        body = CubeprobeClient(args.server).render(data)
+    if remote is not None:
+        body = remote(data)
     else:
         from .pipeline import render_request
 
