@@ -51,18 +51,20 @@ flat in vec3 v_emissive;
 flat in vec2 v_rm;
 out vec4 f_color;
 
-vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float a2, vec3 f0, vec3 diffuse) {{
+// gv: the view half of the height-correlated Smith term, the same for every light.
+// D * Vis is one division; pow(x, 5) is multiplications (llvmpipe expands pow to exp2/log2).
+vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3 diffuse) {{
     float NdotL = max(dot(N, L), 0.0);
     vec3 H = normalize(L + V);
     float NdotH = max(dot(N, H), 0.0);
     float VdotH = max(dot(V, H), 0.0);
     float dd = NdotH * NdotH * (a2 - 1.0) + 1.0;
-    float D = a2 / (PI * dd * dd);
-    float vis = 0.5 / max(NdotL * sqrt(NdotV * NdotV * (1.0 - a2) + a2)
-                          + NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2), 1e-8);
-    float fw = pow(1.0 - VdotH, 5.0);
-    vec3 F = f0 + (1.0 - f0) * fw;
-    return ((1.0 - F) * diffuse + F * (D * vis)) * NdotL;
+    float gl = NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2);
+    float d_vis = (0.5 / PI) * a2 / max(dd * dd * (NdotL * gv + gl), 1e-12);
+    float x = 1.0 - VdotH;
+    float x2 = x * x;
+    vec3 F = f0 + (1.0 - f0) * (x2 * x2 * x);
+    return ((1.0 - F) * diffuse + F * d_vis) * NdotL;
 }}
 
 void main() {{
@@ -75,6 +77,7 @@ void main() {{
     vec3 f0 = mix(vec3(0.04), v_color, metal);
     vec3 diffuse = v_color * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
+    float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
     vec3 lo = u_ambient * v_color;
 {body}
     f_color = vec4(u_exposure * (lo + v_emissive), 1.0);
@@ -83,7 +86,7 @@ void main() {{
 
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
-        lo += brdf(N, V, u_dir_to_light[i], NdotV, a2, f0, diffuse) * u_dir_radiance[i];
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i];
 """
 
 _POINT = """
@@ -93,7 +96,7 @@ _POINT = """
         float r = d2 * u_point_pos[i].w;  // w = 1 / range^2, 0 for no range
         float w = clamp(1.0 - r * r, 0.0, 1.0);
         vec3 E = u_point_radiance[i] * (w * w / d2);
-        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, a2, f0, diffuse) * E;
+        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, gv, a2, f0, diffuse) * E;
     }}
 """
 
