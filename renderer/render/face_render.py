@@ -107,6 +107,25 @@ def _srgb_writes(ctx: moderngl.Context, on: bool) -> Iterator[None]:
             ctx.disable_direct(GL_FRAMEBUFFER_SRGB)
 
 
+@dataclass(frozen=True)
+class _SceneDraw:
+    """The uploaded scene: closed objects seen from outside first, drawn with back faces
+    culled (on llvmpipe that halves their triangle setup), then the two-sided rest."""
+
+    vao: moderngl.VertexArray
+    one_sided: int  # leading indices
+    count: int  # all indices
+
+    def draw(self, ctx: moderngl.Context) -> None:
+        if self.one_sided:
+            ctx.enable(moderngl.CULL_FACE)
+            self.vao.render(moderngl.TRIANGLES, vertices=self.one_sided)
+            ctx.disable(moderngl.CULL_FACE)
+        if self.count > self.one_sided:
+            rest = self.count - self.one_sided
+            self.vao.render(moderngl.TRIANGLES, vertices=rest, first=self.one_sided)
+
+
 class _Scope:
     """Releases the GL objects of one render (scene buffers), also when it fails."""
 
@@ -186,18 +205,20 @@ class CubeRenderer:
 
     def render(self, req: RenderRequest, geometry: SceneGeometry | None = None) -> list[np.ndarray]:
         """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f."""
-        geometry = geometry if geometry is not None else build_geometry(req.scene)
+        geometry = (
+            geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
+        )
         eight_bit = req.pixel == "rgba8"
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
         with _Scope() as scope:
             scene_prog = self._scene_program(req)
-            vao = self._upload(geometry, scene_prog, scope)
+            scene = self._upload(geometry, scene_prog, scope)
             levels = []
             for p in plan_passes(req, self.max_samples):
                 # The 1x1 level of a seam-free map is the mean of all faces: average linearly.
                 srgb_out = eight_bit and not (p.size == 1 and req.seam == "fov")
-                level = self._render_pass(req, p, vao, srgb_out)
+                level = self._render_pass(req, p, scene, srgb_out)
                 if req.seam == "fov":
                     average_edges(level)
                 levels.append(_finish(level, eight_bit))
@@ -266,12 +287,12 @@ class CubeRenderer:
 
     def _upload(
         self, geometry: SceneGeometry, prog: moderngl.Program, scope: _Scope
-    ) -> moderngl.VertexArray | None:
+    ) -> _SceneDraw | None:
         if geometry.triangle_count == 0:
             return None
         vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
         ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
-        return scope.add(
+        vao = scope.add(
             self.ctx.vertex_array(
                 prog,
                 [(vbo, *VERTEX_FORMAT)],
@@ -280,6 +301,7 @@ class CubeRenderer:
                 skip_errors=True,
             )
         )
+        return _SceneDraw(vao, geometry.one_sided, len(geometry.indices))
 
     def _target(
         self, shape: tuple[int, int], srgb: bool, samples: int, depth: bool
@@ -307,7 +329,7 @@ class CubeRenderer:
         return self.targets.get((shape, srgb, samples, depth), make)[-1]
 
     def _render_pass(
-        self, req: RenderRequest, p: Pass, vao: moderngl.VertexArray | None, srgb_out: bool
+        self, req: RenderRequest, p: Pass, scene: _SceneDraw | None, srgb_out: bool
     ) -> np.ndarray:
         ctx = self.ctx
         m = p.render_size
@@ -317,7 +339,7 @@ class CubeRenderer:
         # Anything filtered (MSAA resolve, box filter) stays linear float until the last step.
         fbo = self._target(shape, srgb_out and direct, p.msaa, depth=True)
         with _srgb_writes(ctx, srgb_out and direct):
-            self._draw_faces(req, p, vao, fbo, cols)
+            self._draw_faces(req, p, scene, fbo, cols)
             if direct:
                 return self._read(fbo, p.size, cols, rows, srgb_out)
         src = fbo
@@ -340,7 +362,7 @@ class CubeRenderer:
         self,
         req: RenderRequest,
         p: Pass,
-        vao: moderngl.VertexArray | None,
+        scene: _SceneDraw | None,
         fbo: moderngl.Framebuffer,
         cols: int,
     ) -> None:
@@ -359,18 +381,18 @@ class CubeRenderer:
         ctx.enable(moderngl.DEPTH_TEST)
         sky_entry = self._sky_program(req, p)
         sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
-        scene_prog = vao.program if vao is not None else None
+        scene_prog = scene.vao.program if scene is not None else None
         eye = np.asarray(req.position, dtype=np.float64)
         for face in range(6):
             x, y = (face % cols) * m, (face // cols) * m
             ctx.viewport = (x, y, m, m)
             ctx.scissor = (x, y, m, m)
-            if vao is not None and scene_prog is not None:
+            if scene is not None and scene_prog is not None:
                 ctx.depth_func = "<"
                 scene_prog["u_viewproj"].write(
                     column_major(view_proj(face, eye, p.tan, req.near, req.far))
                 )
-                vao.render(moderngl.TRIANGLES)
+                scene.draw(ctx)
             if sky is not None and sky_vao is not None:
                 fwd, right, down = FACE_BASIS[face]
                 _set(sky, "u_origin", (float(x), float(y)))

@@ -1,11 +1,13 @@
 """Scene objects to one indexed triangle soup with per-vertex material attributes.
 
-Everything is baked into world space once per render, so each face is a single draw call.
+Everything is baked into world space once per render, so each face is one draw call (two
+when some closed objects can have their back faces culled).
 Vertex layout (14 float32): position(3) normal(3) color(3) emissive(3) roughness metallic.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -20,6 +22,7 @@ FLOATS_PER_VERTEX = 14
 class SceneGeometry:
     vertices: np.ndarray  # (V, 14) float32
     indices: np.ndarray  # (T*3,) uint32
+    one_sided: int = 0  # leading indices whose triangles may be drawn with back faces culled
 
     @property
     def triangle_count(self) -> int:
@@ -129,12 +132,54 @@ def _material_row(m: Material) -> np.ndarray:
     return np.array([*m.color, *m.emissive, m.roughness, m.metallic], dtype=np.float64)
 
 
-def build_geometry(scene: Scene) -> SceneGeometry:
+# The near plane's corners lie at most 3 * near from the eye (tan(fov/2) <= 2 at N = 2).
+NEAR_CORNER = 3.0
+
+
+def _seen_from_outside(obj: Sphere | Box | Plane | Mesh, eye: np.ndarray, near: float) -> bool:
+    """A sphere or box the eye is outside of, farther than the near plane reaches: its back
+    faces are always hidden behind its front faces, so they can be culled."""
+    margin = NEAR_CORNER * near
+    if isinstance(obj, Sphere):  # the tessellation lies inside the true sphere
+        return float(np.linalg.norm(eye - np.asarray(obj.center))) - obj.radius > margin
+    if isinstance(obj, Box):
+        local = _quat_matrix(obj.rotation).T @ (eye - np.asarray(obj.center))
+        outside = np.maximum(np.abs(local) - 0.5 * np.asarray(obj.size), 0.0)
+        return float(np.linalg.norm(outside)) > margin
+    return False  # planes and meshes are two-sided
+
+
+def _nearness(pts: np.ndarray, eye: np.ndarray) -> tuple[bool, float]:
+    """Sort key: near to far, objects whose bounding sphere holds the eye (ground, rooms)
+    last, so that early depth testing shades fewer fragments that are then drawn over."""
+    if len(pts) == 0:
+        return False, 0.0
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = 0.5 * (lo + hi)
+    radius = float(np.linalg.norm(pts - centre, axis=1).max())
+    dist = float(np.linalg.norm(centre - eye))
+    return dist < radius, max(dist - radius, 0.0)
+
+
+def build_geometry(
+    scene: Scene, eye: Sequence[float] | None = None, near: float = 0.0
+) -> SceneGeometry:
+    """The scene as one triangle soup. Given the probe position, closed objects seen from
+    outside come first (drawn with back faces culled), each group near to far; the image is
+    the same as drawing everything two-sided, but for exact depth ties."""
+    meshes = [_object_mesh(obj) for obj in scene.objects]
+    order: list[int] = list(range(len(meshes)))
+    one_sided: set[int] = set()
+    if eye is not None:
+        at = np.asarray(eye, dtype=np.float64)
+        one_sided = {i for i, obj in enumerate(scene.objects) if _seen_from_outside(obj, at, near)}
+        keys = [_nearness(pts, at) for pts, _, _ in meshes]
+        order.sort(key=lambda i: (i not in one_sided, keys[i]))
     verts: list[np.ndarray] = []
     idx: list[np.ndarray] = []
     base = 0
-    for obj in scene.objects:
-        pts, nrm, tris = _object_mesh(obj)
+    for i in order:
+        obj, (pts, nrm, tris) = scene.objects[i], meshes[i]
         block = np.empty((len(pts), FLOATS_PER_VERTEX), dtype=np.float32)
         block[:, 0:3] = pts
         block[:, 3:6] = nrm
@@ -144,4 +189,7 @@ def build_geometry(scene: Scene) -> SceneGeometry:
         base += len(pts)
     if not verts:
         return SceneGeometry(np.zeros((0, FLOATS_PER_VERTEX), np.float32), np.zeros(0, np.uint32))
-    return SceneGeometry(np.concatenate(verts), np.concatenate(idx).astype(np.uint32))
+    one_sided_indices = sum(meshes[i][2].size for i in one_sided)
+    return SceneGeometry(
+        np.concatenate(verts), np.concatenate(idx).astype(np.uint32), one_sided_indices
+    )
