@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import moderngl
 import numpy as np
@@ -20,8 +21,9 @@ from renderer.encode.ktx2 import encode_ktx2
 from renderer.encode.layouts import cross_horizontal
 from renderer.encode.png_encode import encode_png
 from renderer.render import shaders
-from renderer.render.face_render import column_major, get_renderer, view_proj
+from renderer.render.face_render import CubeRenderer, column_major, get_renderer, view_proj
 from renderer.render.geometry import build_geometry
+from renderer.request import RenderRequest
 from renderer.validate import validate_request
 
 SIZES = (64, 128, 256, 512, 1024)
@@ -37,6 +39,27 @@ def best_ms(fn: Callable[[], object], repeat: int) -> float:
     return best * 1e3
 
 
+def interleaved_best(fns: dict[str, Callable[[], float]], repeat: int) -> dict[str, float]:
+    """Best of `repeat` for each fn (each returns its own milliseconds), run in turns, so
+    that every ratio compares runs made under the same load on this noisy machine."""
+    for fn in fns.values():
+        fn()  # warm-up
+    best = dict.fromkeys(fns, float("inf"))
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            best[name] = min(best[name], fn())
+    return best
+
+
+def timed(fn: Callable[[], object]) -> Callable[[], float]:
+    def run() -> float:
+        t = time.perf_counter()
+        fn()
+        return (time.perf_counter() - t) * 1e3
+
+    return run
+
+
 class Floors:
     """The two floors, on the renderer's own context."""
 
@@ -48,14 +71,19 @@ class Floors:
         self.vao = ctx.vertex_array(
             self.prog, [(self.vbo, "3f", "in_pos")], index_buffer=self.ibo, index_element_size=4
         )
+        self.targets: list[Any] = []
 
-    def run(self, n: int, eye: np.ndarray, repeat: int) -> tuple[float, float]:
+    def prepare(self, n: int, eye: np.ndarray) -> tuple[Callable[[], float], Callable[[], float]]:
+        """(floor 1, floor 2) for faces of n texels, each returning its milliseconds."""
         ctx = self.ctx
+        self.release_targets()
         tex = ctx.texture((n, 6 * n), 4)
         depth = ctx.depth_renderbuffer((n, 6 * n))
         fbo = ctx.framebuffer([tex], depth)
+        self.targets = [fbo, depth, tex]
         buf = np.empty((6 * n, n, 4), np.uint8)
         tan = half_tangent(n, "fov")
+        mvps = [column_major(view_proj(face, eye, tan, 0.05, 1000)) for face in range(6)]
 
         def empty() -> None:
             fbo.use()
@@ -69,40 +97,83 @@ class Floors:
             ctx.depth_func = "<"
             for face in range(6):
                 ctx.viewport = (0, face * n, n, n)
-                self.prog["u_viewproj"].write(column_major(view_proj(face, eye, tan, 0.05, 1000)))
+                self.prog["u_viewproj"].write(mvps[face])
                 self.vao.render(moderngl.TRIANGLES)
             fbo.read_into(buf, components=4)
 
-        result = best_ms(empty, repeat), best_ms(flat, repeat)
-        for obj in (fbo, depth, tex):
+        return timed(empty), timed(flat)
+
+    def release_targets(self) -> None:
+        for obj in self.targets:
             obj.release()
-        return result
+        self.targets = []
 
     def release(self) -> None:
+        self.release_targets()
         for obj in (self.vao, self.ibo, self.vbo, self.prog):
             obj.release()
 
 
-def run(quick: bool = False) -> str:
+class RenderTimer:
+    """Renders a request; each call returns draw + readback ms and keeps the best split."""
+
+    def __init__(self, renderer: CubeRenderer, req: RenderRequest) -> None:
+        self.renderer, self.req = renderer, req
+        self.geometry = build_geometry(req.scene, req.position, req.near)
+        self.best = (float("inf"), float("inf"))
+        self.levels: list[np.ndarray] = []
+
+    def __call__(self) -> float:
+        self.levels = self.renderer.render(self.req, self.geometry)
+        t = self.renderer.last_timings
+        if t["draw_ms"] + t["read_ms"] < sum(self.best):
+            self.best = (t["draw_ms"], t["read_ms"])
+        return t["draw_ms"] + t["read_ms"]
+
+
+def breakdown_scenes() -> list[tuple[str, dict[str, Any]]]:
+    """The bench scene built up a part at a time: what each part costs."""
+    full = bench_scene()
+    constant = {"type": "color", "color": full["background"]["horizon"]}
+    directional, point = full["lights"]
+    return [
+        ("constant sky, no lights", {**full, "background": constant, "lights": []}),
+        ("gradient sky, no lights", {**full, "lights": []}),
+        ("  + directional light", {**full, "lights": [directional]}),
+        ("  + point light (bench scene)", full),
+    ]
+
+
+def breakdown(renderer: CubeRenderer, floors: Floors, n: int, repeat: int) -> list[str]:
+    base = {"position": [0.0, 1.5, 0.0], "size": n}
+    timers = {
+        name: RenderTimer(renderer, validate_request({**base, "scene": scene}))
+        for name, scene in breakdown_scenes()
+    }
+    _, flat = floors.prepare(n, np.asarray(base["position"]))
+    best = interleaved_best({"floor 2": flat, **timers}, repeat)
+    lines = [f"N = {n}: render + readback, ms and x floor 2 (interleaved, best of {repeat})"]
+    for name, ms in best.items():
+        lines.append(f"  {name:<32} {ms:>7.1f} {ms / best['floor 2']:>6.2f}x")
+    return lines
+
+
+def run(quick: bool = False, sizes: tuple[int, ...] | None = None) -> str:
     renderer = get_renderer()
-    sizes = SIZES[:3] if quick else SIZES
-    repeat = 3 if quick else 7
+    sizes = sizes or (SIZES[:3] if quick else SIZES)
+    repeat = 3 if quick else 9
     base = {"position": [0.0, 1.5, 0.0], "scene": bench_scene()}
     req0 = validate_request({**base, "size": 64})
-    geometry = build_geometry(req0.scene)
+    geometry = build_geometry(req0.scene, req0.position, req0.near)
     floors = Floors(renderer.ctx, geometry.positions(), geometry.indices)
     eye = np.asarray(req0.position)
     rows = []
     for n in sizes:
-        req = validate_request({**base, "size": n})
-        draw = read = float("inf")
-        levels: list[np.ndarray] = []
-        renderer.render(req, geometry)
-        for _ in range(repeat):
-            levels = renderer.render(req, geometry)
-            timings = renderer.last_timings
-            if timings["draw_ms"] + timings["read_ms"] < draw + read:
-                draw, read = timings["draw_ms"], timings["read_ms"]
+        render = RenderTimer(renderer, validate_request({**base, "size": n}))
+        empty, flat = floors.prepare(n, eye)
+        best = interleaved_best({"render": render, "floor1": empty, "floor2": flat}, repeat)
+        draw, read = render.best
+        levels = render.levels
         faces = levels[0]
         png = best_ms(lambda f=faces: encode_png(cross_horizontal(f)), repeat)
         ktx = best_ms(
@@ -113,16 +184,14 @@ def run(quick: bool = False) -> str:
             lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="zstd", seam="fov"),
             repeat,
         )
-        empty, flat = floors.run(n, eye, repeat)
-        rows.append((n, draw, read, png, ktx, zstd, empty, flat))
-    floors.release()
+        rows.append((n, draw, read, png, ktx, zstd, best["floor1"], best["floor2"]))
     head = (
         f"{'N':>5} {'render':>8} {'readback':>9} {'png cross':>10} {'ktx2':>7} {'ktx2+zstd':>10}"
         f" {'floor1':>7} {'floor2':>7} {'(r+rb)/floor2':>14} {'png/render':>11}"
     )
     lines = [
         f"renderer: {renderer.ctx.info['GL_RENDERER']}, {geometry.triangle_count} triangles,"
-        " milliseconds, best of " + str(repeat),
+        f" milliseconds, best of {repeat}, render and floors measured in turns",
         head,
     ]
     for n, draw, read, png, ktx, zstd, empty, flat in rows:
@@ -131,6 +200,9 @@ def run(quick: bool = False) -> str:
             f" {empty:>7.1f} {flat:>7.1f} {(draw + read) / flat:>14.2f}"
             f" {png / draw:>11.2f}"
         )
+    for n in [m for m in (256, 1024) if m in sizes]:
+        lines += ["", *breakdown(renderer, floors, n, repeat)]
+    floors.release()
     return "\n".join(lines)
 
 
