@@ -39,6 +39,7 @@ _STATUS_TEXT = {
     504: "The render passed CUBEPROBE_RENDER_DEADLINE_S.",
 }
 
+
 def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
     schema = {"$ref": _REF.format(model="Problem")}
     return {

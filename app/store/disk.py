@@ -105,8 +105,10 @@ class DiskStore(ResultStore):
                     continue
                 for entry in os.scandir(sub):
                     # only well-formed keys in their own folder: a stray file is not ours
-                    if entry.is_file() and KEY_RE.fullmatch(entry.name) and (
-                        entry.name[:2] == sub.name
+                    if (
+                        entry.is_file()
+                        and KEY_RE.fullmatch(entry.name)
+                        and (entry.name[:2] == sub.name)
                     ):
                         st = entry.stat()
                         found.append((st.st_mtime, entry.name, st.st_size))
