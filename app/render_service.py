@@ -24,6 +24,15 @@ log = logging.getLogger("cubeprobe.service")
 CacheStatus = Literal["hit", "miss"]
 
 
+@dataclass
+class _Flight:
+    """The request a flight renders and the most urgent priority among its callers."""
+
+    req: RenderRequest
+    priority: Priority
+    queued: bool = False
+
+
 @dataclass(frozen=True)
 class Outcome:
     key: str
@@ -36,6 +45,7 @@ class RenderService:
         self.executor = executor
         self.store = store
         self.flights: SingleFlight[tuple[StoredResult, bool]] = SingleFlight()
+        self._flights: dict[str, _Flight] = {}
         self.hits = 0
         self.misses = 0
 
@@ -58,8 +68,13 @@ class RenderService:
         if found is not None:
             self.hits += 1
             return Outcome(key, found, "hit")
+        # No await between this check and `run`: the flight and its record appear together.
+        if not self.flights.running(key):
+            self._flights[key] = _Flight(req, priority)
+        else:
+            self._join(key, priority)
         (result, rendered), leader = await self.flights.run(
-            key, lambda: self._render_and_store(req, key, priority)
+            key, lambda: self._render_and_store(req, key)
         )
         if leader and rendered:
             self.misses += 1
@@ -67,14 +82,32 @@ class RenderService:
         self.hits += 1
         return Outcome(key, result, "hit")
 
-    async def _render_and_store(
-        self, req: RenderRequest, key: str, priority: Priority
+    def _join(self, key: str, priority: Priority) -> None:
+        """An interactive caller joining a batch item's flight must not wait at batch
+        priority: the flight's queued job moves to the interactive queue."""
+        flight = self._flights.get(key)
+        if flight is None or priority >= flight.priority:
+            return
+        flight.priority = priority
+        if flight.queued and self.executor.promote(flight.req):
+            log.info("batch render %s promoted to interactive", key[:16])
+
+    async def _render_and_store(self, req: RenderRequest, key: str) -> tuple[StoredResult, bool]:
+        try:
+            return await self._render_and_store_once(req, key)
+        finally:
+            self._flights.pop(key, None)
+
+    async def _render_and_store_once(
+        self, req: RenderRequest, key: str
     ) -> tuple[StoredResult, bool]:
         # A flight for this key may have finished while our first lookup was on disk.
         found = await self.lookup(key)
         if found is not None:
             return found, False
-        out = await self.executor.render(req, priority)  # errors propagate, nothing is stored
+        flight = self._flights[key]
+        flight.queued = True  # from here on a joiner promotes the queued job instead
+        out = await self.executor.render(req, flight.priority)  # errors propagate
         result = StoredResult(
             data=out.data,
             media_type=req.media_type,

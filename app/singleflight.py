@@ -38,5 +38,8 @@ class SingleFlight(Generic[T]):
         if not task.cancelled():
             task.exception()  # mark retrieved: a flight whose waiters all left is not an error
 
+    def running(self, key: str) -> bool:
+        return key in self._flights
+
     def in_flight(self) -> int:
         return len(self._flights)

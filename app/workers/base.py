@@ -89,4 +89,9 @@ class Executor(Protocol):
         """Render a validated request; raises an ExecutorError subclass when it cannot."""
         ...
 
+    def promote(self, req: RenderRequest) -> bool:
+        """Serve a queued batch render of `req` (the object given to `render`) as interactive
+        from now on; False when it is not waiting (already running, or done)."""
+        ...
+
     def status(self) -> ExecutorStatus: ...

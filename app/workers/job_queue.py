@@ -55,6 +55,20 @@ class JobQueue:
             self._cond.notify()
             return True
 
+    def promote(self, req: RenderRequest) -> bool:
+        """Move the waiting batch job for `req` (the same object) to the end of the interactive
+        queue, because an interactive caller now waits on it; False when none is waiting."""
+        with self._cond:
+            batch = self._queues[Priority.BATCH]
+            for job in batch:
+                if job.req is req:
+                    batch.remove(job)
+                    job.priority = Priority.INTERACTIVE
+                    self._queues[Priority.INTERACTIVE].append(job)
+                    self._cond.notify()
+                    return True
+            return False
+
     def take(self, timeout: float) -> Job | None:
         """The next job, or None after `timeout` seconds or once closed."""
         deadline = time.monotonic() + timeout

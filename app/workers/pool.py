@@ -286,6 +286,9 @@ class ProcessPool:
         self.queue.put(job)  # raises QueueFull
         return await asyncio.wrap_future(job.future)
 
+    def promote(self, req: RenderRequest) -> bool:
+        return self.queue.promote(req)
+
     def status(self) -> ExecutorStatus:
         return ExecutorStatus(
             workers=[slot.info() for slot in self._slots],

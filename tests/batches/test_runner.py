@@ -64,6 +64,9 @@ class FakeExecutor:
         finally:
             self.active -= 1
 
+    def promote(self, req: RenderRequest) -> bool:
+        return False  # renders here never wait in a queue
+
     def status(self) -> ExecutorStatus:
         return ExecutorStatus([], {"interactive": 0, "batch": 0}, {"interactive": 1, "batch": 1})
 

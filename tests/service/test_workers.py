@@ -182,3 +182,16 @@ def test_a_slot_that_cannot_start_leaves_work_to_the_healthy_ones(
             await pool.stop()
 
     asyncio.run(go())
+
+
+def test_promote_moves_a_waiting_batch_job_to_the_end_of_the_interactive_queue() -> None:
+    queue = JobQueue({Priority.INTERACTIVE: 4, Priority.BATCH: 4}, retry_after_s=1)
+    b1, b2, i1 = _job(Priority.BATCH, 101), _job(Priority.BATCH, 102), _job(Priority.INTERACTIVE)
+    for job in (b1, b2, i1):
+        queue.put(job)
+    assert queue.promote(b2.req)
+    assert not queue.promote(RenderRequest(size=102))  # an equal request is not that job
+    assert queue.depth(Priority.INTERACTIVE) == 2 and queue.depth(Priority.BATCH) == 1
+    assert [queue.take(timeout=0) for _ in range(3)] == [i1, b2, b1]
+    assert b2.priority is Priority.INTERACTIVE
+    assert not queue.promote(b2.req)  # taken: nothing to move
