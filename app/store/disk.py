@@ -145,10 +145,13 @@ class DiskStore(ResultStore):
             return None
         path = self.path_for(key)
         try:
-            blob = path.read_bytes()
+            with open(path, "rb") as fh:
+                inode = os.fstat(fh.fileno()).st_ino
+                blob = fh.read()
         except FileNotFoundError:
             with self._lock:
-                self._forget(key)
+                if not self._exists(path):  # else a put landed since: keep its index entry
+                    self._forget(key)
                 self._stats.misses += 1
             return None
         except OSError as exc:
@@ -161,9 +164,12 @@ class DiskStore(ResultStore):
             if result is None:
                 self._stats.corrupt += 1
                 self._stats.misses += 1
-                self._forget(key)
+                # Delete only the file we read: a put may have replaced it meanwhile (puts
+                # rename under this lock, so the check and the unlink cannot be overtaken).
+                if self._inode(path) == inode:
+                    self._forget(key)
+                    self._unlink(path, "delete")
                 log.warning("disk cache entry %s is corrupt; deleted, will re-render", key)
-                path.unlink(missing_ok=True)
                 return None
             self._stats.hits += 1
             if key not in self._index:  # written by an earlier run or another process
@@ -186,7 +192,15 @@ class DiskStore(ResultStore):
             tmp.parent.mkdir(parents=True, exist_ok=True)
             with open(tmp, "wb") as fh:
                 fh.write(blob)
-            os.replace(tmp, path)
+            # The rename and the index change are one step under the lock, so eviction and
+            # the corrupt-entry check always see a file and an index that agree.
+            with self._lock:
+                os.replace(tmp, path)
+                self._forget(key)
+                self._index[key] = len(blob)
+                self._stats.bytes += len(blob)
+                self._stats.entries = len(self._index)
+                self._evict_over_bound()
         except OSError as exc:
             with self._lock:
                 self._error("write", exc)
@@ -194,19 +208,28 @@ class DiskStore(ResultStore):
                 tmp.unlink(missing_ok=True)
             except OSError:
                 pass
-            return
-        with self._lock:
-            self._forget(key)
-            self._index[key] = len(blob)
-            self._stats.bytes += len(blob)
-            self._stats.entries = len(self._index)
-            self._evict_over_bound()
 
     def stats(self) -> dict[str, StoreStats]:
         with self._lock:
             return {self.name: StoreStats(**vars(self._stats))}
 
     # -- bookkeeping (caller holds the lock) -------------------------------------------
+    @staticmethod
+    def _inode(path: Path) -> int | None:
+        try:
+            return path.stat().st_ino
+        except OSError:
+            return None
+
+    def _exists(self, path: Path) -> bool:
+        return self._inode(path) is not None
+
+    def _unlink(self, path: Path, op: str) -> None:
+        try:
+            path.unlink(missing_ok=True)
+        except OSError as exc:
+            self._error(op, exc)
+
     def _forget(self, key: str) -> None:
         size = self._index.pop(key, None)
         if size is not None:
@@ -218,8 +241,5 @@ class DiskStore(ResultStore):
             key, size = self._index.popitem(last=False)
             self._stats.bytes -= size
             self._stats.evictions += 1
-            try:
-                self.path_for(key).unlink(missing_ok=True)
-            except OSError as exc:
-                self._error("evict", exc)
+            self._unlink(self.path_for(key), "evict")
         self._stats.entries = len(self._index)

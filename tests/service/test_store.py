@@ -117,6 +117,53 @@ def test_disk_writes_are_atomic(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert list((tmp_path / "tmp").iterdir()) == []
 
 
+def test_a_corrupt_read_does_not_delete_an_entry_written_meanwhile(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import app.store.disk as disk
+
+    entry_size = len(encode_entry(result(100)))
+    store = DiskStore(tmp_path, max_bytes=1 << 20)
+    store.open_sync()
+    store.put_sync(key(1), result(100, fill=1))
+    store.path_for(key(1)).write_bytes(b"torn")  # damaged on disk
+
+    def decode_while_another_thread_writes(blob: bytes) -> StoredResult | None:
+        # Between this reader's read and its check, another request re-renders the key.
+        store.put_sync(key(1), result(100, fill=2))
+        return decode_entry(blob)
+
+    monkeypatch.setattr(disk, "decode_entry", decode_while_another_thread_writes)
+    assert store.get_sync(key(1)) is None  # what this reader read was corrupt
+    monkeypatch.undo()
+    assert store.get_sync(key(1)) == result(100, fill=2)  # the new entry survived
+    stats = store.stats()["disk"]
+    assert stats.corrupt == 1 and stats.entries == 1 and stats.bytes == entry_size
+
+
+def test_a_missing_file_keeps_the_index_of_an_entry_written_meanwhile(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    entry_size = len(encode_entry(result(100)))
+    store = DiskStore(tmp_path, max_bytes=1 << 20)
+    store.open_sync()
+    real_open = open
+
+    def open_then_lose_the_race(path: Any, mode: str = "r", *args: Any, **kwargs: Any) -> Any:
+        if mode == "rb" and Path(path) == store.path_for(key(1)):
+            monkeypatch.setattr("builtins.open", real_open)
+            store.put_sync(key(1), result(100, fill=3))  # lands after the failed open
+            raise FileNotFoundError(errno.ENOENT, "not yet there", str(path))
+        return real_open(path, mode, *args, **kwargs)
+
+    monkeypatch.setattr("builtins.open", open_then_lose_the_race)
+    assert store.get_sync(key(1)) is None
+    monkeypatch.undo()
+    stats = store.stats()["disk"]
+    assert stats.entries == 1 and stats.bytes == entry_size  # the bound still counts it
+    assert store.get_sync(key(1)) == result(100, fill=3)
+
+
 def test_disk_full_degrades_to_misses(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     store = DiskStore(tmp_path, max_bytes=1 << 20)
     store.open_sync()
