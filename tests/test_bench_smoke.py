@@ -1,0 +1,33 @@
+"""`make bench` must keep working: its render table and breakdown run end to end (small
+sizes, no timing is asserted)."""
+
+from __future__ import annotations
+
+from bench import render_bench
+from renderer.render.face_render import get_renderer
+from renderer.render.geometry import build_geometry
+from renderer.validate import validate_request
+
+
+def test_render_table_has_a_row_per_size_with_every_column() -> None:
+    table = render_bench.run(quick=True, sizes=(16, 32)).splitlines()
+    rows = {line.split()[0]: line.split() for line in table[2:4]}
+    assert set(rows) == {"16", "32"}
+    for cells in rows.values():
+        assert len(cells) == 10 and all(float(c) >= 0 for c in cells)
+
+
+def test_breakdown_builds_the_bench_scene_up_to_itself() -> None:
+    renderer = get_renderer()
+    req = validate_request(
+        {"position": [0, 1.5, 0], "size": 16, "scene": render_bench.bench_scene()}
+    )
+    geometry = build_geometry(req.scene, req.position, req.near)
+    floors = render_bench.Floors(renderer.ctx, geometry.positions(), geometry.indices)
+    try:
+        lines = render_bench.breakdown(renderer, floors, 16, repeat=1)
+    finally:
+        floors.release()
+    names = [line[:34].strip() for line in lines[1:]]
+    assert names[0] == "floor 2" and names[-1] == "+ point light (bench scene)"
+    assert render_bench.breakdown_scenes()[-1][1] == render_bench.bench_scene()
