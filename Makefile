@@ -41,10 +41,12 @@ test-deps: install node_modules/.installed
 
 test: test-deps
 	$(BIN)/ruff check renderer app tests bench
+	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 
 lint: install
 	$(BIN)/ruff check renderer app tests bench
+	$(BIN)/mypy
 
 bench: test-deps
 	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"

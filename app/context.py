@@ -24,7 +24,8 @@ class AppContext:
 
 
 def context(request: Request) -> AppContext:
-    return request.app.state.ctx  # type: ignore[no-any-return]
+    ctx: AppContext = request.app.state.ctx
+    return ctx
 
 
 def note(request: Request, **fields: object) -> None:

@@ -128,7 +128,7 @@ class _StateCollector(Collector):
         )
 
         tiers = self.service.store.stats()
-        families = {
+        families: dict[str, CounterMetricFamily | GaugeMetricFamily] = {
             "hits": CounterMetricFamily(
                 "cubeprobe_cache_hits", "Cache tier hits.", labels=["tier"]
             ),

@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 from PIL import Image
@@ -90,12 +91,8 @@ def _bench() -> None:  # pragma: no cover - manual measurement tool
         for filt in ("none", "sub", "up"):
             for backend, level in configs:
                 size = len(encode_png(img, level=level, filt=filt, backend=backend))
-                ms = best_ms(
-                    lambda im=img, b=backend, lv=level, f=filt: encode_png(
-                        im, level=lv, filt=f, backend=b
-                    ),
-                    repeat,
-                )
+                encode = partial(encode_png, img, level=level, filt=filt, backend=backend)
+                ms = best_ms(encode, repeat)
                 print(f"{backend:8}{level:>6}{filt:>7}{ms:>9.1f}{size:>11}")
         pil = Image.fromarray(img)
         for lvl in (6, 1):

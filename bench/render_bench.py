@@ -10,14 +10,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from functools import partial
+from typing import Any, cast
 
 import moderngl
 import numpy as np
 
 from renderer.conventions import half_tangent
 from renderer.demo import bench_scene
-from renderer.encode.ktx2 import encode_ktx2
+from renderer.encode.ktx2 import Supercompression, encode_ktx2
 from renderer.encode.layouts import cross_horizontal
 from renderer.encode.png_encode import encode_png
 from renderer.render import shaders
@@ -60,6 +61,14 @@ def timed(fn: Callable[[], object]) -> Callable[[], float]:
     return run
 
 
+def png_cross(faces: np.ndarray) -> bytes:
+    return encode_png(cross_horizontal(faces))
+
+
+def ktx2_rgba8(levels: list[np.ndarray], supercompression: Supercompression) -> bytes:
+    return encode_ktx2(levels, pixel="rgba8", supercompression=supercompression, seam="fov")
+
+
 class Floors:
     """The two floors, on the renderer's own context."""
 
@@ -97,7 +106,7 @@ class Floors:
             ctx.depth_func = "<"
             for face in range(6):
                 ctx.viewport = (0, face * n, n, n)
-                self.prog["u_viewproj"].write(mvps[face])
+                cast(moderngl.Uniform, self.prog["u_viewproj"]).write(mvps[face])
                 self.vao.render(moderngl.TRIANGLES)
             fbo.read_into(buf, components=4)
 
@@ -175,15 +184,9 @@ def run(quick: bool = False, sizes: tuple[int, ...] | None = None) -> str:
         draw, read = render.best
         levels = render.levels
         faces = levels[0]
-        png = best_ms(lambda f=faces: encode_png(cross_horizontal(f)), repeat)
-        ktx = best_ms(
-            lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="none", seam="fov"),
-            repeat,
-        )
-        zstd = best_ms(
-            lambda lv=levels: encode_ktx2(lv, pixel="rgba8", supercompression="zstd", seam="fov"),
-            repeat,
-        )
+        png = best_ms(partial(png_cross, faces), repeat)
+        ktx = best_ms(partial(ktx2_rgba8, levels, "none"), repeat)
+        zstd = best_ms(partial(ktx2_rgba8, levels, "zstd"), repeat)
         rows.append((n, draw, read, png, ktx, zstd, best["floor1"], best["floor2"]))
     head = (
         f"{'N':>5} {'render':>8} {'readback':>9} {'png cross':>10} {'ktx2':>7} {'ktx2+zstd':>10}"
@@ -194,10 +197,10 @@ def run(quick: bool = False, sizes: tuple[int, ...] | None = None) -> str:
         f" milliseconds, best of {repeat}, render and floors measured in turns",
         head,
     ]
-    for n, draw, read, png, ktx, zstd, empty, flat in rows:
+    for n, draw, read, png, ktx, zstd, floor1, floor2 in rows:
         lines.append(
             f"{n:>5} {draw:>8.1f} {read:>9.1f} {png:>10.1f} {ktx:>7.1f} {zstd:>10.1f}"
-            f" {empty:>7.1f} {flat:>7.1f} {(draw + read) / flat:>14.2f}"
+            f" {floor1:>7.1f} {floor2:>7.1f} {(draw + read) / floor2:>14.2f}"
             f" {png / draw:>11.2f}"
         )
     for n in [m for m in (256, 1024) if m in sizes]:

@@ -43,12 +43,12 @@ class BatchProgress:
 
 def parse_sse(lines: Iterable[str]) -> Iterator[tuple[str, str]]:
     """(event, data) for each event in a text/event-stream (comments and retry skipped)."""
-    event, data = "message", []
+    event, data = "message", list[str]()
     for line in lines:
         if not line:
             if data:
                 yield event, "\n".join(data)
-            event, data = "message", []
+            event, data = "message", list[str]()
             continue
         if line.startswith(":"):
             continue

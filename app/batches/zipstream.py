@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import zipfile
 from collections.abc import Iterator
+from typing import IO, cast
 
 _EPOCH = (1980, 1, 1, 0, 0, 0)
 _MODE = 0o644 << 16  # -rw-r--r--
@@ -62,7 +63,10 @@ class ZipStream:
 
     def __init__(self) -> None:
         self._out = _Window()
-        self._zip = zipfile.ZipFile(self._out, "w", zipfile.ZIP_STORED, allowZip64=True)
+        # ZipFile only needs write/tell/flush/seekable of its file, which _Window provides.
+        self._zip = zipfile.ZipFile(
+            cast(IO[bytes], self._out), "w", zipfile.ZIP_STORED, allowZip64=True
+        )
 
     def add(self, name: str, data: bytes) -> Iterator[bytes]:
         info = zipfile.ZipInfo(name, date_time=_EPOCH)

@@ -32,7 +32,8 @@ _NO_STORE = {"Cache-Control": "no-store"}
 
 
 def batches(request: Request) -> BatchService:
-    return request.app.state.batches  # type: ignore[no-any-return]
+    service: BatchService = request.app.state.batches
+    return service
 
 
 def _reject_constant(name: str) -> Any:

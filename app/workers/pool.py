@@ -17,7 +17,9 @@ import time
 from collections import Counter
 from collections.abc import Callable
 from multiprocessing.connection import Connection
+from multiprocessing.context import ForkServerContext, SpawnContext
 from multiprocessing.process import BaseProcess
+from typing import cast
 
 from renderer.request import RenderRequest
 
@@ -245,7 +247,7 @@ class ProcessPool:
     ) -> None:
         if start_method == "fork":
             raise ValueError("'fork' is unsafe with threads and GL contexts")
-        self.ctx = multiprocessing.get_context(start_method)
+        self.ctx = cast(SpawnContext | ForkServerContext, multiprocessing.get_context(start_method))
         self.deadline_s = deadline_s
         self.recycle_after = recycle_after
         self.start_timeout_s = start_timeout_s

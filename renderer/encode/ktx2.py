@@ -60,7 +60,7 @@ ZSTD_LEVEL = 6
 
 VK_FORMAT = {"rgba8": 43, "rgba16f": 97}
 TYPE_SIZE = {"rgba8": 1, "rgba16f": 2}
-DTYPE = {"rgba8": np.dtype(np.uint8), "rgba16f": np.dtype("<f2")}
+DTYPE: dict[str, np.dtype[Any]] = {"rgba8": np.dtype(np.uint8), "rgba16f": np.dtype("<f2")}
 SCHEME = {"none": 0, "zstd": 2}
 
 _HEADER = struct.Struct("<12s9I4I2Q")  # identifier, 9 header words, dfd/kvd index, sgd index

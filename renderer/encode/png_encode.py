@@ -32,6 +32,7 @@ from typing import Literal
 
 import numpy as np
 
+_isal: ModuleType | None
 try:  # python-isal: SIMD deflate and checksums, raw streams with flush modes supported.
     from isal import isal_zlib as _isal
 except ImportError:  # pragma: no cover - isal is a declared dependency
@@ -128,8 +129,9 @@ def _encode_piece(
     filtered = filter_rows(raw[y0:y1], raw[y0 - 1] if y0 > 0 else None, filt)
     lib = _deflate_lib(backend)
     comp = lib.compressobj(level, lib.DEFLATED, -15)  # negative wbits: raw deflate, no header
-    body = comp.compress(filtered) + comp.flush(lib.Z_FINISH if last else lib.Z_FULL_FLUSH)
-    checksum = _isal.adler32(filtered) if _isal is not None else zlib.adler32(filtered)
+    body = comp.compress(filtered.data) + comp.flush(lib.Z_FINISH if last else lib.Z_FULL_FLUSH)
+    data = filtered.data  # a zero-copy buffer
+    checksum = _isal.adler32(data) if _isal is not None else zlib.adler32(data)
     return body, checksum, filtered.nbytes
 
 

@@ -15,7 +15,7 @@ from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import moderngl
 import numpy as np
@@ -86,14 +86,18 @@ def atlas_grid(m: int, max_dim: int) -> tuple[int, int]:
     return (1, 6) if 6 * m <= max_dim else (3, 2)
 
 
+def _uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
+    return cast(moderngl.Uniform, prog[name])  # Program.__getitem__ is typed as any member
+
+
 def _set(prog: moderngl.Program, name: str, value: Any) -> None:
     if name in prog:  # the GLSL compiler drops uniforms a program does not use
-        prog[name].value = value
+        _uniform(prog, name).value = value
 
 
 def _write(prog: moderngl.Program, name: str, values: list) -> None:
     if values and name in prog:
-        prog[name].write(np.asarray(values, dtype="f4").tobytes())
+        _uniform(prog, name).write(np.asarray(values, dtype="f4").tobytes())
 
 
 @contextmanager
@@ -312,6 +316,7 @@ class CubeRenderer:
             fmt: dict[str, Any] = (
                 {"internal_format": GL_SRGB8_ALPHA8, "dtype": "f1"} if srgb else {"dtype": "f4"}
             )
+            color: moderngl.Renderbuffer | moderngl.Texture
             if samples > 1:
                 color = self.ctx.renderbuffer(shape, 4, samples=samples, **fmt)
             else:
@@ -352,9 +357,9 @@ class CubeRenderer:
             ctx.disable(moderngl.DEPTH_TEST)
             ctx.scissor = None
             ctx.viewport = (0, 0, cols * p.size, rows * p.size)
-            src.color_attachments[0].use(0)
-            self.post_prog["u_src"].value = 0
-            self.post_prog["u_k"].value = p.k
+            cast(moderngl.Texture, src.color_attachments[0]).use(0)
+            _set(self.post_prog, "u_src", 0)
+            _set(self.post_prog, "u_k", p.k)
             self.post_vao.render(moderngl.TRIANGLES, vertices=3)
             return self._read(out, p.size, cols, rows, srgb_out)
 
@@ -372,12 +377,10 @@ class CubeRenderer:
         ctx.scissor = None
         bg = req.scene.background
         # A constant sky is just the clear colour (linear; sRGB targets encode it).
-        clear = (
-            tuple(req.exposure * c for c in bg.color)
-            if isinstance(bg, ColorBackground)
-            else (0.0, 0.0, 0.0)
+        r, g, b = (
+            (req.exposure * c for c in bg.color) if isinstance(bg, ColorBackground) else (0, 0, 0)
         )
-        ctx.clear(*clear, 1.0, depth=1.0)
+        ctx.clear(r, g, b, 1.0, depth=1.0)
         ctx.enable(moderngl.DEPTH_TEST)
         sky_entry = self._sky_program(req, p)
         sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
@@ -389,18 +392,15 @@ class CubeRenderer:
             ctx.scissor = (x, y, m, m)
             if scene is not None and scene_prog is not None:
                 ctx.depth_func = "<"
-                scene_prog["u_viewproj"].write(
+                _uniform(scene_prog, "u_viewproj").write(
                     column_major(view_proj(face, eye, p.tan, req.near, req.far))
                 )
                 scene.draw(ctx)
             if sky is not None and sky_vao is not None:
                 fwd, right, down = FACE_BASIS[face]
                 _set(sky, "u_origin", (float(x), float(y)))
-                sky["u_fwd"].value, sky["u_right"].value, sky["u_down"].value = (
-                    tuple(fwd),
-                    tuple(right),
-                    tuple(down),
-                )
+                for name, axis in (("u_fwd", fwd), ("u_right", right), ("u_down", down)):
+                    _set(sky, name, tuple(axis))
                 ctx.depth_func = "<="
                 sky_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.scissor = None

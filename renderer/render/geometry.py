@@ -77,8 +77,8 @@ _BOX_FACES = [  # normal, u, v (u x v = normal)
 @lru_cache(maxsize=1)
 def _unit_box() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     pts, nrm, idx = [], [], []
-    for f, (n, u, v) in enumerate(_BOX_FACES):
-        n, u, v = (np.array(a, dtype=np.float64) for a in (n, u, v))
+    for f, axes in enumerate(_BOX_FACES):
+        n, u, v = (np.array(a, dtype=np.float64) for a in axes)
         for su, sv in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
             pts.append(0.5 * (n + su * u + sv * v))
             nrm.append(n)

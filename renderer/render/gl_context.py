@@ -21,7 +21,10 @@ def get_context() -> moderngl.Context:
         if _ctx is None:
             backend = os.environ.get("CUBEPROBE_GL_BACKEND", "egl")
             try:
-                _ctx = moderngl.create_standalone_context(require=330, backend=backend)
+                _ctx = moderngl.create_standalone_context(
+                    require=330,
+                    backend=backend,  # type: ignore[arg-type]  # the stub types **settings wrongly
+                )
             except Exception as exc:  # moderngl raises plain Exception subclasses
                 raise GLUnavailable(f"cannot create an OpenGL context ({backend}): {exc}") from exc
         return _ctx
