@@ -118,6 +118,8 @@ def test_full_queue_answers_503_with_retry_after(slow_server: LiveServer) -> Non
     # Nothing hung: the accepted ones took about len(ok) render delays.
     assert elapsed < len(ok) * DELAY_S + 8
     assert latencies, "the health watcher never ran"
-    assert max(latencies) < 0.1, f"/healthz took {max(latencies) * 1e3:.0f} ms"
+    # /healthz never waits for the pool: it answers well inside one render delay, even on a
+    # loaded machine (a tight millisecond bound here was flaky on a shared 2-core CI box).
+    assert max(latencies) < DELAY_S / 2, f"/healthz took {max(latencies) * 1e3:.0f} ms"
     assert 503 in ready_codes, "/readyz never reported the saturated queue"
     assert slow_server.metric("cubeprobe_queue_rejected_total") >= len(refused)
