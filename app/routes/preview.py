@@ -53,7 +53,7 @@ def _static_file(relative: str) -> Path:
     return path
 
 
-def _file(request: Request, path: Path) -> Response:
+def file_response(request: Request, path: Path) -> Response:
     """The file, or 304 when the client's If-None-Match holds its ETag."""
     response = FileResponse(
         path,
@@ -70,17 +70,17 @@ def _file(request: Request, path: Path) -> Response:
 
 @router.get("/")
 async def index(request: Request) -> Response:
-    return _file(request, STATIC_DIR / "index.html")
+    return file_response(request, STATIC_DIR / "index.html")
 
 
 @router.get("/static/{relative:path}")
 async def static(request: Request, relative: str) -> Response:
-    return _file(request, _static_file(relative))
+    return file_response(request, _static_file(relative))
 
 
 @router.head("/static/{relative:path}")
 async def static_head(request: Request, relative: str) -> Response:
-    return _file(request, _static_file(relative))
+    return file_response(request, _static_file(relative))
 
 
 def _emissive(color: tuple[float, float, float]) -> dict[str, Any]:
