@@ -71,6 +71,11 @@ def decode_entry(blob: bytes) -> StoredResult | None:
         return None
 
 
+def _identity(st: os.stat_result) -> tuple[int, ...]:
+    """Which file this is: an inode number alone can be reused by the next write."""
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
 class DiskStore(ResultStore):
     name = "disk"
 
@@ -146,7 +151,7 @@ class DiskStore(ResultStore):
         path = self.path_for(key)
         try:
             with open(path, "rb") as fh:
-                inode = os.fstat(fh.fileno()).st_ino
+                identity = _identity(os.fstat(fh.fileno()))
                 blob = fh.read()
         except FileNotFoundError:
             with self._lock:
@@ -166,13 +171,17 @@ class DiskStore(ResultStore):
                 self._stats.misses += 1
                 # Delete only the file we read: a put may have replaced it meanwhile (puts
                 # rename under this lock, so the check and the unlink cannot be overtaken).
-                if self._inode(path) == inode:
+                if self._identity(path) == identity:
                     self._forget(key)
                     self._unlink(path, "delete")
-                log.warning("disk cache entry %s is corrupt; deleted, will re-render", key)
+                    log.warning("disk cache entry %s is corrupt; deleted, will re-render", key)
                 return None
             self._stats.hits += 1
-            if key not in self._index:  # written by an earlier run or another process
+            if key not in self._index:
+                # Written by an earlier run or another process, or evicted since we read it:
+                # index it only if the file we read is still there.
+                if self._identity(path) != identity:
+                    return result
                 self._index[key] = len(blob)
                 self._stats.bytes += len(blob)
                 self._stats.entries = len(self._index)
@@ -215,14 +224,14 @@ class DiskStore(ResultStore):
 
     # -- bookkeeping (caller holds the lock) -------------------------------------------
     @staticmethod
-    def _inode(path: Path) -> int | None:
+    def _identity(path: Path) -> tuple[int, ...] | None:
         try:
-            return path.stat().st_ino
+            return _identity(path.stat())
         except OSError:
             return None
 
     def _exists(self, path: Path) -> bool:
-        return self._inode(path) is not None
+        return self._identity(path) is not None
 
     def _unlink(self, path: Path, op: str) -> None:
         try:

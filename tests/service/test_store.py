@@ -141,6 +141,31 @@ def test_a_corrupt_read_does_not_delete_an_entry_written_meanwhile(
     assert stats.corrupt == 1 and stats.entries == 1 and stats.bytes == entry_size
 
 
+def test_a_read_that_races_an_eviction_does_not_index_the_deleted_file(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import app.store.disk as disk
+
+    entry_size = len(encode_entry(result(100)))
+    store = DiskStore(tmp_path, max_bytes=2 * entry_size)
+    store.open_sync()
+    store.put_sync(key(1), result(100, fill=1))
+    store.put_sync(key(2), result(100, fill=2))
+
+    def decode_while_others_evict(blob: bytes) -> StoredResult | None:
+        monkeypatch.setattr(disk, "decode_entry", decode_entry)
+        store.put_sync(key(3), result(100, fill=3))  # evicts 1
+        store.put_sync(key(4), result(100, fill=4))  # evicts 2, the key being read
+        return decode_entry(blob)
+
+    monkeypatch.setattr(disk, "decode_entry", decode_while_others_evict)
+    assert store.get_sync(key(2)) == result(100, fill=2)  # what was read is still good
+    on_disk = sum(p.stat().st_size for p in (tmp_path / "objects").rglob("*") if p.is_file())
+    stats = store.stats()["disk"]
+    assert not store.path_for(key(2)).exists()
+    assert stats.entries == 2 and stats.bytes == on_disk == 2 * entry_size
+
+
 def test_a_missing_file_keeps_the_index_of_an_entry_written_meanwhile(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
