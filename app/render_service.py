@@ -88,9 +88,13 @@ class RenderService:
         flight = self._flights.get(key)
         if flight is None or priority >= flight.priority:
             return
-        flight.priority = priority
-        if flight.queued and self.executor.promote(flight.req):
+        if not flight.queued:
+            flight.priority = priority  # the job will be queued at this priority
+        elif self.executor.promote(flight.req):
+            flight.priority = priority
             log.info("batch render %s promoted to interactive", key[:16])
+        # else it is running, or a worker slot holds it and may queue it again: a later
+        # joiner tries again.
 
     async def _render_and_store(self, req: RenderRequest, key: str) -> tuple[StoredResult, bool]:
         try:

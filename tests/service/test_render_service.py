@@ -14,10 +14,11 @@ from renderer.request import RenderRequest
 class GatedExecutor:
     """Holds every render until `gate` is set; records priorities and promotions."""
 
-    def __init__(self) -> None:
+    def __init__(self, refuse_promotions: int = 0) -> None:
         self.gate = asyncio.Event()
         self.queued: list[tuple[RenderRequest, Priority]] = []
         self.promoted: list[RenderRequest] = []
+        self.refuse = refuse_promotions  # answer False this many times: the job was held
 
     async def start(self) -> None:
         pass
@@ -34,6 +35,9 @@ class GatedExecutor:
 
     def promote(self, req: RenderRequest) -> bool:
         self.promoted.append(req)
+        if self.refuse:
+            self.refuse -= 1
+            return False
         return True
 
     def status(self) -> ExecutorStatus:
@@ -101,6 +105,28 @@ def test_interactive_caller_before_the_job_is_queued_raises_its_priority() -> No
         assert [p for _, p in executor.queued] == [Priority.INTERACTIVE]
         assert executor.promoted == []  # nothing was queued to move
         assert (b.cache, i.cache) == ("miss", "hit")
+
+    asyncio.run(go())
+
+
+def test_a_refused_promotion_is_tried_again_by_the_next_interactive_caller() -> None:
+    async def go() -> None:
+        executor = GatedExecutor(refuse_promotions=1)
+        service = RenderService(executor, MemoryStore(1 << 20))
+        batch = asyncio.ensure_future(
+            service.get_or_render(RenderRequest(size=8), priority=Priority.BATCH)
+        )
+        await settle()
+        first = asyncio.ensure_future(service.get_or_render(RenderRequest(size=8)))
+        await settle()
+        second = asyncio.ensure_future(service.get_or_render(RenderRequest(size=8)))
+        await settle()
+        assert len(executor.promoted) == 2  # refused once (a slot held it), then moved
+        third = asyncio.ensure_future(service.get_or_render(RenderRequest(size=8)))
+        await settle()
+        assert len(executor.promoted) == 2  # already interactive: nothing more to do
+        executor.gate.set()
+        await asyncio.gather(batch, first, second, third)
 
     asyncio.run(go())
 
