@@ -29,6 +29,8 @@ from .gl_context import get_context
 from .seams import average_edges
 
 MAX_SUPERSAMPLE = 16
+MAX_TARGET_BYTES = 1 << 30  # colour + depth of one render target
+MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 VERTEX_FORMAT = ("3f 3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_emissive", "in_rm")
@@ -81,9 +83,15 @@ def column_major(m: np.ndarray) -> bytes:
     return np.ascontiguousarray(m.T, dtype="f4").tobytes()
 
 
-def atlas_grid(m: int, max_dim: int) -> tuple[int, int]:
-    """(columns, rows) of faces in the atlas: one column when it fits (zero-copy readback)."""
-    return (1, 6) if 6 * m <= max_dim else (3, 2)
+def face_groups(m: int, texel_bytes: int, max_dim: int) -> list[tuple[int, ...]]:
+    """Faces drawn together into one column atlas: all six when the atlas stays within the
+    size and byte limits, else groups of three, two or one. Big multisampled float targets
+    (samples 8 at 2048 is 4x MSAA on 2x2 supersampling on llvmpipe) would pass the driver's
+    per-resource limit (2 GiB on llvmpipe) in one atlas, and hold that memory afterwards."""
+    for g in (6, 3, 2):
+        if g * m <= max_dim and g * m * m * texel_bytes <= MAX_TARGET_BYTES:
+            return [tuple(range(i, i + g)) for i in range(0, 6, g)]
+    return [(face,) for face in range(6)]
 
 
 def _uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -153,29 +161,44 @@ class _Cache:
     """A small LRU of GL objects (programs, render targets) released on eviction.
 
     Render targets are reused between renders of the same size: allocating a 1024 atlas
-    costs about as much as drawing it on llvmpipe. The bound keeps memory flat."""
+    costs about as much as drawing it on llvmpipe. Bounded in entries and in bytes; the
+    `keep` most recent entries (those one pass is using) are never evicted by `get`."""
 
-    def __init__(self, capacity: int) -> None:
-        self.capacity = capacity
+    def __init__(self, capacity: int, max_bytes: int = 1 << 62, keep: int = 1) -> None:
+        self.capacity, self.max_bytes, self.keep = capacity, max_bytes, keep
         self.items: OrderedDict[Any, tuple[Any, ...]] = OrderedDict()
+        self.sizes: dict[Any, int] = {}
 
-    def get(self, key: Any, make: Any) -> tuple[Any, ...]:
+    @property
+    def nbytes(self) -> int:
+        return sum(self.sizes.values())
+
+    def get(self, key: Any, make: Any, nbytes: int = 0) -> tuple[Any, ...]:
         if key in self.items:
             self.items.move_to_end(key)
             return self.items[key]
         value = make()
-        self.items[key] = value
-        while len(self.items) > self.capacity:
-            _, old = self.items.popitem(last=False)
-            for obj in reversed(old):
-                obj.release()
+        self.items[key], self.sizes[key] = value, nbytes
+        while len(self.items) > self.keep and (
+            len(self.items) > self.capacity or self.nbytes > self.max_bytes
+        ):
+            self._evict_oldest()
         return value
+
+    def trim(self) -> None:
+        """Between renders: back within the byte bound, however recent the entries."""
+        while self.items and self.nbytes > self.max_bytes:
+            self._evict_oldest()
+
+    def _evict_oldest(self) -> None:
+        key, old = self.items.popitem(last=False)
+        del self.sizes[key]
+        for obj in reversed(old):
+            obj.release()
 
     def clear(self) -> None:
         while self.items:
-            _, old = self.items.popitem()
-            for obj in reversed(old):
-                obj.release()
+            self._evict_oldest()
 
 
 class CubeRenderer:
@@ -190,7 +213,8 @@ class CubeRenderer:
             int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
         )
         self.programs = _Cache(capacity=16)
-        self.targets = _Cache(capacity=6)
+        # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
+        self.targets = _Cache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -215,18 +239,22 @@ class CubeRenderer:
         eight_bit = req.pixel == "rgba8"
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
-        with _Scope() as scope:
-            scene_prog = self._scene_program(req)
-            scene = self._upload(geometry, scene_prog, scope)
-            levels = []
-            for p in plan_passes(req, self.max_samples):
-                # The 1x1 level of a seam-free map is the mean of all faces: average linearly.
-                srgb_out = eight_bit and not (p.size == 1 and req.seam == "fov")
-                level = self._render_pass(req, p, scene, srgb_out)
-                if req.seam == "fov":
-                    average_edges(level)
-                levels.append(_finish(level, eight_bit))
-            return levels
+        try:
+            with _Scope() as scope:
+                scene_prog = self._scene_program(req)
+                scene = self._upload(geometry, scene_prog, scope)
+                levels = []
+                for p in plan_passes(req, self.max_samples):
+                    # The 1x1 level of a seam-free map is the mean of all faces: average
+                    # linearly.
+                    srgb_out = eight_bit and not (p.size == 1 and req.seam == "fov")
+                    level = self._render_pass(req, p, scene, srgb_out)
+                    if req.seam == "fov":
+                        average_edges(level)
+                    levels.append(_finish(level, eight_bit))
+                return levels
+        finally:
+            self.targets.trim()
 
     # -- programs -----------------------------------------------------------------------
 
@@ -316,52 +344,74 @@ class CubeRenderer:
             fmt: dict[str, Any] = (
                 {"internal_format": GL_SRGB8_ALPHA8, "dtype": "f1"} if srgb else {"dtype": "f4"}
             )
-            color: moderngl.Renderbuffer | moderngl.Texture
-            if samples > 1:
-                color = self.ctx.renderbuffer(shape, 4, samples=samples, **fmt)
-            else:
-                color = self.ctx.texture(shape, 4, **fmt)
-            parts: list[Any] = [color]
-            if depth:
-                parts.append(
-                    self.ctx.depth_renderbuffer(shape, samples=samples if samples > 1 else 0)
+            parts: list[Any] = []
+            try:  # a target the driver refuses must not leave its first parts allocated
+                if samples > 1:
+                    parts.append(self.ctx.renderbuffer(shape, 4, samples=samples, **fmt))
+                else:
+                    parts.append(self.ctx.texture(shape, 4, **fmt))
+                if depth:
+                    parts.append(
+                        self.ctx.depth_renderbuffer(shape, samples=samples if samples > 1 else 0)
+                    )
+                fbo = self.ctx.framebuffer(
+                    color_attachments=[parts[0]], depth_attachment=parts[1] if depth else None
                 )
-            fbo = self.ctx.framebuffer(
-                color_attachments=[color], depth_attachment=parts[1] if depth else None
-            )
+            except Exception:
+                for obj in reversed(parts):
+                    obj.release()
+                raise
             return (*parts, fbo)
 
-        return self.targets.get((shape, srgb, samples, depth), make)[-1]
+        texel = ((4 if srgb else 16) + (4 if depth else 0)) * max(samples, 1)
+        nbytes = shape[0] * shape[1] * texel
+        return self.targets.get((shape, srgb, samples, depth), make, nbytes)[-1]
 
     def _render_pass(
         self, req: RenderRequest, p: Pass, scene: _SceneDraw | None, srgb_out: bool
     ) -> np.ndarray:
-        ctx = self.ctx
         m = p.render_size
-        cols, rows = atlas_grid(m, self.max_dim)
-        shape = (cols * m, rows * m)
         direct = p.k == 1 and p.msaa == 1
         # Anything filtered (MSAA resolve, box filter) stays linear float until the last step.
-        fbo = self._target(shape, srgb_out and direct, p.msaa, depth=True)
+        texel_bytes = ((4 if srgb_out and direct else 16) + 4) * p.msaa
+        parts = [
+            self._render_faces(req, p, scene, srgb_out, faces)
+            for faces in face_groups(m, texel_bytes, self.max_dim)
+        ]
+        return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+    def _render_faces(
+        self,
+        req: RenderRequest,
+        p: Pass,
+        scene: _SceneDraw | None,
+        srgb_out: bool,
+        faces: tuple[int, ...],
+    ) -> np.ndarray:
+        """`faces` drawn into one column atlas, filtered and read back: (len(faces), n, n, 4)."""
+        ctx = self.ctx
+        m, g = p.render_size, len(faces)
+        direct = p.k == 1 and p.msaa == 1
+        fbo = self._target((m, g * m), srgb_out and direct, p.msaa, depth=True)
         with _srgb_writes(ctx, srgb_out and direct):
-            self._draw_faces(req, p, scene, fbo, cols)
+            self._draw_faces(req, p, scene, fbo, faces)
             if direct:
-                return self._read(fbo, p.size, cols, rows, srgb_out)
+                return self._read(fbo, p.size, g, srgb_out)
         src = fbo
         if p.msaa > 1:  # resolve: averages the samples in linear light
-            src = self._target(shape, False, 1, depth=False)
+            src = self._target((m, g * m), False, 1, depth=False)
             ctx.copy_framebuffer(src, fbo)
-        out = self._target((cols * p.size, rows * p.size), srgb_out, 1, depth=False)
+        out = self._target((p.size, g * p.size), srgb_out, 1, depth=False)
         with _srgb_writes(ctx, srgb_out):
             out.use()
             ctx.disable(moderngl.DEPTH_TEST)
             ctx.scissor = None
-            ctx.viewport = (0, 0, cols * p.size, rows * p.size)
+            ctx.viewport = (0, 0, p.size, g * p.size)
             cast(moderngl.Texture, src.color_attachments[0]).use(0)
             _set(self.post_prog, "u_src", 0)
             _set(self.post_prog, "u_k", p.k)
             self.post_vao.render(moderngl.TRIANGLES, vertices=3)
-            return self._read(out, p.size, cols, rows, srgb_out)
+            return self._read(out, p.size, g, srgb_out)
 
     def _draw_faces(
         self,
@@ -369,7 +419,7 @@ class CubeRenderer:
         p: Pass,
         scene: _SceneDraw | None,
         fbo: moderngl.Framebuffer,
-        cols: int,
+        faces: tuple[int, ...],
     ) -> None:
         ctx = self.ctx
         m = p.render_size
@@ -386,8 +436,8 @@ class CubeRenderer:
         sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
         scene_prog = scene.vao.program if scene is not None else None
         eye = np.asarray(req.position, dtype=np.float64)
-        for face in range(6):
-            x, y = (face % cols) * m, (face // cols) * m
+        for slot, face in enumerate(faces):
+            x, y = 0, slot * m
             ctx.viewport = (x, y, m, m)
             ctx.scissor = (x, y, m, m)
             if scene is not None and scene_prog is not None:
@@ -405,23 +455,18 @@ class CubeRenderer:
                 sky_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.scissor = None
 
-    def _read(
-        self, fbo: moderngl.Framebuffer, n: int, cols: int, rows: int, srgb: bool
-    ) -> np.ndarray:
-        buf = np.empty((rows * n, cols * n, 4), dtype=np.uint8 if srgb else np.float32)
+    def _read(self, fbo: moderngl.Framebuffer, n: int, count: int, srgb: bool) -> np.ndarray:
+        """The column of `count` faces as (count, n, n, 4): glReadPixels rows are face rows."""
+        buf = np.empty((count * n, n, 4), dtype=np.uint8 if srgb else np.float32)
         self.ctx.finish()
         t_read = time.perf_counter()
         self.last_timings["draw_ms"] += (t_read - self._mark) * 1e3
         fbo.read_into(
-            buf, viewport=(0, 0, cols * n, rows * n), components=4, dtype="f1" if srgb else "f4"
+            buf, viewport=(0, 0, n, count * n), components=4, dtype="f1" if srgb else "f4"
         )
         self._mark = time.perf_counter()
         self.last_timings["read_ms"] += (self._mark - t_read) * 1e3
-        if cols == 1:
-            return buf.reshape(6, n, n, 4)
-        return np.ascontiguousarray(
-            buf.reshape(rows, n, cols, n, 4).transpose(0, 2, 1, 3, 4).reshape(6, n, n, 4)
-        )
+        return buf.reshape(count, n, n, 4)
 
 
 def _finish(level: np.ndarray, eight_bit: bool) -> np.ndarray:
