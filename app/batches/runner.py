@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from typing import Protocol
+from typing import Any, Protocol
 
 from pydantic import ValidationError
 
@@ -36,6 +36,7 @@ from .keys import SceneKeys
 log = logging.getLogger("cubeprobe.batches")
 
 _TRANSIENT = (QueueFull, WorkerCrashed, RendererUnavailable)
+_UNRECORDED = "internal-error: the item's result could not be recorded"
 
 
 class BatchRunner(Protocol):
@@ -60,6 +61,11 @@ def error_text(exc: BaseException) -> str:
     """The public form of an item's failure, as the single request would have been told."""
     rule = rule_for(exc)
     return f"{rule.slug}: {rule.public or str(exc) or rule.title}"
+
+
+def _scene_and_keys(raw: dict[str, Any]) -> tuple[Scene, SceneKeys]:
+    scene = Scene.model_validate(raw)
+    return scene, SceneKeys(scene)
 
 
 class LocalRunner:
@@ -142,9 +148,10 @@ class LocalRunner:
             return
         self.hub.publish(batch_id, Event("progress", views.progress(row, None)))
         work = await self.db.work(batch_id)
-        scene = await asyncio.to_thread(Scene.model_validate, work.scene)
-        keys = SceneKeys(scene)
+        # Both walk the whole scene (a mesh may be megabytes): off the event loop.
+        scene, keys = await asyncio.to_thread(_scene_and_keys, work.scene)
         rendering: set[asyncio.Task[None]] = set()
+        unrecorded: set[int] = set()  # items whose result _record could not write
         for index, fields in work.items:
             if batch_id in self._cancelled:
                 break
@@ -160,34 +167,75 @@ class LocalRunner:
                 await self._finish(batch_id, index, "done", nbytes=len(found.data), key=key)
                 continue
             await self._slots.acquire()
-            if batch_id in self._cancelled or not await self.db.claim(batch_id, index):
+            try:
+                claimed = batch_id not in self._cancelled and await self.db.claim(batch_id, index)
+            except BaseException:
+                self._slots.release()  # a failed claim must not keep the slot for good
+                raise
+            if not claimed:
                 self._slots.release()
                 continue
             req = light.model_copy(update={"scene": scene})
-            task = asyncio.create_task(self._render(batch_id, index, req, key))
+            task = asyncio.create_task(self._render(batch_id, index, req, key, unrecorded))
             rendering.add(task)
             self._items.add(task)
             task.add_done_callback(rendering.discard)
             task.add_done_callback(self._items.discard)
         if rendering:
             await asyncio.gather(*rendering, return_exceptions=True)
+        for index in sorted(unrecorded):
+            # Left 'running', the item would keep the batch from ever ending. If this write
+            # fails too, _run fails what is left.
+            await self._finish(batch_id, index, "failed", error=_UNRECORDED)
         row = await self.db.close_batch(batch_id)
         if row is not None and row.ended:
             self.hub.publish(batch_id, Event("end", views.progress(row, None)))
 
-    async def _render(self, batch_id: str, index: int, req: RenderRequest, key: str) -> None:
+    async def _render(
+        self, batch_id: str, index: int, req: RenderRequest, key: str, unrecorded: set[int]
+    ) -> None:
         """Render one claimed item; its slot (taken by the loop) is given back as soon as
-        the render is over, before the database write, to keep the workers fed."""
+        the render is over, before the database write, to keep the workers fed. An item
+        whose result cannot be written goes into `unrecorded` for the batch task."""
         try:
             nbytes, error = await self._attempts(batch_id, index, req, key)
         finally:
             self._slots.release()
         if error is not None:
-            await self._finish(batch_id, index, "failed", error=error)
+            recorded = await self._record(batch_id, index, "failed", error=error)
         else:
             # get_or_render returned: the result is in the store (or the store refused it,
             # and the archive will render it again); only now is the item done.
-            await self._finish(batch_id, index, "done", nbytes=nbytes, key=key)
+            recorded = await self._record(batch_id, index, "done", nbytes=nbytes, key=key)
+        if not recorded:
+            unrecorded.add(index)
+
+    async def _record(
+        self,
+        batch_id: str,
+        index: int,
+        status: str,
+        error: str | None = None,
+        nbytes: int | None = None,
+        key: str | None = None,
+    ) -> bool:
+        """_finish, retried: a database fault (disk full, locked) is often brief. False
+        once every attempt failed."""
+        delay = self.retry_delay_s
+        for attempt in range(1, self.attempts + 1):
+            try:
+                await self._finish(batch_id, index, status, error, nbytes, key)
+                return True
+            except Exception as exc:
+                if attempt == self.attempts:
+                    log.exception("batch %s item %d: cannot record it %s", batch_id, index, status)
+                    return False
+                log.warning(
+                    "batch %s item %d: recording failed (%s), retrying", batch_id, index, exc
+                )
+                await asyncio.sleep(delay)
+                delay *= 2
+        raise AssertionError("unreachable")
 
     async def _attempts(
         self, batch_id: str, index: int, req: RenderRequest, key: str

@@ -23,8 +23,10 @@ from .sse import event_stream
 
 log = logging.getLogger("cubeprobe.batches")
 
-# Batches this small are validated on the event loop; larger ones in a thread.
+# Batches this small, in items and in body bytes, are validated on the event loop; others in
+# a thread: one probe of a big mesh scene is as slow to validate as thousands of probes.
 _INLINE_ITEMS = 64
+_INLINE_BYTES = 256 * 1024
 
 
 class BatchService:
@@ -67,8 +69,10 @@ class BatchService:
         if not self.available:
             raise BatchesUnavailable()
 
-    async def create(self, data: Any) -> BatchRow:
-        """Validate every item (ValidationError / BatchOutputTooLarge), store, start."""
+    async def create(self, data: Any, body_bytes: int | None = None) -> BatchRow:
+        """Validate every item (ValidationError / BatchOutputTooLarge), store, start.
+        `body_bytes` is the size of the JSON `data` came from; unknown, it is validated in
+        a thread."""
         self._check()
         args = (
             data,
@@ -78,7 +82,12 @@ class BatchService:
             self.max_item_output_bytes,
         )
         probes = data.get("probes") if isinstance(data, dict) else None
-        small = isinstance(probes, list) and len(probes) <= _INLINE_ITEMS
+        small = (
+            body_bytes is not None
+            and body_bytes <= _INLINE_BYTES
+            and isinstance(probes, list)
+            and len(probes) <= _INLINE_ITEMS
+        )
         expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
         batch_id = secrets.token_hex(16)
         row = await self.db.create(batch_id, expanded.scene, expanded.items)

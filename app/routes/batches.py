@@ -45,6 +45,8 @@ def _parse(body: bytes) -> Any:
         return json.loads(body, parse_constant=_reject_constant)
     except ValueError as exc:  # JSONDecodeError and the constants above
         raise MalformedJSON(str(exc)) from None
+    except RecursionError:  # deep nesting: a 400, as POST /cubemap answers
+        raise MalformedJSON("recursion limit exceeded") from None
 
 
 _GRID_EXAMPLE = {"min": [-4, 1, -4], "max": [4, 2, 4], "count": [3, 2, 2]}
@@ -119,7 +121,7 @@ async def create_batch(request: Request) -> JSONResponse:
     data = (
         _parse(body) if len(body) <= _INLINE_PARSE_BYTES else await asyncio.to_thread(_parse, body)
     )
-    row = await batches(request).create(data)
+    row = await batches(request).create(data, body_bytes=len(body))
     note(request, batch=row.id, items=row.total)
     links = views.urls(row.id)
     return JSONResponse(

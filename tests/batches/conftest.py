@@ -35,6 +35,13 @@ def scene() -> dict[str, Any]:
     }
 
 
+def mesh_scene(triangles: int) -> dict[str, Any]:
+    """A strip of `triangles` triangles: a scene whose JSON is large however few probes."""
+    positions = [[float(i // 2), float(i % 2), -5.0] for i in range(triangles + 2)]
+    indices = [[i, i + 1, i + 2] for i in range(triangles)]
+    return {"objects": [{"type": "mesh", "positions": positions, "indices": indices}]}
+
+
 def unique_defaults(size: int = 32, **fields: Any) -> dict[str, Any]:
     """Defaults no other test uses (a unique exposure), so every item is a cache miss."""
     return {"size": size, "exposure": 1.0 + (uuid.uuid4().int % 10_000_000) / 1e9, **fields}

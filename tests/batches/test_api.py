@@ -4,6 +4,7 @@ the status, events and archive routes answer as documented."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import time
 from pathlib import Path
@@ -12,9 +13,21 @@ from typing import Any
 import httpx
 import pytest
 
-from tests.service.conftest import LiveServer, run_server
+from app.batches import service as service_module
+from app.batches.errors import BatchOutputTooLarge
+from tests.service.conftest import LiveServer, asgi_app, run_server
 
-from .conftest import all_items, archive, grid_batch, manifest, scene, state, submit, wait_for
+from .conftest import (
+    all_items,
+    archive,
+    grid_batch,
+    manifest,
+    mesh_scene,
+    scene,
+    state,
+    submit,
+    wait_for,
+)
 
 PROBLEM = "application/problem+json"
 
@@ -210,3 +223,44 @@ def test_unusable_data_directory_leaves_single_renders_working(tmp_path: Path) -
         assert refused.status_code == 503 and refused.headers["content-type"] == PROBLEM
         assert refused.json()["type"] == "urn:cubeprobe:problem:batches-unavailable"
         assert http.get(f"/batches/{'0' * 32}").status_code == 503
+
+
+def test_deeply_nested_json_is_malformed_as_for_cubemap(batch_server: LiveServer) -> None:
+    """json.loads gives up on deep nesting with RecursionError, not ValueError: still a 400,
+    parsed on the event loop (small body) or in a thread (large one)."""
+    headers = {"Content-Type": "application/json"}
+    with batch_server.client() as http:
+        for depth in (100_000, 200_000):  # 200 KB and 400 KB: both sides of the inline limit
+            body = b"[" * depth + b"]" * depth
+            single = http.post("/cubemap", content=body, headers=headers)
+            sent = http.post("/batches", content=body, headers=headers)
+            assert sent.status_code == single.status_code == 400, sent.text
+            assert sent.headers["content-type"] == PROBLEM
+            assert (
+                sent.json()["type"]
+                == single.json()["type"]
+                == "urn:cubeprobe:problem:malformed-json"
+            )
+            assert "recursion" in sent.json()["detail"]
+
+
+def test_big_bodies_are_validated_off_the_event_loop(tmp_path: Path, monkeypatch: Any) -> None:
+    """By body size, not probe count: one probe of a big mesh is slow to validate too."""
+    on_loop: list[bool] = []
+
+    def recording(*args: Any) -> Any:
+        try:
+            asyncio.get_running_loop()
+            on_loop.append(True)
+        except RuntimeError:
+            on_loop.append(False)
+        raise BatchOutputTooLarge("stop here: nothing to render")
+
+    monkeypatch.setattr(service_module, "expand", recording)
+    small = {"scene": scene(), "probes": [{"position": [0.0, 1.0, 0.0]}]}
+    big = {**small, "scene": mesh_scene(10_000)}
+    assert len(json.dumps(big)) > 256 * 1024
+    with asgi_app(tmp_path) as (_, client):
+        for body in (small, big):
+            assert client.post("/batches", json=body).status_code == 422
+    assert on_loop == [True, False]

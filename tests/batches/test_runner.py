@@ -6,6 +6,7 @@ from __future__ import annotations
 import asyncio
 import io
 import json
+import sqlite3
 import zipfile
 from collections import Counter
 from collections.abc import AsyncIterator, Callable
@@ -13,6 +14,8 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any
 
+from app.batches import runner as runner_module
+from app.batches import service as service_module
 from app.batches.db import BatchDB
 from app.batches.hub import Event, ProgressHub
 from app.batches.runner import LocalRunner
@@ -26,7 +29,7 @@ from renderer.cache_key import cache_key
 from renderer.limits import RenderLimits
 from renderer.request import RenderRequest
 
-from .conftest import grid_batch
+from .conftest import grid_batch, mesh_scene
 
 Failure = Callable[[RenderRequest, int], Exception | None]  # (request, attempt) -> raise this
 
@@ -252,3 +255,131 @@ def test_event_stream_heartbeats_and_ends(tmp_path: Path) -> None:
             assert service.hub.listeners(row.id) == 0
 
     asyncio.run(main())
+
+
+def _record_events(service: BatchService, monkeypatch: Any) -> list[tuple[str, Event]]:
+    """Every event the runner publishes, as (batch id, event)."""
+    events: list[tuple[str, Event]] = []
+    publish = service.hub.publish
+
+    def recording(batch_id: str, event: Event) -> None:
+        events.append((batch_id, event))
+        publish(batch_id, event)
+
+    monkeypatch.setattr(service.hub, "publish", recording)
+    return events
+
+
+def _failing(original: Callable[..., Any], times: int) -> Callable[..., Any]:
+    """`original`, but its first `times` calls raise as a full disk would."""
+    calls = [0]
+
+    def flaky(*args: Any) -> Any:
+        calls[0] += 1
+        if calls[0] <= times:
+            raise sqlite3.OperationalError("database or disk is full")
+        return original(*args)
+
+    return flaky
+
+
+def test_a_failed_claim_gives_its_slot_back(tmp_path: Path, monkeypatch: Any) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        async with batches(tmp_path, executor) as service:
+            runner = service.runner
+            assert isinstance(runner, LocalRunner)
+            # One failed claim per slot: had any kept its slot, the last batch would hang.
+            monkeypatch.setattr(service.db, "_claim", _failing(service.db._claim, 2))
+            for _ in range(2):
+                failed = await ended(service, (await service.create(grid_batch((2, 1, 1)))).id)
+                assert failed.status == "failed"
+            final = await ended(service, (await service.create(grid_batch((3, 1, 1)))).id, 10)
+            assert (final.status, final.done) == ("done", 3)
+            assert runner._slots._value == runner.in_flight
+
+    asyncio.run(main())
+
+
+def test_a_failed_result_write_is_retried(tmp_path: Path, monkeypatch: Any) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        async with batches(tmp_path, executor) as service:
+            events = _record_events(service, monkeypatch)
+            monkeypatch.setattr(service.db, "_finish", _failing(service.db._finish, 1))
+            row = await service.create(grid_batch((3, 1, 1)))
+            final = await ended(service, row.id, timeout=10)
+            assert (final.status, final.done, final.failed, final.running) == ("done", 3, 0, 0)
+            ends = [e for b, e in events if b == row.id and e.name == "end"]
+            assert [e.data["status"] for e in ends] == ["done"]
+
+    asyncio.run(main())
+
+
+def test_an_unrecordable_result_fails_its_item_and_the_batch_ends(
+    tmp_path: Path, monkeypatch: Any
+) -> None:
+    async def main() -> None:
+        executor = FakeExecutor()
+        async with batches(tmp_path, executor) as service:
+            events = _record_events(service, monkeypatch)
+            finish = service.db._finish
+
+            def never_done_0(batch_id: str, index: int, status: str, *rest: Any) -> Any:
+                if index == 0 and status == "done":
+                    raise sqlite3.OperationalError("database is locked")
+                return finish(batch_id, index, status, *rest)
+
+            monkeypatch.setattr(service.db, "_finish", never_done_0)
+            row = await service.create(grid_batch((3, 1, 1)))
+            final = await ended(service, row.id, timeout=10)
+            assert (final.status, final.done, final.failed, final.running) == ("failed", 2, 1, 0)
+            items = await service.db.items(row.id, 0, 10)
+            assert items[0].status == "failed" and "internal-error" in (items[0].error or "")
+            assert [i.status for i in items[1:]] == ["done", "done"]
+            ends = [e for b, e in events if b == row.id and e.name == "end"]
+            assert len(ends) == 1 and (ends[0].data["done"], ends[0].data["failed"]) == (2, 1)
+
+    asyncio.run(main())
+
+
+def test_big_scenes_are_validated_and_keyed_off_the_event_loop(
+    tmp_path: Path, monkeypatch: Any
+) -> None:
+    """One probe of a big mesh is as slow as thousands of probes: its expand() and the
+    runner's SceneKeys must not block the loop. Small batches stay inline."""
+    on_loop: dict[str, list[bool]] = {"expand": [], "keys": []}
+
+    def in_loop() -> bool:
+        try:
+            asyncio.get_running_loop()
+        except RuntimeError:
+            return False
+        return True
+
+    expand = service_module.expand
+    scene_keys = runner_module.SceneKeys
+
+    def recording_expand(*args: Any) -> Any:
+        on_loop["expand"].append(in_loop())
+        return expand(*args)
+
+    def recording_keys(scene: Any) -> Any:
+        on_loop["keys"].append(in_loop())
+        return scene_keys(scene)
+
+    monkeypatch.setattr(service_module, "expand", recording_expand)
+    monkeypatch.setattr(runner_module, "SceneKeys", recording_keys)
+
+    async def main() -> None:
+        async with batches(tmp_path, FakeExecutor()) as service:
+            small = {k: v for k, v in grid_batch((1, 1, 1)).items() if k != "grid"}
+            small["probes"] = [{"position": [0.0, 1.0, 0.0]}]
+            await ended(service, (await service.create(small, len(json.dumps(small)))).id)
+            big = {**small, "scene": mesh_scene(10_000)}
+            size = len(json.dumps(big))
+            assert size > 256 * 1024
+            await ended(service, (await service.create(big, size)).id)
+
+    asyncio.run(main())
+    assert on_loop == {"expand": [True, False], "keys": [False, False]}
