@@ -84,20 +84,41 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
 
 
 def _mesh_errors(mesh: Mesh, loc: tuple[str | int, ...]) -> list[InitErrorDetails]:
+    """The first bad index and the first problem with the normals, each naming its place."""
+    errors = []
     n = len(mesh.positions)
-    for t, tri in enumerate(mesh.indices):
-        for k, idx in enumerate(tri):
-            if idx >= n:
-                return [
-                    _err(
-                        (*loc, "indices", t, k),
-                        f"vertex index {idx} out of range (mesh has {n} positions)",
-                        idx,
-                    )
-                ]
-    if mesh.normals is not None and len(mesh.normals) != n:
-        return [_err((*loc, "normals"), f"needs one normal per position ({n})", len(mesh.normals))]
-    return []
+    bad = next(
+        (
+            (t, k, idx)
+            for t, tri in enumerate(mesh.indices)
+            for k, idx in enumerate(tri)
+            if idx >= n
+        ),
+        None,
+    )
+    if bad is not None:
+        t, k, idx = bad
+        errors.append(
+            _err(
+                (*loc, "indices", t, k),
+                f"vertex index {idx} out of range (mesh has {n} positions)",
+                idx,
+            )
+        )
+    if mesh.normals is not None:
+        if len(mesh.normals) != n:
+            errors.append(
+                _err((*loc, "normals"), f"needs one normal per position ({n})", len(mesh.normals))
+            )
+        # A zero normal has no direction to shade with (GLSL normalize(0) is undefined).
+        zero = next(
+            (i for i, (x, y, z) in enumerate(mesh.normals) if x * x + y * y + z * z == 0), None
+        )
+        if zero is not None:
+            errors.append(
+                _err((*loc, "normals", zero), "a normal must not be zero", mesh.normals[zero])
+            )
+    return errors
 
 
 def validate_request(data: Any, limits: RenderLimits | None = None) -> RenderRequest:

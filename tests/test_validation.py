@@ -66,7 +66,30 @@ BAD = {
         "scene.objects[0].normal",
     ),
     "bad background": ({"scene": {"background": {"type": "sunset"}}}, "scene.background"),
+    "zero mesh normal": (
+        {
+            "scene": {
+                "objects": [
+                    {
+                        "type": "mesh",
+                        "positions": TRI,
+                        "indices": [[0, 1, 2]],
+                        "normals": [[0, 0, 1], [0, 0, 0], [0, 0, 1]],
+                    }
+                ]
+            }
+        },
+        "scene.objects[0].normals[1]",
+    ),
 }
+
+
+def test_a_bad_index_does_not_hide_a_bad_normal_count() -> None:
+    mesh = {"type": "mesh", "positions": TRI, "indices": [[0, 1, 5]], "normals": [[0, 0, 1]]}
+    with pytest.raises(ValidationError) as info:
+        validate_request({"scene": {"objects": [mesh]}})
+    fields = {line.split(":")[0] for line in error_lines(info.value)}
+    assert {"scene.objects[0].indices[0][2]", "scene.objects[0].normals"} <= fields
 
 
 @pytest.mark.parametrize("case", BAD, ids=list(BAD))
