@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import moderngl
 import numpy as np
@@ -51,24 +53,42 @@ def test_table(n: int) -> None:
     assert lookup_scale(n, "fov") == (n - 1) / n
 
 
-SAMPLE_VS = """
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def readme_glsl() -> tuple[str, str]:
+    """(the lookup function, the sampling line) from README.md's GLSL snippet, verbatim."""
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"```glsl\n(.*?)```", text, re.S)
+    assert block, "README.md has no ```glsl block"
+    lines = block.group(1).splitlines()
+    sample = next(line for line in lines if line.startswith("vec4 c = "))
+    function = "\n".join(line for line in lines if line != sample)
+    return function, sample
+
+
+def sample_vs(seam: str) -> str:
+    """Samples u_probe at level 0 along in_dir with the README's code for seam 'fov'."""
+    function, sample = readme_glsl()
+    if seam != "fov":
+        sample = "vec4 c = textureLod(u_probe, dir, float(lod));"
+    return f"""
 #version 330
 in vec3 in_dir;
 out vec4 v_color;
-uniform samplerCube u_cube;
-uniform float u_scale;
-void main() {
-    // README's lookup correction: scale the two minor components by (N-1)/N.
-    vec3 a = abs(in_dir);
-    vec3 d = in_dir;
-    if (a.x >= a.y && a.x >= a.z) d.yz *= u_scale;
-    else if (a.y >= a.z) d.xz *= u_scale;
-    else d.xy *= u_scale;
-    v_color = textureLod(u_cube, d, 0.0);
+uniform samplerCube u_probe;
+{function}
+void main() {{
+    vec3 dir = in_dir;
+    int lod = 0;
+    {sample}
+    v_color = c;
     gl_Position = vec4(float(gl_VertexID % 1024) / 512.0 - 1.0 + 1.0 / 1024.0,
                        float(gl_VertexID / 1024) / 512.0 - 1.0 + 1.0 / 1024.0, 0.0, 1.0);
-}
+}}
 """
+
+
 SAMPLE_FS = """
 #version 330
 in vec4 v_color;
@@ -84,8 +104,7 @@ def gl_sample(faces: np.ndarray, dirs: np.ndarray, seam: str) -> np.ndarray:
     cube = ctx.texture_cube((n, n), 4, faces.astype("f4").tobytes(), dtype="f4")
     cube.filter = (moderngl.LINEAR, moderngl.LINEAR)
     ctx.enable_direct(0x884F)  # GL_TEXTURE_CUBE_MAP_SEAMLESS
-    prog = ctx.program(vertex_shader=SAMPLE_VS, fragment_shader=SAMPLE_FS)
-    prog["u_scale"].value = lookup_scale(n, seam)
+    prog = ctx.program(vertex_shader=sample_vs(seam), fragment_shader=SAMPLE_FS)
     vbo = ctx.buffer(dirs.astype("f4").tobytes())
     vao = ctx.vertex_array(prog, [(vbo, "3f", "in_dir")])
     target = ctx.texture((1024, 1024), 4, dtype="f4")
