@@ -105,11 +105,18 @@ def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
     if args.mipmaps is not None:
         data["mipmaps"] = args.mipmaps
     suffix = Path(args.output).suffix.lower()
-    if args.format is None and "format" not in data:
-        if suffix == ".ktx2":
-            data["format"] = "ktx2"
-        elif suffix == ".zip" and "layout" not in data:
-            data["layout"] = "faces"
+    by_suffix = {".png": "png", ".ktx2": "ktx2"}.get(suffix)
+    if args.format is None and by_suffix is not None:
+        # OUT's extension decides unless --format says otherwise, even over the file.
+        if data.get("format", by_suffix) != by_suffix:
+            print(
+                f"note: writing {by_suffix} as OUT ends in {suffix} (the file says"
+                f" {data['format']}; --format chooses otherwise)",
+                file=sys.stderr,
+            )
+        data["format"] = by_suffix
+    elif args.format is None and suffix == ".zip" and "format" not in data:
+        data.setdefault("layout", "faces")
     return data
 
 

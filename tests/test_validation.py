@@ -196,3 +196,23 @@ def test_cli_renders_scene_file_with_options(tmp_path) -> None:  # noqa: ANN001
     demo = tmp_path / "demo.png"
     assert run_cli("render", "--demo", "-o", str(demo), "--size", "32").returncode == 0
     assert demo.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_cli_format_follows_the_extension_unless_format_is_given(tmp_path, capsys) -> None:  # noqa: ANN001
+    import argparse
+
+    from renderer.cli import add_render_parser, build_request_data
+
+    parser = argparse.ArgumentParser()
+    add_render_parser(parser.add_subparsers())
+    scene = tmp_path / "request.json"
+    scene.write_text(json.dumps({"size": 8, "format": "ktx2", "scene": {}}))
+
+    def fmt(*argv: str) -> str:
+        return build_request_data(parser.parse_args(["render", str(scene), *argv]))["format"]
+
+    assert fmt("-o", "out.png") == "png"  # the extension wins over the file...
+    assert "the file says ktx2" in capsys.readouterr().err  # ...and says so
+    assert fmt("-o", "out.png", "--format", "ktx2") == "ktx2"  # --format wins over both
+    assert fmt("-o", "out.ktx2") == "ktx2"
+    assert fmt("-o", "out.bin") == "ktx2"  # no known extension: the file decides
