@@ -1,5 +1,7 @@
-"""Back-face culling of closed objects and the near-to-far draw order change speed only:
-the image must equal drawing every triangle two-sided in request order."""
+"""Back-face culling of closed objects and the near-to-far draw order change speed, not the
+picture: on these scenes the image equals drawing every triangle two-sided in request order.
+(In general a silhouette texel can differ where a back face used to win an exact depth tie;
+a review found 2 such texels in 150 random scenes.)"""
 
 from __future__ import annotations
 
