@@ -79,7 +79,7 @@ class _StateCollector(Collector):
             "Worker processes replaced, by reason.",
             labels=["reason"],
         )
-        for reason in ("crashed", "deadline", "recycled"):
+        for reason in ("crashed", "deadline", "recycled", "failing"):
             restarts.add_metric([reason], counts.get(f"restart_{reason}", 0))
         yield restarts
         yield CounterMetricFamily(

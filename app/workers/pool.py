@@ -43,6 +43,9 @@ log = logging.getLogger("cubeprobe.workers")
 RenderObserver = Callable[[RenderRequest, float, str], None]
 
 _IDLE_POLL_S = 0.5  # how often an idle slot checks that its worker is still alive
+# Renders that fail in a row before the worker is replaced: one bad request fails alone,
+# but a process whose every render fails (a broken GL context) must not answer 500 forever.
+FAILURES_BEFORE_REPLACING = 3
 _MAX_BACKOFF_S = 30.0
 
 
@@ -62,6 +65,7 @@ class _Slot:
         self.pid: int | None = None
         self.renderer: str | None = None
         self.renders = 0
+        self.failures_in_row = 0
         self.error: str | None = None
         self.thread = threading.Thread(target=self._run, name=f"cubeprobe-slot-{index}")
         self.thread.daemon = True
@@ -127,6 +131,8 @@ class _Slot:
                     job.future.set_exception(RenderFailed(str(exc)))
             if self.proc is not None and self.renders >= pool.recycle_after:
                 self._discard_worker("recycled", graceful=True)
+            elif self.proc is not None and self.failures_in_row >= FAILURES_BEFORE_REPLACING:
+                self._discard_worker("failing", graceful=True)
             elif self.state == "busy":
                 self.state = "ready"
         self._discard_worker(None, graceful=True)
@@ -192,9 +198,11 @@ class _Slot:
             msg = conn.recv()
             if msg[0] == "error":
                 outcome = "error"
+                self.failures_in_row += 1
                 raise RenderFailed(msg[1])
             data = conn.recv_bytes()
             self.renders += 1
+            self.failures_in_row = 0
             job.future.set_result(RenderOutput(data, msg[1], msg[2], self.pid or 0))
         except (EOFError, OSError) as exc:
             outcome = "crashed"
@@ -226,7 +234,7 @@ class _Slot:
         proc.join(timeout=5)
         if conn is not None:
             conn.close()
-        self.state, self.renderer = "starting", None
+        self.state, self.renderer, self.failures_in_row = "starting", None, 0
 
 
 class ProcessPool:
@@ -310,8 +318,8 @@ class ProcessPool:
             self._on_render(req, seconds, outcome)
 
     def stats(self) -> dict[str, int]:
-        """render_ok|error|timeout|crashed, restart_crashed|deadline|recycled, start_failed,
-        rejected."""
+        """render_ok|error|timeout|crashed, restart_crashed|deadline|recycled|failing,
+        start_failed, rejected."""
         with self._lock:
             counts = dict(self._counts)
         counts["rejected"] = self.queue.rejected

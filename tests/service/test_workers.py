@@ -11,6 +11,7 @@ import pytest
 from app.singleflight import SingleFlight
 from app.workers import Priority, ProcessPool, QueueFull, RenderFailed
 from app.workers.job_queue import Job, JobQueue
+from app.workers.pool import FAILURES_BEFORE_REPLACING
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
 
@@ -195,3 +196,39 @@ def test_promote_moves_a_waiting_batch_job_to_the_end_of_the_interactive_queue()
     assert [queue.take(timeout=0) for _ in range(3)] == [i1, b2, b1]
     assert b2.priority is Priority.INTERACTIVE
     assert not queue.promote(b2.req)  # taken: nothing to move
+
+
+def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
+    pool = ProcessPool(
+        workers=1,
+        queue_size=4,
+        batch_queue_size=4,
+        deadline_s=30,
+        recycle_after=100,
+        retry_after_s=1,
+    )
+
+    async def go() -> None:
+        await pool.start()
+        try:
+            deadline = time.monotonic() + 60
+            while not pool.status().ready:
+                assert time.monotonic() < deadline, pool.status()
+                await asyncio.sleep(0.05)
+            first = (await pool.render(RenderRequest(size=4))).worker_pid
+            bad = RenderRequest(size=100_000)  # unvalidated: the renderer raises
+            for _ in range(FAILURES_BEFORE_REPLACING - 1):
+                with pytest.raises(RenderFailed):
+                    await pool.render(bad)
+            assert (await pool.render(RenderRequest(size=4))).worker_pid == first  # reset
+            for _ in range(FAILURES_BEFORE_REPLACING):
+                with pytest.raises(RenderFailed):
+                    await pool.render(bad)
+            again = (await pool.render(RenderRequest(size=4))).worker_pid
+            assert again != first  # a fresh process took over
+        finally:
+            await pool.stop()
+
+    asyncio.run(go())
+    stats = pool.stats()
+    assert stats["restart_failing"] == 1 and stats.get("restart_crashed", 0) == 0
