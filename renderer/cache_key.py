@@ -11,19 +11,15 @@ from .conventions import CONVENTIONS_VERSION
 from .request import RenderRequest
 
 
-def _normalise(value: Any) -> Any:
-    if isinstance(value, float):
-        return value + 0.0  # folds -0.0 into 0.0
-    if isinstance(value, dict):
-        return {k: _normalise(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_normalise(v) for v in value]
-    return value
-
-
 def canonical_dumps(value: Any) -> str:
     """Sorted keys, no spaces, -0.0 folded into 0.0, tuples as lists."""
-    return json.dumps(_normalise(value), sort_keys=True, separators=(",", ":"), allow_nan=False)
+    text = json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    # -0.0 means 0.0. Folding the token in the text, not each float beforehand, keeps a big
+    # mesh from costing a Python-level walk: only number tokens can match, since a
+    # request's strings are keys and enum values, and a number ends at , ] or }.
+    for end in ",]}":
+        text = text.replace(f"-0.0{end}", f"0.0{end}")
+    return "0.0" if text == "-0.0" else text
 
 
 def canonical_json(req: RenderRequest) -> str:
