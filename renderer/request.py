@@ -29,8 +29,12 @@ def _reject_non_numbers(value: Any) -> Any:
     return value
 
 
-Float = Annotated[float, BeforeValidator(_reject_non_numbers)]
-Int = Annotated[int, BeforeValidator(_reject_non_numbers)]
+# Strict floats take JSON integers and floats but not true or "2" (lax mode would), and are
+# checked in pydantic's core: a per-number Python validator made a 300k-vertex mesh take
+# 1.1 s to validate instead of 0.4 s.
+Float = Annotated[float, Field(strict=True)]
+Int = Annotated[int, BeforeValidator(_reject_non_numbers)]  # 2.0 is accepted as 2
+Index = Annotated[int, Field(ge=0, strict=True)]  # JSON integers only: there may be millions
 NonNeg = Annotated[Float, Field(ge=0)]
 Positive = Annotated[Float, Field(gt=0)]
 Unit = Annotated[Float, Field(ge=0, le=1)]
@@ -219,9 +223,7 @@ class Mesh(Strict):
         description="Vertex positions, metres.",
         examples=[[(0, 0, 0), (1, 0, 0), (0, 1, 0)]],
     )
-    indices: list[
-        tuple[Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)], Annotated[Int, Field(ge=0)]]
-    ] = Field(
+    indices: list[tuple[Index, Index, Index]] = Field(
         min_length=1, description="Triangles as vertex index triples.", examples=[[(0, 1, 2)]]
     )
     normals: list[Vec3] | None = Field(
