@@ -1,7 +1,7 @@
 """Render the six faces (and every mip level) of a probe with OpenGL.
 
-Each level is one pass into an atlas holding all six faces, read back with a single
-call. A pass is (face size n, tan(fov/2), supersampling k, MSAA samples): sub-pixels
+Each level is one pass into a column atlas holding all six faces, read back with a single
+call (very large multisampled passes split the faces into smaller atlases). A pass is (face size n, tan(fov/2), supersampling k, MSAA samples): sub-pixels
 of an n*k render are box-filtered k x k on the GPU, so every texel's footprint is
 centred on its own stretch-mapped direction. Border texels are then averaged across
 faces (seams.py) for seam "fov".
