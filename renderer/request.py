@@ -61,7 +61,7 @@ class Strict(BaseModel):
 
 
 def _nonzero(v: tuple[float, ...]) -> tuple[float, ...]:
-    n = math.sqrt(sum(c * c for c in v))
+    n = math.hypot(*v)  # no overflow for huge components, unlike a sum of squares
     if n < 1e-12:
         raise ValueError("must not be the zero vector")
     return tuple(c / n for c in v)
@@ -224,7 +224,9 @@ class Mesh(Strict):
         examples=[[(0, 0, 0), (1, 0, 0), (0, 1, 0)]],
     )
     indices: list[tuple[Index, Index, Index]] = Field(
-        min_length=1, description="Triangles as vertex index triples.", examples=[[(0, 1, 2)]]
+        min_length=1,
+        description="Triangles as vertex index triples (JSON integers).",
+        examples=[[(0, 1, 2)]],
     )
     normals: list[Vec3] | None = Field(
         None, description="Per-vertex normals; flat normals when absent.", examples=[None]
@@ -307,7 +309,7 @@ class RenderRequest(Strict):
     supercompression: Literal["none", "zstd"] = Field(
         "none", description="KTX2 only: per-level zstd.", examples=["none"]
     )
-    samples: Literal[1, 4, 8] = Field(
+    samples: Annotated[Literal[1, 4, 8], BeforeValidator(_reject_non_numbers)] = Field(
         1, description="Anti-aliasing samples per texel.", examples=[1]
     )
     exposure: Positive = Field(

@@ -123,3 +123,38 @@ def test_closed_objects_come_first_then_near_to_far_with_enclosing_objects_last(
     assert math.dist(first[1], (0, 1, -9)) <= 0.5 + 1e-4
     assert first[2][0] >= 5  # then the mesh, two-sided
     assert abs(first[3][1]) < 1e-6  # the ground, which holds the eye, last
+
+
+def test_a_failed_culled_draw_does_not_leave_culling_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    import moderngl
+
+    import renderer.render.face_render as fr
+
+    renderer = get_renderer()
+    culled = validate_request(room("sphere", 1.0))  # the sphere is seen from outside: culled
+    real_draw = fr._SceneDraw.draw
+
+    def failing(self: fr._SceneDraw, ctx: moderngl.Context) -> None:
+        real_render = self.vao.render
+
+        def boom(*args: object, **kwargs: object) -> None:
+            raise RuntimeError("simulated GL failure")
+
+        monkeypatch.setattr(self.vao, "render", boom)
+        try:
+            real_draw(self, ctx)
+        finally:
+            monkeypatch.setattr(self.vao, "render", real_render)
+
+    monkeypatch.setattr(fr._SceneDraw, "draw", failing)
+    with pytest.raises(RuntimeError):
+        renderer.render(culled)
+    monkeypatch.undo()
+    # A plane seen from behind (its winding faces away) must still be drawn two-sided.
+    plane = {"type": "plane", "center": [2, 0, 0], "normal": [1, 0, 0], "size": [4, 4]}
+    plane["material"] = {"color": [0, 0, 0], "emissive": [1, 0, 0]}
+    req = validate_request(
+        {"size": 8, "scene": {"background": BLACK_SKY, "ambient": [0, 0, 0], "objects": [plane]}}
+    )
+    (level,) = renderer.render(req)
+    assert tuple(level[PX, 4, 4, :3]) == (255, 0, 0)

@@ -66,6 +66,11 @@ BAD = {
         "scene.objects[0].normal",
     ),
     "bad background": ({"scene": {"background": {"type": "sunset"}}}, "scene.background"),
+    "samples true": ({"samples": True}, "samples"),
+    "integral float index": (
+        {"scene": {"objects": [{"type": "mesh", "positions": TRI, "indices": [[0, 1.0, 2]]}]}},
+        "scene.objects[0].indices[0][1]",
+    ),
     "zero mesh normal": (
         {
             "scene": {
@@ -216,3 +221,9 @@ def test_cli_format_follows_the_extension_unless_format_is_given(tmp_path, capsy
     assert fmt("-o", "out.png", "--format", "ktx2") == "ktx2"  # --format wins over both
     assert fmt("-o", "out.ktx2") == "ktx2"
     assert fmt("-o", "out.bin") == "ktx2"  # no known extension: the file decides
+
+
+def test_huge_quaternion_components_are_normalised_not_lost() -> None:
+    box = {"type": "box", "center": [0, 0, 0], "rotation": [1e200, 1e200, 0, 0]}
+    (obj,) = validate_request({"scene": {"objects": [box]}}).scene.objects
+    assert obj.rotation == pytest.approx((2**-0.5, 2**-0.5, 0.0, 0.0))  # type: ignore[union-attr]

@@ -1,9 +1,10 @@
 """Render the six faces (and every mip level) of a probe with OpenGL.
 
 Each level is one pass into a column atlas holding all six faces, read back with a single
-call (very large multisampled passes split the faces into smaller atlases). A pass is (face size n, tan(fov/2), supersampling k, MSAA samples): sub-pixels
-of an n*k render are box-filtered k x k on the GPU, so every texel's footprint is
-centred on its own stretch-mapped direction. Border texels are then averaged across
+call (very large multisampled passes split the faces into smaller atlases). A pass is
+(face size n, tan(fov/2), supersampling k, MSAA samples): sub-pixels of an n*k render are
+box-filtered k x k on the GPU, so every texel's footprint is centred on its own
+stretch-mapped direction. Border texels are then averaged across
 faces (seams.py) for seam "fov".
 """
 
@@ -131,8 +132,10 @@ class _SceneDraw:
     def draw(self, ctx: moderngl.Context) -> None:
         if self.one_sided:
             ctx.enable(moderngl.CULL_FACE)
-            self.vao.render(moderngl.TRIANGLES, vertices=self.one_sided)
-            ctx.disable(moderngl.CULL_FACE)
+            try:  # the context outlives this render: never leave culling on for the next
+                self.vao.render(moderngl.TRIANGLES, vertices=self.one_sided)
+            finally:
+                ctx.disable(moderngl.CULL_FACE)
         if self.count > self.one_sided:
             rest = self.count - self.one_sided
             self.vao.render(moderngl.TRIANGLES, vertices=rest, first=self.one_sided)
@@ -401,6 +404,10 @@ class CubeRenderer:
         if p.msaa > 1:  # resolve: averages the samples in linear light
             src = self._target((m, g * m), False, 1, depth=False)
             ctx.copy_framebuffer(src, fbo)
+        if p.k == 1 and not srgb_out:
+            # Resolved linear texels are the output. (The filter pass would otherwise get the
+            # resolve target itself as its output: same key, a GL feedback loop.)
+            return self._read(src, p.size, g, srgb_out)
         out = self._target((p.size, g * p.size), srgb_out, 1, depth=False)
         with _srgb_writes(ctx, srgb_out):
             out.use()
@@ -425,6 +432,7 @@ class CubeRenderer:
         m = p.render_size
         fbo.use()
         ctx.scissor = None
+        ctx.disable(moderngl.CULL_FACE)  # only _SceneDraw turns it on, for its first range
         bg = req.scene.background
         # A constant sky is just the clear colour (linear; sRGB targets encode it).
         r, g, b = (
