@@ -43,8 +43,9 @@ log = logging.getLogger("cubeprobe.workers")
 RenderObserver = Callable[[RenderRequest, float, str], None]
 
 _IDLE_POLL_S = 0.5  # how often an idle slot checks that its worker is still alive
-# Renders that fail in a row before the worker is replaced: one bad request fails alone,
-# but a process whose every render fails (a broken GL context) must not answer 500 forever.
+# Renders that fail in a row before the worker is checked with a trivial probe render and,
+# if that fails too, replaced: a process whose every render fails (a broken GL context) must
+# not answer 500 forever, but bad requests alone must not churn healthy workers.
 FAILURES_BEFORE_REPLACING = 3
 _MAX_BACKOFF_S = 30.0
 
@@ -132,11 +133,31 @@ class _Slot:
             if self.proc is not None and self.renders >= pool.recycle_after:
                 self._discard_worker("recycled", graceful=True)
             elif self.proc is not None and self.failures_in_row >= FAILURES_BEFORE_REPLACING:
-                self._discard_worker("failing", graceful=True)
+                if self._probe_render():
+                    self.failures_in_row = 0  # the requests were bad, not the worker
+                else:
+                    self._discard_worker("failing")
             elif self.state == "busy":
                 self.state = "ready"
         self._discard_worker(None, graceful=True)
         self.state = "stopped"
+
+    def _probe_render(self) -> bool:
+        """Whether the worker still renders a trivial probe: a client repeating a request
+        that always fails must not make us replace a healthy worker."""
+        conn = self.conn
+        if conn is None:
+            return False
+        try:
+            conn.send(RenderRequest(size=2))
+            if not conn.poll(self.pool.deadline_s):
+                return False
+            if conn.recv()[0] != "ok":
+                return False
+            conn.recv_bytes()
+            return True
+        except (EOFError, OSError):
+            return False
 
     def _worker_gone(self) -> bool:
         # An idle worker never writes, so a readable pipe means EOF: it died. The pipe, not

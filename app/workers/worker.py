@@ -18,6 +18,7 @@ from multiprocessing.connection import Connection
 @dataclass(frozen=True)
 class WorkerOptions:
     test_render_delay_s: float = 0.0
+    test_broken_after: int = 0  # tests: every render after this many fails (0: never)
 
 
 def worker_main(conn: Connection, options: WorkerOptions) -> None:
@@ -36,6 +37,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
         return
     conn.send(("ready", renderer, os.getpid()))
+    served = 0
     while True:
         try:
             req = conn.recv()
@@ -46,6 +48,9 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
         if options.test_render_delay_s:
             time.sleep(options.test_render_delay_s)
         try:
+            served += 1
+            if options.test_broken_after and served > options.test_broken_after:
+                raise RuntimeError("this worker is broken (test_broken_after)")
             result = render_request(req)
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))

@@ -198,37 +198,61 @@ def test_promote_moves_a_waiting_batch_job_to_the_end_of_the_interactive_queue()
     assert not queue.promote(b2.req)  # taken: nothing to move
 
 
-def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
-    pool = ProcessPool(
+def _one_worker_pool(options: WorkerOptions | None = None) -> ProcessPool:
+    return ProcessPool(
         workers=1,
         queue_size=4,
         batch_queue_size=4,
         deadline_s=30,
         recycle_after=100,
         retry_after_s=1,
+        options=options,
     )
+
+
+async def _ready(pool: ProcessPool) -> None:
+    deadline = time.monotonic() + 60
+    while not pool.status().ready:
+        assert time.monotonic() < deadline, pool.status()
+        await asyncio.sleep(0.05)
+
+
+def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
+    pool = _one_worker_pool(WorkerOptions(test_broken_after=1))  # a GL context gone bad
 
     async def go() -> None:
         await pool.start()
         try:
-            deadline = time.monotonic() + 60
-            while not pool.status().ready:
-                assert time.monotonic() < deadline, pool.status()
-                await asyncio.sleep(0.05)
+            await _ready(pool)
             first = (await pool.render(RenderRequest(size=4))).worker_pid
-            bad = RenderRequest(size=100_000)  # unvalidated: the renderer raises
-            for _ in range(FAILURES_BEFORE_REPLACING - 1):
-                with pytest.raises(RenderFailed):
-                    await pool.render(bad)
-            assert (await pool.render(RenderRequest(size=4))).worker_pid == first  # reset
             for _ in range(FAILURES_BEFORE_REPLACING):
                 with pytest.raises(RenderFailed):
-                    await pool.render(bad)
+                    await pool.render(RenderRequest(size=4))
             again = (await pool.render(RenderRequest(size=4))).worker_pid
-            assert again != first  # a fresh process took over
+            assert again != first  # the probe render failed too: a fresh process took over
         finally:
             await pool.stop()
 
     asyncio.run(go())
     stats = pool.stats()
     assert stats["restart_failing"] == 1 and stats.get("restart_crashed", 0) == 0
+
+
+def test_requests_that_always_fail_do_not_replace_a_healthy_worker() -> None:
+    pool = _one_worker_pool()
+
+    async def go() -> None:
+        await pool.start()
+        try:
+            await _ready(pool)
+            first = (await pool.render(RenderRequest(size=4))).worker_pid
+            bad = RenderRequest(size=100_000)  # unvalidated: the renderer raises
+            for _ in range(2 * FAILURES_BEFORE_REPLACING):
+                with pytest.raises(RenderFailed):
+                    await pool.render(bad)
+            assert (await pool.render(RenderRequest(size=4))).worker_pid == first
+        finally:
+            await pool.stop()
+
+    asyncio.run(go())
+    assert pool.stats().get("restart_failing", 0) == 0
