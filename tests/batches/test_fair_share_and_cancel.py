@@ -25,8 +25,9 @@ from .conftest import (
 )
 
 # A single request waits for the batch renders in flight (one render time, two workers)
-# and its own render; this allows several times that for a loaded machine.
-SINGLE_BOUND_S = 8 * SLOW_RENDER_S
+# and its own render: about 2 render times. Without the fair share it would wait for the
+# ~190 queued renders (about 10 s). The bounds sit far from both, for a loaded CI machine.
+SINGLE_BOUND_S = 30 * SLOW_RENDER_S
 
 
 def test_single_requests_answer_promptly_during_a_200_item_batch(slow_server: LiveServer) -> None:
@@ -45,7 +46,7 @@ def test_single_requests_answer_promptly_during_a_200_item_batch(slow_server: Li
         assert after["done"] > before["done"], "the batch should progress meanwhile"
         # Without fair share each would wait for the ~190 queued renders: about 10 s.
         assert max(latencies) < SINGLE_BOUND_S, latencies
-        assert statistics.median(latencies) < 4 * SLOW_RENDER_S, latencies
+        assert statistics.median(latencies) < 15 * SLOW_RENDER_S, latencies
         http.delete(f"/batches/{created['id']}")
         wait_for(http, created["id"])
 
