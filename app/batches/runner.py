@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from typing import Any, Protocol
+from collections.abc import Awaitable, Callable
+from typing import Any, Protocol, TypeVar
 
 from pydantic import ValidationError
 
@@ -35,7 +36,8 @@ from .keys import SceneKeys
 
 log = logging.getLogger("cubeprobe.batches")
 
-_TRANSIENT = (QueueFull, WorkerCrashed, RendererUnavailable)
+_TRANSIENT: tuple[type[Exception], ...] = (QueueFull, WorkerCrashed, RendererUnavailable)
+T = TypeVar("T")
 _UNRECORDED = "internal-error: the item's result could not be recorded"
 
 
@@ -210,6 +212,25 @@ class LocalRunner:
         if not recorded:
             unrecorded.add(index)
 
+    async def _retrying(
+        self,
+        call: Callable[[], Awaitable[T]],
+        retry_on: tuple[type[Exception], ...],
+        what: str | None = None,
+    ) -> T:
+        """call(), tried up to `attempts` times with doubling waits while it raises one of
+        `retry_on` (each retry logged when `what` is given); the last error propagates."""
+        delay = self.retry_delay_s
+        for _ in range(self.attempts - 1):
+            try:
+                return await call()
+            except retry_on as exc:
+                if what is not None:
+                    log.warning("%s failed (%s), retrying", what, exc)
+                await asyncio.sleep(delay)  # back off, do not pile on
+                delay *= 2
+        return await call()
+
     async def _record(
         self,
         batch_id: str,
@@ -221,42 +242,31 @@ class LocalRunner:
     ) -> bool:
         """_finish, retried: a database fault (disk full, locked) is often brief. False
         once every attempt failed."""
-        delay = self.retry_delay_s
-        for attempt in range(1, self.attempts + 1):
-            try:
-                await self._finish(batch_id, index, status, error, nbytes, key)
-                return True
-            except Exception as exc:
-                if attempt == self.attempts:
-                    log.exception("batch %s item %d: cannot record it %s", batch_id, index, status)
-                    return False
-                log.warning(
-                    "batch %s item %d: recording failed (%s), retrying", batch_id, index, exc
-                )
-                await asyncio.sleep(delay)
-                delay *= 2
-        raise AssertionError("unreachable")
+        try:
+            await self._retrying(
+                lambda: self._finish(batch_id, index, status, error, nbytes, key),
+                (Exception,),
+                f"batch {batch_id} item {index}: recording",
+            )
+            return True
+        except Exception:
+            log.exception("batch %s item %d: cannot record it %s", batch_id, index, status)
+            return False
 
     async def _attempts(
         self, batch_id: str, index: int, req: RenderRequest, key: str
     ) -> tuple[int, str | None]:
         """(bytes, None) once rendered, or (0, public error); retries 503-like failures."""
-        delay = self.retry_delay_s
-        for attempt in range(1, self.attempts + 1):
-            try:
-                outcome = await self.service.get_or_render(req, key, priority=Priority.BATCH)
-                return len(outcome.result.data), None
-            except _TRANSIENT as exc:
-                if attempt == self.attempts:
-                    return 0, error_text(exc)
-                await asyncio.sleep(delay)  # holding the slot: back off, not pile on
-                delay *= 2
-            except ExecutorError as exc:
-                return 0, error_text(exc)
-            except Exception as exc:  # a bug must fail one item, not the batch
-                log.exception("batch %s item %d failed", batch_id, index)
-                return 0, error_text(exc)
-        raise AssertionError("unreachable")
+        try:
+            outcome = await self._retrying(
+                lambda: self.service.get_or_render(req, key, priority=Priority.BATCH), _TRANSIENT
+            )
+            return len(outcome.result.data), None
+        except ExecutorError as exc:  # the transient ones too, once the attempts are spent
+            return 0, error_text(exc)
+        except Exception as exc:  # a bug must fail one item, not the batch
+            log.exception("batch %s item %d failed", batch_id, index)
+            return 0, error_text(exc)
 
     async def _finish(
         self,
