@@ -20,6 +20,25 @@ def _job(priority: Priority, size: int = 2) -> Job:
     return Job(RenderRequest(size=size), priority)
 
 
+def _one_worker_pool(options: WorkerOptions | None = None) -> ProcessPool:
+    return ProcessPool(
+        workers=1,
+        queue_size=4,
+        batch_queue_size=4,
+        deadline_s=30,
+        recycle_after=100,
+        retry_after_s=1,
+        options=options,
+    )
+
+
+async def _ready(pool: ProcessPool) -> None:
+    deadline = time.monotonic() + 60
+    while not pool.status().ready:
+        assert time.monotonic() < deadline, pool.status()
+        await asyncio.sleep(0.05)
+
+
 def test_interactive_first_with_a_fair_share_for_batch() -> None:
     queue = JobQueue(
         {Priority.INTERACTIVE: 100, Priority.BATCH: 100}, retry_after_s=1, batch_every=3
@@ -52,24 +71,13 @@ def test_each_queue_has_its_own_bound() -> None:
 
 
 def test_pool_serves_interactive_before_waiting_batch_work() -> None:
-    pool = ProcessPool(
-        workers=1,
-        queue_size=4,
-        batch_queue_size=4,
-        deadline_s=30,
-        recycle_after=100,
-        retry_after_s=1,
-        options=WorkerOptions(test_render_delay_s=0.3),
-    )
+    pool = _one_worker_pool(WorkerOptions(test_render_delay_s=0.3))
     done: list[str] = []
 
     async def go() -> None:
         await pool.start()
         try:
-            deadline = time.monotonic() + 60
-            while not pool.status().ready:
-                assert time.monotonic() < deadline, pool.status()
-                await asyncio.sleep(0.05)
+            await _ready(pool)
 
             async def render(name: str, size: int, priority: Priority) -> None:
                 out = await pool.render(RenderRequest(size=size), priority)
@@ -196,25 +204,6 @@ def test_promote_moves_a_waiting_batch_job_to_the_end_of_the_interactive_queue()
     assert [queue.take(timeout=0) for _ in range(3)] == [i1, b2, b1]
     assert b2.priority is Priority.INTERACTIVE
     assert not queue.promote(b2.req)  # taken: nothing to move
-
-
-def _one_worker_pool(options: WorkerOptions | None = None) -> ProcessPool:
-    return ProcessPool(
-        workers=1,
-        queue_size=4,
-        batch_queue_size=4,
-        deadline_s=30,
-        recycle_after=100,
-        retry_after_s=1,
-        options=options,
-    )
-
-
-async def _ready(pool: ProcessPool) -> None:
-    deadline = time.monotonic() + 60
-    while not pool.status().ready:
-        assert time.monotonic() < deadline, pool.status()
-        await asyncio.sleep(0.05)
 
 
 def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
