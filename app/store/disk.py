@@ -171,7 +171,7 @@ class DiskStore(ResultStore):
                 self._stats.misses += 1
                 # Delete only the file we read: a put may have replaced it meanwhile (puts
                 # rename under this lock, so the check and the unlink cannot be overtaken).
-                if self._identity(path) == identity:
+                if self._identity_of(path) == identity:
                     self._forget(key)
                     self._unlink(path, "delete")
                     log.warning("disk cache entry %s is corrupt; deleted, will re-render", key)
@@ -180,7 +180,7 @@ class DiskStore(ResultStore):
             if key not in self._index:
                 # Written by an earlier run or another process, or evicted since we read it:
                 # index it only if the file we read is still there.
-                if self._identity(path) != identity:
+                if self._identity_of(path) != identity:
                     return result
                 self._index[key] = len(blob)
                 self._stats.bytes += len(blob)
@@ -224,14 +224,14 @@ class DiskStore(ResultStore):
 
     # -- bookkeeping (caller holds the lock) -------------------------------------------
     @staticmethod
-    def _identity(path: Path) -> tuple[int, ...] | None:
+    def _identity_of(path: Path) -> tuple[int, ...] | None:
         try:
             return _identity(path.stat())
         except OSError:
             return None
 
     def _exists(self, path: Path) -> bool:
-        return self._identity(path) is not None
+        return self._identity_of(path) is not None
 
     def _unlink(self, path: Path, op: str) -> None:
         try:
