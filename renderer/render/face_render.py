@@ -84,13 +84,18 @@ def column_major(m: np.ndarray) -> bytes:
     return np.ascontiguousarray(m.T, dtype="f4").tobytes()
 
 
-def face_groups(m: int, texel_bytes: int, max_dim: int) -> list[tuple[int, ...]]:
+def texel_bytes(srgb: bool, samples: int, depth: bool) -> int:
+    """Bytes per texel of a render target: SRGB8_ALPHA8 or RGBA32F colour, 24/8 depth."""
+    return ((4 if srgb else 16) + (4 if depth else 0)) * max(samples, 1)
+
+
+def face_groups(m: int, texel: int, max_dim: int) -> list[tuple[int, ...]]:
     """Faces drawn together into one column atlas: all six when the atlas stays within the
     size and byte limits, else groups of three, two or one. Big multisampled float targets
     (samples 8 at 2048 is 4x MSAA on 2x2 supersampling on llvmpipe) would pass the driver's
     per-resource limit (2 GiB on llvmpipe) in one atlas, and hold that memory afterwards."""
     for g in (6, 3, 2):
-        if g * m <= max_dim and g * m * m * texel_bytes <= MAX_TARGET_BYTES:
+        if g * m <= max_dim and g * m * m * texel <= MAX_TARGET_BYTES:
             return [tuple(range(i, i + g)) for i in range(0, 6, g)]
     return [(face,) for face in range(6)]
 
@@ -366,8 +371,7 @@ class CubeRenderer:
                 raise
             return (*parts, fbo)
 
-        texel = ((4 if srgb else 16) + (4 if depth else 0)) * max(samples, 1)
-        nbytes = shape[0] * shape[1] * texel
+        nbytes = shape[0] * shape[1] * texel_bytes(srgb, samples, depth)
         return self.targets.get((shape, srgb, samples, depth), make, nbytes)[-1]
 
     def _render_pass(
@@ -376,10 +380,10 @@ class CubeRenderer:
         m = p.render_size
         direct = p.k == 1 and p.msaa == 1
         # Anything filtered (MSAA resolve, box filter) stays linear float until the last step.
-        texel_bytes = ((4 if srgb_out and direct else 16) + 4) * p.msaa
+        drawn = texel_bytes(srgb_out and direct, p.msaa, depth=True)  # what _render_faces draws
         parts = [
             self._render_faces(req, p, scene, srgb_out, faces)
-            for faces in face_groups(m, texel_bytes, self.max_dim)
+            for faces in face_groups(m, drawn, self.max_dim)
         ]
         return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
