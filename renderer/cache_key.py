@@ -22,9 +22,22 @@ def canonical_dumps(value: Any) -> str:
     return "0.0" if text == "-0.0" else text
 
 
+# Fields added after keys were first handed out, left out of the canonical text while they
+# hold their default, so every key of a request that does not use them stays as it was.
+LATER_FIELDS: tuple[tuple[tuple[str, ...], Any], ...] = ((("scene", "gltf"), None),)
+
+
 def canonical_json(req: RenderRequest) -> str:
-    """Sorted-key JSON of the validated request with every default filled in."""
-    return canonical_dumps(req.model_dump(mode="json"))
+    """Sorted-key JSON of the validated request with every default filled in (but for
+    LATER_FIELDS at their default)."""
+    data = req.model_dump(mode="json")
+    for path, default in LATER_FIELDS:
+        parent = data
+        for part in path[:-1]:
+            parent = parent[part]
+        if parent.get(path[-1], default) == default:
+            parent.pop(path[-1], None)
+    return canonical_dumps(data)
 
 
 def key_prefix() -> str:

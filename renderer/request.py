@@ -239,6 +239,28 @@ class Mesh(Strict):
 SceneObject = Annotated[Sphere | Box | Plane | Mesh, Field(discriminator="type")]
 
 
+SCENE_ID_PATTERN = r"^[0-9a-f]{64}$"
+
+
+def _gltf_short_form(value: Any) -> Any:
+    # "gltf": "<id>" is short for {"id": "<id>"}.
+    return {"id": value} if isinstance(value, str) else value
+
+
+class GltfRef(Strict):
+    """A stored glTF file (POST /scenes) that the scene adds its own fields to."""
+
+    id: str = Field(
+        pattern=SCENE_ID_PATTERN,
+        description="Scene id: SHA-256 hex of the uploaded bytes (POST /scenes).",
+        examples=["0" * 64],
+    )
+    scene: Annotated[int, Field(ge=0, strict=True)] | None = Field(
+        None, description="Which of the file's scenes; null: its `scene`, else 0.", examples=[None]
+    )
+    lights: bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
+
+
 class Scene(Strict):
     """What the probe sees."""
 
@@ -262,6 +284,11 @@ class Scene(Strict):
     )
     objects: list[SceneObject] = Field(
         default_factory=list, description="Geometry.", examples=[OBJECTS_EXAMPLE]
+    )
+    gltf: Annotated[GltfRef | None, BeforeValidator(_gltf_short_form)] = Field(
+        None,
+        description="A stored glTF scene (id, or {id, scene, lights}); the fields above add to it.",
+        examples=[None],
     )
 
 
