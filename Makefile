@@ -2,12 +2,11 @@
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
 SYSTEM_PACKAGES := $(shell grep -v '^\#' system-packages.txt)
 TEST_SYSTEM_PACKAGES := $(shell grep -v '^\#' test-system-packages.txt 2>/dev/null)
 BENCH_SYSTEM_PACKAGES := $(shell grep -v '^\#' bench-system-packages.txt 2>/dev/null)
 
-.PHONY: help install system-deps test-deps test lint bench demo serve openapi clean
+.PHONY: help install system-deps test-deps bench-deps test lint bench demo serve openapi clean
 
 help:
 	@echo "make serve   - install and start the service with a demo scene on :8000"
@@ -24,32 +23,49 @@ system-deps:
 	    || { echo "could not install: $$missing (run as root or install them by hand)"; exit 1; }; \
 	fi
 
-$(STAMP): pyproject.toml
-	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+# One virtual environment, three sets of Python packages: serving needs only the package
+# itself, the suite adds the `test` extra, the bench the `bench` extra.
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e '.[test]'
-	touch $(STAMP)
 
-install: system-deps $(STAMP)
+$(VENV)/.installed-serve: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e .
+	touch $@
+
+$(VENV)/.installed-test: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+$(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e '.[bench]'
+	touch $@
+
+install: system-deps $(VENV)/.installed-serve
 
 node_modules/.installed: package.json
 	npm install --no-audit --no-fund --silent
 	touch $@
 
-test-deps: install node_modules/.installed
+# Debian packages first (they bring node and npm), then the Python and npm packages.
+test-deps:
 	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(TEST_SYSTEM_PACKAGES)"
+	@$(MAKE) --no-print-directory $(VENV)/.installed-test node_modules/.installed
+
+bench-deps:
+	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
+	@$(MAKE) --no-print-directory $(VENV)/.installed-bench
 
 test: test-deps
 	$(BIN)/ruff check renderer app tests bench
 	$(BIN)/mypy
 	$(BIN)/python -m pytest -q
 
-lint: install
+lint: test-deps
 	$(BIN)/ruff check renderer app tests bench
 	$(BIN)/mypy
 
-bench: test-deps
-	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
+bench: bench-deps
 	$(BIN)/python -m bench
 
 demo: install
