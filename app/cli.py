@@ -23,6 +23,7 @@ def _serve(args: argparse.Namespace) -> int:
 
     from .logs import configure_logging
     from .main import create_app
+    from .server_protocol import protocol_class
     from .settings import ServiceSettings, setting_errors
 
     overrides: dict[str, Any] = {
@@ -50,6 +51,12 @@ def _serve(args: argparse.Namespace) -> int:
         access_log=False,  # access_log.py writes one line per request
         lifespan="on",
         timeout_graceful_shutdown=10,
+        # Slow or hostile clients: uvicorn's own limits, plus a head deadline and size bound
+        # (server_protocol.py); the body deadline is in request_body.py.
+        http=protocol_class(settings.header_timeout_s, settings.max_header_bytes),
+        timeout_keep_alive=settings.keep_alive_s,
+        limit_concurrency=settings.max_connections,
+        h11_max_incomplete_event_size=settings.max_header_bytes,
     )
     return 0
 

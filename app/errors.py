@@ -9,6 +9,7 @@ class hierarchy, most specific first.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass
 from http import HTTPStatus
 from typing import Any
@@ -26,7 +27,13 @@ from .auth import Unauthorized
 from .batches.errors import BatchesUnavailable, BatchNotFound
 from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
-from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
+from .request_body import (
+    BodyTimeout,
+    BodyTooLarge,
+    MalformedJSON,
+    ServerBusy,
+    UnsupportedMediaType,
+)
 from .workers import (
     QueueFull,
     RendererUnavailable,
@@ -67,6 +74,7 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               "POST the request again"),
     ErrorRule(BatchNotFound, 404, "batch-not-found", "No such batch",
               "no batch with this id on this server"),
+    ErrorRule(BodyTimeout, 408, "body-timeout", "Request body too slow"),
     ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
     ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
@@ -77,6 +85,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               "the renderer failed on this request"),
     ErrorRule(QueueFull, 503, "queue-full", "Render queue full",
               "all workers are busy and the queue is full; retry after Retry-After seconds",
+              retry_after=True),
+    ErrorRule(ServerBusy, 503, "server-busy", "Too many request bodies at once",
               retry_after=True),
     ErrorRule(WorkerCrashed, 503, "worker-crashed", "Render worker died",
               "the worker rendering this request died; a replacement is starting, retry",
@@ -93,6 +103,37 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(Exception, 500, "internal-error", "Internal error", "internal error"),
 )
 # fmt: on
+
+
+SHEDDING: tuple[type[BaseException], ...] = (QueueFull, ServerBusy)
+SHED_LOG_INTERVAL_S = 10.0
+
+
+class RateLimitedLog:
+    """One warning per key per interval; the next one says how many were left out."""
+
+    def __init__(self, interval_s: float) -> None:
+        self.interval_s = interval_s
+        self._last: dict[str, float] = {}
+        self._skipped: dict[str, int] = {}
+
+    def warn(self, key: str, path: str) -> None:
+        now = time.monotonic()
+        if now - self._last.get(key, -self.interval_s) < self.interval_s:
+            self._skipped[key] = self._skipped.get(key, 0) + 1
+            return
+        skipped = self._skipped.pop(key, 0)
+        self._last[key] = now
+        log.warning(
+            "503 %s on %s (%d more in the last %g s not logged)",
+            key,
+            path,
+            skipped,
+            self.interval_s,
+        )
+
+
+_shed_log = RateLimitedLog(SHED_LOG_INTERVAL_S)
 
 
 def rule_for(exc: BaseException) -> ErrorRule:
@@ -166,7 +207,11 @@ async def handle(request: Request, exc: Exception) -> Response:
         )
         headers["Retry-After"] = str(seconds)
     headers.update(getattr(exc, "headers", None) or {})  # e.g. WWW-Authenticate, Content-Range
-    if rule.status >= 500:
+    if rule.exc in SHEDDING:
+        # Load shedding is the server working as designed under load: a warning, at most
+        # one line per kind per SHED_LOG_INTERVAL_S, with the count of those not logged.
+        _shed_log.warn(rule.slug, request.url.path)
+    elif rule.status >= 500:
         # The real reason goes to the log only; the client gets rule.public.
         log.error(
             "%s on %s: %s",

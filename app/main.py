@@ -29,6 +29,7 @@ from .fast_reads import FastReads
 from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
+from .request_body import BodyReader
 from .routes import cubemap, docs, health, metrics, preview
 from .security_headers import SecurityHeaders
 from .settings import ServiceSettings
@@ -41,6 +42,10 @@ DESCRIPTION = (
     "processes, and caches every result under a key derived from the request's meaning. "
     "Errors are RFC 9457 problem+json bodies."
 )
+
+
+# Processes that parse and validate big bodies (app/validation_pool.py); each holds one body.
+VALIDATION_PROCESSES = 2
 
 
 def _version() -> str:
@@ -85,6 +90,12 @@ def create_app(
         settings.data_dir, settings.memory_cache_bytes, settings.disk_cache_bytes
     )
     service = RenderService(executor, store)
+    reader = BodyReader(
+        settings.max_body_bytes,
+        settings.max_inflight_body_bytes,
+        settings.body_timeout_s,
+        processes=VALIDATION_PROCESSES,
+    )
     metrics_.bind(service)
 
     @asynccontextmanager
@@ -94,6 +105,7 @@ def create_app(
         try:
             yield
         finally:
+            reader.stop()
             await executor.stop()
 
     app = CubeprobeAPI(
@@ -105,6 +117,7 @@ def create_app(
         redoc_url=None,
         openapi_url="/openapi.json",
     )
+    app.state.body_reader = reader
     app.state.ctx = AppContext(
         settings=settings,
         limits=settings.render_limits(),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 
 def _media_ranges(accept: str) -> list[tuple[str, float]]:
     out = []
@@ -55,9 +57,24 @@ class RangeNotSatisfiable(Exception):
         self.headers = {"Content-Range": f"bytes */{size}"}
 
 
+_DIGITS = re.compile(r"[0-9]+")
+_HUGE = 10**18  # past any file size; longer digit strings are read as this, not converted
+
+
+def _pos(text: str) -> int | None:
+    """A 1*DIGIT position of RFC 9110 (no sign, space or '_'), or None when malformed. Any
+    number of digits is valid syntax; one too long to convert is past every file's end."""
+    if not _DIGITS.fullmatch(text):
+        return None
+    digits = text.lstrip("0") or "0"
+    return _HUGE if len(digits) > 18 else int(digits)
+
+
 def parse_range(header: str | None, size: int) -> tuple[int, int] | None:
-    """(first, last) byte, inclusive, for a single `bytes=` range; None to send the whole file
-    (no header, a malformed one, or several ranges, which RFC 9110 lets a server ignore)."""
+    """(first, last) byte, inclusive, for a single `bytes=` range (RFC 9110 section 14.1.1);
+    None to send the whole file: no header, a malformed one (which RFC 9110 says to ignore,
+    e.g. `bytes=--1`, `bytes=+1-2`), or several ranges, which a server may ignore.
+    RangeNotSatisfiable when the range is valid but starts past the end (or is `-0`)."""
     if not header:
         return None
     unit, _, spec = header.partition("=")
@@ -66,18 +83,17 @@ def parse_range(header: str | None, size: int) -> tuple[int, int] | None:
     first_s, dash, last_s = spec.strip().partition("-")
     if not dash:
         return None
-    try:
-        if first_s == "":  # suffix: the last N bytes
-            n = int(last_s)
-            if n <= 0:
-                raise RangeNotSatisfiable(size)
-            return max(0, size - n), size - 1
-        first = int(first_s)
-        last = int(last_s) if last_s else size - 1
-    except ValueError:
-        return None
+    if first_s == "":  # suffix: the last N bytes
+        n = _pos(last_s)
+        if n is None:
+            return None
+        if n == 0:
+            raise RangeNotSatisfiable(size)
+        return max(0, size - n), size - 1
+    first = _pos(first_s)
+    last = _pos(last_s) if last_s else _HUGE  # absent: to the end
+    if first is None or last is None or last < first:
+        return None  # invalid: ignored
     if first >= size:
         raise RangeNotSatisfiable(size)
-    if last < first:
-        return None
     return first, min(last, size - 1)

@@ -30,12 +30,14 @@ _STATUS_TEXT = {
     400: "Malformed JSON.",
     401: "Missing or wrong API key (only when the server has API keys).",
     404: "No stored result for this key.",
+    408: "The body did not arrive within CUBEPROBE_BODY_TIMEOUT_S.",
     413: "Request body larger than CUBEPROBE_MAX_BODY_BYTES.",
     415: "Body not sent as application/json.",
     416: "Range outside the file.",
     422: "Invalid request; `detail` and `errors` name the offending fields.",
     500: "The renderer failed on this request.",
-    503: "Queue full, worker died or no renderer; see Retry-After.",
+    503: "Queue full, too many request bytes at once, worker died or no renderer; see "
+    "Retry-After.",
     504: "The render passed CUBEPROBE_RENDER_DEADLINE_S.",
 }
 

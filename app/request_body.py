@@ -1,28 +1,51 @@
-"""request -> validate: read the body within its byte limit, check its type, parse and
-validate it into a RenderRequest plus its cache key."""
+"""request -> validate: the ONE reader of JSON request bodies (POST /cubemap, POST /batches).
+
+Every JSON route gets the same answers: the media type is checked (415), the body is read
+within its byte limit (413), within the body deadline (408) and within the server-wide
+budget of bytes being read and validated at once (503 + Retry-After), then parsed by the
+one parser (`renderer.request.parse_json`, 400 for anything that is not UTF-8 JSON).
+"""
 
 from __future__ import annotations
 
 import asyncio
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
 
-from pydantic import ValidationError
 from starlette.requests import ClientDisconnect, Request
 
 from renderer.cache_key import cache_key
 from renderer.limits import RenderLimits
-from renderer.request import RenderRequest
+from renderer.request import InvalidJSON, RenderRequest, parse_json
 from renderer.validate import validate_request
 
-# Past this many bytes, validation moves off the event loop so /healthz stays quick.
-_INLINE_VALIDATE_BYTES = 256 * 1024
-# A too-large body is still read (and dropped) up to this much, so the client can read our
-# 413 instead of seeing its upload reset; beyond it the connection is simply closed.
+from .validation_pool import ValidationPool, rebuild_error
+
+# Past this many bytes a body is parsed off the event loop (in a process for /cubemap).
+INLINE_BYTES = 256 * 1024
+# A refused body is still read (and dropped) up to this much, so the client can read our
+# answer instead of seeing its upload reset; beyond it the connection is simply closed.
 _DRAIN_BYTES = 64 << 20
 
 
 class BodyTooLarge(Exception):
     def __init__(self, limit: int) -> None:
         super().__init__(f"the request body exceeds the limit of {limit} bytes")
+
+
+class BodyTimeout(Exception):
+    def __init__(self, seconds: float) -> None:
+        super().__init__(f"the request body did not arrive within {seconds:g} s")
+        self.headers = {"Connection": "close"}
+
+
+class ServerBusy(Exception):
+    def __init__(self) -> None:
+        super().__init__(
+            "too many request bytes are being received and validated at once "
+            "(CUBEPROBE_MAX_INFLIGHT_BODY_BYTES); retry after Retry-After seconds"
+        )
 
 
 class UnsupportedMediaType(Exception):
@@ -37,6 +60,112 @@ class MalformedJSON(Exception):
         super().__init__(f"body: invalid JSON: {msg}")
 
 
+class BodyBudget:
+    """Bytes of request bodies held at once, all requests together. Used from the event
+    loop only, so a plain counter needs no lock."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+
+    def take(self, n: int) -> None:
+        if self.used + n > self.limit:
+            raise ServerBusy()
+        self.used += n
+
+    def give(self, n: int) -> None:
+        self.used -= n
+
+
+class BodyReader:
+    """What the routes call; one per app (`app.state.body_reader`)."""
+
+    def __init__(
+        self, max_body_bytes: int, budget_bytes: int, timeout_s: float, processes: int
+    ) -> None:
+        self.max_body_bytes = max_body_bytes
+        self.timeout_s = timeout_s
+        self.budget = BodyBudget(budget_bytes)
+        self.pool = ValidationPool(processes)
+
+    @asynccontextmanager
+    async def body(self, request: Request) -> AsyncIterator[bytes]:
+        """The body's bytes, counted against the budget until the block ends."""
+        if not is_json_type(request.headers.get("content-type")):
+            raise UnsupportedMediaType(request.headers.get("content-type"))
+        held = 0
+        try:
+            try:
+                async with asyncio.timeout(self.timeout_s):
+                    body, held = await self._read(request)
+            except TimeoutError:
+                raise BodyTimeout(self.timeout_s) from None
+            yield body
+        finally:
+            self.budget.give(held)
+
+    async def _read(self, request: Request) -> tuple[bytes, int]:
+        limit = self.max_body_bytes
+        declared = request.headers.get("content-length")
+        expected = int(declared) if declared is not None and declared.isdigit() else None
+        if expected is not None and expected > limit:
+            await _drain(request, 0)
+            raise BodyTooLarge(limit)
+        held = 0
+        try:
+            if expected is not None:  # reserve it all at once: refuse before reading
+                self.budget.take(expected)
+                held = expected
+            # One buffer, grown in place: no list of chunks joined into a second copy.
+            buf = bytearray()
+            async for chunk in request.stream():
+                if len(buf) + len(chunk) > limit:
+                    await _drain(request, len(buf) + len(chunk))
+                    raise BodyTooLarge(limit)
+                if len(buf) + len(chunk) > held:
+                    self.budget.take(len(buf) + len(chunk) - held)
+                    held = len(buf) + len(chunk)
+                buf += chunk
+        except ServerBusy:
+            self.budget.give(held)
+            await _drain(request, 0)
+            raise
+        except BaseException:
+            self.budget.give(held)
+            raise
+        return bytes(buf), held
+
+    async def render_request(
+        self, request: Request, limits: RenderLimits
+    ) -> tuple[RenderRequest, str]:
+        """The validated request (a summary for big bodies) and its cache key."""
+        async with self.body(request) as body:
+            if len(body) <= INLINE_BYTES:
+                return parse_request(body, limits)
+            status, value = await self.pool.summarize(body, limits)
+        if status == "malformed":
+            raise MalformedJSON(value)
+        if status == "invalid":
+            raise rebuild_error(value)
+        summary, key = value
+        return summary, key
+
+    @asynccontextmanager
+    async def document(self, request: Request) -> AsyncIterator[tuple[Any, int]]:
+        """(parsed JSON, body size), counted against the budget until the block ends, so the
+        caller's validation is inside the bound too."""
+        async with self.body(request) as body:
+            data = (
+                parse_document(body)
+                if len(body) <= INLINE_BYTES
+                else await asyncio.to_thread(parse_document, body)
+            )
+            yield data, len(body)
+
+    def stop(self) -> None:
+        self.pool.stop()
+
+
 def is_json_type(content_type: str | None) -> bool:
     if not content_type:
         return False
@@ -44,23 +173,6 @@ def is_json_type(content_type: str | None) -> bool:
     return media == "application/json" or (
         media.startswith("application/") and media.endswith("+json")
     )
-
-
-async def read_body(request: Request, limit: int) -> bytes:
-    """The whole body, or BodyTooLarge as soon as it passes `limit` bytes."""
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit:
-        await _drain(request, 0)
-        raise BodyTooLarge(limit)
-    chunks: list[bytes] = []
-    size = 0
-    async for chunk in request.stream():
-        size += len(chunk)
-        if size > limit:
-            await _drain(request, size)
-            raise BodyTooLarge(limit)
-        chunks.append(chunk)
-    return b"".join(chunks)
 
 
 async def _drain(request: Request, seen: int) -> None:
@@ -73,24 +185,19 @@ async def _drain(request: Request, seen: int) -> None:
         return
 
 
+def parse_document(body: bytes) -> Any:
+    try:
+        return parse_json(body)
+    except InvalidJSON as exc:
+        raise MalformedJSON(str(exc)) from None
+
+
 def parse_request(body: bytes, limits: RenderLimits) -> tuple[RenderRequest, str]:
     """Validated request and its cache key; MalformedJSON or pydantic's ValidationError."""
-    try:
-        req = validate_request(body, limits)
-    except ValidationError as exc:
-        bad_json = [e for e in exc.errors() if e["type"] == "json_invalid"]
-        if bad_json:
-            raise MalformedJSON(bad_json[0]["msg"].removeprefix("Invalid JSON: ")) from None
-        raise
+    req = validate_request(parse_document(body), limits)
     return req, cache_key(req)
 
 
-async def read_render_request(
-    request: Request, max_body_bytes: int, limits: RenderLimits
-) -> tuple[RenderRequest, str]:
-    if not is_json_type(request.headers.get("content-type")):
-        raise UnsupportedMediaType(request.headers.get("content-type"))
-    body = await read_body(request, max_body_bytes)
-    if len(body) <= _INLINE_VALIDATE_BYTES:
-        return parse_request(body, limits)
-    return await asyncio.to_thread(parse_request, body, limits)
+def body_reader(request: Request) -> BodyReader:
+    reader: BodyReader = request.app.state.body_reader
+    return reader

@@ -76,6 +76,27 @@ class ServiceSettings(RenderLimits):
     max_body_bytes: int = Field(
         32 * MiB, ge=1024, description="Largest request body; larger ones get 413."
     )
+    max_inflight_body_bytes: int = Field(
+        64 * MiB,
+        ge=1024,
+        description="Request body bytes being read and validated at once, all requests "
+        "together; past it 503 + Retry-After (at least max_body_bytes).",
+    )
+    body_timeout_s: float = Field(
+        60.0, gt=0, le=3600, description="Longest a client may take to send a body (408)."
+    )
+    header_timeout_s: float = Field(
+        10.0, gt=0, le=600, description="Longest a new connection may take to send its headers."
+    )
+    keep_alive_s: int = Field(
+        5, ge=1, le=600, description="Idle seconds before a keep-alive connection is closed."
+    )
+    max_connections: int = Field(
+        1024, ge=1, description="Open connections (uvicorn's limit_concurrency); more get 503."
+    )
+    max_header_bytes: int = Field(
+        64 * 1024, ge=1024, description="Largest request head (request line and headers)."
+    )
     max_output_bytes: int = Field(
         512 * MiB, ge=1, description="Largest uncompressed output a request may ask for (422)."
     )
@@ -134,6 +155,8 @@ class ServiceSettings(RenderLimits):
     def _consistent(self) -> ServiceSettings:
         if self.protect_reads and not self.api_keys:
             raise ValueError("protect_reads needs api_keys")
+        if self.max_inflight_body_bytes < self.max_body_bytes:
+            raise ValueError("max_inflight_body_bytes must be at least max_body_bytes")
         return self
 
     def render_limits(self) -> RenderLimits:

@@ -10,16 +10,38 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
+import pydantic_core
 from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
+    PrivateAttr,
     field_validator,
 )
 from pydantic_core import PydanticCustomError
 
 SPHERE_SEGMENTS_DEFAULT = (32, 16)
+
+
+class InvalidJSON(ValueError):
+    """The bytes are not a JSON text (RFC 8259): syntax, encoding, NaN or Infinity."""
+
+
+def parse_json(body: bytes | str) -> Any:
+    """The one JSON parser of every request body and request file: UTF-8 only (a BOM or a
+    UTF-16/32 text is refused, not guessed). NaN and Infinity literals are read as floats so
+    that the models refuse them naming the field (every number must be finite), as they
+    refuse 1e400."""
+    if isinstance(body, bytes):
+        if body.startswith(b"\xef\xbb\xbf"):
+            raise InvalidJSON("a byte-order mark is not allowed: send UTF-8 without one")
+        if body[:2] in (b"\xff\xfe", b"\xfe\xff") or b"\x00" in body[:4]:
+            raise InvalidJSON("the body must be UTF-8 (this looks like UTF-16 or UTF-32)")
+    try:
+        return pydantic_core.from_json(body, allow_inf_nan=True)
+    except ValueError as exc:
+        raise InvalidJSON(str(exc)) from None
 
 
 def _reject_non_numbers(value: Any) -> Any:
@@ -32,13 +54,25 @@ def _reject_non_numbers(value: Any) -> Any:
 # Strict floats take JSON integers and floats but not true or "2" (lax mode would), and are
 # checked in pydantic's core: a per-number Python validator made a 300k-vertex mesh take
 # 1.1 s to validate instead of 0.4 s.
+#
+# Every float is bounded, so that nothing the renderer derives from it (1/range^2, products
+# of intensity, colour and exposure, float32 vertex data) can overflow, underflow to zero or
+# lose all precision: a finite value the model accepts always renders.
+MAX_COORD = 1e6  # metres: positions, centres, sizes (float32 keeps ~6 cm at 1e6 m)
+MIN_LENGTH = 1e-6  # metres: the smallest radius, size, range or near distance
+MAX_RADIANCE = 1e6  # colours, emissive, sky and ambient radiance, light intensities
+MIN_EXPOSURE, MAX_EXPOSURE = 1e-6, 1e6
 Float = Annotated[float, Field(strict=True)]
 Int = Annotated[int, BeforeValidator(_reject_non_numbers)]  # 2.0 is accepted as 2
 Index = Annotated[int, Field(ge=0, strict=True)]  # JSON integers only: there may be millions
-NonNeg = Annotated[Float, Field(ge=0)]
-Positive = Annotated[Float, Field(gt=0)]
+Coord = Annotated[Float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+NonNeg = Annotated[Float, Field(ge=0, le=MAX_RADIANCE)]
+Length = Annotated[Float, Field(ge=MIN_LENGTH, le=MAX_COORD)]
 Unit = Annotated[Float, Field(ge=0, le=1)]
-Vec3 = tuple[Float, Float, Float]
+# Vectors normalised on input (math.hypot, in float64) take any finite components.
+UnitComponent = Float
+Vec3 = tuple[Coord, Coord, Coord]
+Direction = tuple[UnitComponent, UnitComponent, UnitComponent]
 Color = tuple[NonNeg, NonNeg, NonNeg]
 Albedo = tuple[Unit, Unit, Unit]
 
@@ -125,7 +159,7 @@ class DirectionalLight(Strict):
     """Light arriving from infinitely far away; `direction` is the way the light travels."""
 
     type: Literal["directional"] = Field(description="Light kind.", examples=["directional"])
-    direction: Vec3 = Field(
+    direction: Direction = Field(
         (0.0, -1.0, 0.0),
         description="Direction the light travels (normalised).",
         examples=[(-0.4, -1.0, -0.3)],
@@ -147,7 +181,7 @@ class PointLight(Strict):
         (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
     )
     intensity: NonNeg = Field(20.0, description="Intensity (candela-like).", examples=[20.0])
-    range: Positive | None = Field(
+    range: Length | None = Field(
         None,
         description="Distance where the light fades to zero; null for pure inverse-square.",
         examples=[10.0],
@@ -162,7 +196,7 @@ class Sphere(Strict):
 
     type: Literal["sphere"] = Field(description="Object kind.", examples=["sphere"])
     center: Vec3 = Field(description="Centre, metres.", examples=[(0.0, 1.0, -3.0)])
-    radius: Positive = Field(1.0, description="Radius, metres (> 0).", examples=[1.0])
+    radius: Length = Field(1.0, description="Radius, metres.", examples=[1.0])
     segments: tuple[Annotated[Int, Field(ge=3, le=512)], Annotated[Int, Field(ge=2, le=256)]] = (
         Field(
             SPHERE_SEGMENTS_DEFAULT,
@@ -180,10 +214,10 @@ class Box(Strict):
 
     type: Literal["box"] = Field(description="Object kind.", examples=["box"])
     center: Vec3 = Field(description="Centre, metres.", examples=[(2.0, 0.5, 0.0)])
-    size: tuple[Positive, Positive, Positive] = Field(
+    size: tuple[Length, Length, Length] = Field(
         (1.0, 1.0, 1.0), description="Edge lengths, metres.", examples=[(1.0, 1.0, 1.0)]
     )
-    rotation: tuple[Float, Float, Float, Float] = Field(
+    rotation: tuple[UnitComponent, UnitComponent, UnitComponent, UnitComponent] = Field(
         (0.0, 0.0, 0.0, 1.0),
         description="Quaternion (x, y, z, w); normalised on input.",
         examples=[(0.0, 0.0, 0.0, 1.0)],
@@ -201,10 +235,10 @@ class Plane(Strict):
 
     type: Literal["plane"] = Field(description="Object kind.", examples=["plane"])
     center: Vec3 = Field((0.0, 0.0, 0.0), description="Centre, metres.", examples=[(0.0, 0.0, 0.0)])
-    normal: Vec3 = Field(
+    normal: Direction = Field(
         (0.0, 1.0, 0.0), description="Normal (normalised on input).", examples=[(0.0, 1.0, 0.0)]
     )
-    size: tuple[Positive, Positive] = Field(
+    size: tuple[Length, Length] = Field(
         (10.0, 10.0), description="Width and height, metres.", examples=[(20.0, 20.0)]
     )
     material: Material = Field(
@@ -300,14 +334,23 @@ Layout = Literal[
 class RenderRequest(Strict):
     """One cube-map probe: where it sits, what it sees and how it is delivered."""
 
-    size: Int = Field(256, ge=1, description="Face edge in texels.", examples=[256])
+    # The bounds are checked in validate.py with the limits (one wording for every size
+    # error: "must be at least 1", "... at least 2 with seam 'fov'", "... at most 2048");
+    # the schema states them with the default limit.
+    size: Int = Field(
+        256,
+        description="Face edge in texels: 1 (seam 'none' only) or 2 to CUBEPROBE_MAX_SIZE "
+        "(default 2048).",
+        examples=[256],
+        json_schema_extra={"minimum": 1, "maximum": 2048},
+    )
     position: Vec3 = Field(
         (0.0, 0.0, 0.0),
         description="Probe centre in world space (right-handed, +Y up, metres).",
         examples=[(0.0, 1.5, 0.0)],
     )
-    near: Positive = Field(0.05, description="Near clip distance, metres.", examples=[0.05])
-    far: Positive = Field(
+    near: Length = Field(0.05, description="Near clip distance, metres.", examples=[0.05])
+    far: Length = Field(
         1000.0, description="Far clip distance, metres (> near).", examples=[1000.0]
     )
     seam: Literal["fov", "none"] = Field(
@@ -339,7 +382,7 @@ class RenderRequest(Strict):
     samples: Annotated[Literal[1, 4, 8], BeforeValidator(_reject_non_numbers)] = Field(
         1, description="Anti-aliasing samples per texel.", examples=[1]
     )
-    exposure: Positive = Field(
+    exposure: Annotated[Float, Field(ge=MIN_EXPOSURE, le=MAX_EXPOSURE)] = Field(
         1.0, description="Scale applied to all radiance before encoding.", examples=[1.0]
     )
     scene: Scene = Field(
@@ -353,6 +396,22 @@ class RenderRequest(Strict):
             }
         ],
     )
+
+    # Set on a summary (see `summary`): the JSON body the full request is parsed from.
+    _source: bytes | None = PrivateAttr(None)
+
+    def summary(self, body: bytes) -> RenderRequest:
+        """This request without its scene, carrying the `body` it was validated from: cheap
+        to pickle between processes; `full()` gives the whole request back."""
+        out = self.model_copy(update={"scene": Scene()})
+        out._source = body
+        return out
+
+    def full(self) -> RenderRequest:
+        """The whole request a summary stands for (the request itself if it is not one)."""
+        if self._source is None:
+            return self
+        return RenderRequest.model_validate(parse_json(self._source))
 
     @property
     def extension(self) -> str:

@@ -35,9 +35,11 @@ KTX2_ONLY = ("mipmaps", "supercompression")
 def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
     """Rules that depend on the limits or on several fields."""
     errors: list[InitErrorDetails] = []
-    if req.size > limits.max_size:
+    if req.size < 1:
+        errors.append(_err(("size",), "must be at least 1", req.size))
+    elif req.size > limits.max_size:
         errors.append(_err(("size",), f"must be at most {limits.max_size}", req.size))
-    if req.size < 2 and req.seam == "fov":
+    if req.size == 1 and req.seam == "fov":
         errors.append(
             _err(
                 ("size",),

@@ -90,7 +90,13 @@ class BatchService:
         )
         expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
         batch_id = secrets.token_hex(16)
-        row = await self.db.create(batch_id, expanded.scene, expanded.items)
+        try:
+            row = await self.db.create(batch_id, expanded.scene, expanded.items)
+        except (OSError, sqlite3.Error) as exc:
+            # A database that opened but cannot be written now (read-only file or directory,
+            # full disk): the documented 503, not a 500; single renders still work.
+            log.error("batches unavailable: cannot write %s: %s", self.db.path, exc)
+            raise BatchesUnavailable() from None
         self.runner.submit(batch_id)
         return row
 

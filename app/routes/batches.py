@@ -6,9 +6,7 @@ app/errors.py's table turns into problem+json, as for POST /cubemap.
 
 from __future__ import annotations
 
-import asyncio
-import json
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Query, Request
 from fastapi.responses import JSONResponse, StreamingResponse
@@ -17,9 +15,9 @@ from ..auth import require_key
 from ..batches import views
 from ..batches.models import BatchCounts, BatchLinks, BatchPage
 from ..batches.service import BatchService
-from ..context import context, note
+from ..context import note
 from ..openapi_spec import problem_responses
-from ..request_body import MalformedJSON, UnsupportedMediaType, is_json_type, read_body
+from ..request_body import body_reader
 
 router = APIRouter(tags=["batches"], dependencies=[Depends(require_key)])
 
@@ -27,26 +25,13 @@ _ID_EXAMPLE = "9f86d081884c7d659a2feaa0c55ad015"
 BatchId = Annotated[
     str, Path(pattern=r"^[0-9a-f]{32}$", description="Batch id.", examples=[_ID_EXAMPLE])
 ]
-_INLINE_PARSE_BYTES = 256 * 1024
+MAX_OFFSET = 1_000_000_000
 _NO_STORE = {"Cache-Control": "no-store"}
 
 
 def batches(request: Request) -> BatchService:
     service: BatchService = request.app.state.batches
     return service
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not valid JSON")
-
-
-def _parse(body: bytes) -> Any:
-    try:
-        return json.loads(body, parse_constant=_reject_constant)
-    except ValueError as exc:  # JSONDecodeError and the constants above
-        raise MalformedJSON(str(exc)) from None
-    except RecursionError:  # deep nesting: a 400, as POST /cubemap answers
-        raise MalformedJSON("recursion limit exceeded") from None
 
 
 _GRID_EXAMPLE = {"min": [-4, 1, -4], "max": [4, 2, 4], "count": [3, 2, 2]}
@@ -104,7 +89,7 @@ _BATCH_BODY = {
 @router.post(
     "/batches",
     openapi_extra=_BATCH_BODY,
-    responses=problem_responses(400, 401, 413, 415, 422, 503),
+    responses=problem_responses(400, 401, 408, 413, 415, 422, 503),
     operation_id="createBatch",
     summary="Submit a batch of probes of one scene",
     description="Validates every item like POST /cubemap (an invalid item rejects the whole "
@@ -114,14 +99,9 @@ _BATCH_BODY = {
     response_model=BatchLinks,
 )
 async def create_batch(request: Request) -> JSONResponse:
-    ctx = context(request)
-    if not is_json_type(request.headers.get("content-type")):
-        raise UnsupportedMediaType(request.headers.get("content-type"))
-    body = await read_body(request, ctx.settings.max_body_bytes)
-    data = (
-        _parse(body) if len(body) <= _INLINE_PARSE_BYTES else await asyncio.to_thread(_parse, body)
-    )
-    row = await batches(request).create(data, body_bytes=len(body))
+    # Validation runs inside the reader's block, so it counts against the body budget.
+    async with body_reader(request).document(request) as (data, body_bytes):
+        row = await batches(request).create(data, body_bytes=body_bytes)
     note(request, batch=row.id, items=row.total)
     links = views.urls(row.id)
     return JSONResponse(
@@ -142,7 +122,10 @@ async def create_batch(request: Request) -> JSONResponse:
 async def get_batch(
     request: Request,
     batch_id: BatchId,
-    offset: Annotated[int, Query(ge=0, description="First item index.", examples=[0])] = 0,
+    # Bounded like limit: SQLite's integers stop at 2^63 - 1 (a larger offset was a 500).
+    offset: Annotated[
+        int, Query(ge=0, le=MAX_OFFSET, description="First item index.", examples=[0])
+    ] = 0,
     limit: Annotated[
         int | None, Query(ge=0, le=10_000, description="Most items.", examples=[100])
     ] = None,

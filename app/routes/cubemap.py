@@ -15,7 +15,7 @@ from ..models import RenderInfo
 from ..negotiation import etag_matches, wants_json
 from ..openapi_spec import binary_responses, problem_responses, request_body_spec
 from ..output_guard import check_output_size
-from ..request_body import read_render_request
+from ..request_body import body_reader
 from ..respond import file_response, info_response, not_modified
 from ..store import KEY_RE
 
@@ -66,7 +66,7 @@ _POST_RESPONSES: dict[int | str, dict[str, Any]] = {
         "headers": {"Location": _FILE_HEADERS["Location"], "X-Cache": _FILE_HEADERS["X-Cache"]},
     },
     304: {"description": "If-None-Match held the current ETag; nothing was rendered."},
-    **problem_responses(400, 401, 413, 415, 422, 500, 503, 504),
+    **problem_responses(400, 401, 408, 413, 415, 422, 500, 503, 504),
 }
 
 
@@ -86,7 +86,7 @@ _POST_RESPONSES: dict[int | str, dict[str, Any]] = {
 )
 async def create_cubemap(request: Request, if_none_match: IfNoneMatch = None) -> Response:
     ctx = context(request)
-    req, key = await read_render_request(request, ctx.settings.max_body_bytes, ctx.limits)
+    req, key = await body_reader(request).render_request(request, ctx.limits)
     note(request, key=key)
     check_output_size(req, ctx.settings.max_output_bytes)
     as_json = wants_json(request.headers.get("accept"), req.media_type)

@@ -41,14 +41,15 @@ def _static_file(relative: str) -> Path:
     """The file under STATIC_DIR that `relative` names, or a 404 (never a path outside)."""
     try:
         path = (STATIC_DIR / relative).resolve()
-    except (OSError, ValueError):  # e.g. an embedded NUL byte
-        raise HTTPException(404, "no such file in the preview page") from None
-    if (
-        not path.is_relative_to(STATIC_DIR)
-        or not path.is_file()
-        or path.suffix not in MEDIA_TYPES
-        or any(part.startswith(".") for part in path.relative_to(STATIC_DIR).parts)
-    ):
+        ok = (
+            path.is_relative_to(STATIC_DIR)
+            and path.suffix in MEDIA_TYPES
+            and not any(part.startswith(".") for part in path.relative_to(STATIC_DIR).parts)
+            and path.is_file()
+        )
+    except (OSError, ValueError):  # an embedded NUL byte, a name too long (ENAMETOOLONG)
+        ok = False
+    if not ok:
         raise HTTPException(404, "no such file in the preview page")
     return path
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import logging
 import multiprocessing
+import signal
 import threading
 import time
 from collections import Counter
@@ -227,9 +228,12 @@ class _Slot:
             job.future.set_result(RenderOutput(data, msg[1], msg[2], self.pid or 0))
         except (EOFError, OSError) as exc:
             outcome = "crashed"
-            code = self.proc.exitcode if self.proc is not None else None
+            proc = self.proc
+            if proc is not None:
+                proc.join(timeout=2)  # reap it: until then its exit code reads None
+            how = describe_exit(proc.exitcode if proc is not None else None)
             self._discard_worker("crashed")
-            log.error("worker %d died during a render (exit code %s)", self.index, code)
+            log.error("worker %d died during a render (%s)", self.index, how)
             job.future.set_exception(WorkerCrashed(f"worker died ({exc!r})"))
         except ExecutorError as exc:
             job.future.set_exception(exc)
@@ -256,6 +260,19 @@ class _Slot:
         if conn is not None:
             conn.close()
         self.state, self.renderer, self.failures_in_row = "starting", None, 0
+
+
+def describe_exit(code: int | None) -> str:
+    """'killed by signal SIGKILL', 'exit code 1', or 'still running' for an unreaped one."""
+    if code is None:
+        return "exit status unknown: still running"
+    if code < 0:
+        try:
+            name = signal.Signals(-code).name
+        except ValueError:
+            name = str(-code)
+        return f"killed by signal {name}"
+    return f"exit code {code}"
 
 
 class ProcessPool:

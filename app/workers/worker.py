@@ -51,7 +51,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             served += 1
             if options.test_broken_after and served > options.test_broken_after:
                 raise RuntimeError("this worker is broken (test_broken_after)")
-            result = render_request(req)
+            result = render_request(req.full())  # a summary: parse its body here
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue

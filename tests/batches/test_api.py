@@ -109,7 +109,7 @@ def test_bad_batches_name_the_place(batch_server: LiveServer) -> None:
             "grid.count",
             "at most 10000",
         ),
-        ({**base, "probes": [good] * 7 + [{**good, "size": 0}]}, "probes[7].size", "greater"),
+        ({**base, "probes": [good] * 7 + [{**good, "size": 0}]}, "probes[7].size", "at least 1"),
         (
             {**base, "grid": {"min": [0, 0, 0], "max": [1, 1, 1], "count": [3, 0, 2]}},
             "grid.count[1]",
@@ -141,7 +141,7 @@ def test_bad_batches_name_the_place(batch_server: LiveServer) -> None:
             "/batches", content=b'{"probes": [{"position": [NaN, 0, 0]}]}',
             headers={"Content-Type": "application/json"},
         )  # fmt: skip
-        assert nan.status_code == 400
+        assert nan.status_code == 422 and "probes[0].position[0]" in nan.text  # as /cubemap
         assert (
             http.post("/batches", content=b"{}", headers={"Content-Type": "text/plain"}).status_code
             == 415

@@ -219,7 +219,7 @@ def test_bad_size_is_shown_inline_and_the_page_stays_usable(preview: PreviewPage
     size_line = next(i + 1 for i, line in enumerate(lines) if '"size"' in line)
     assert note.locator("xpath=..").get_attribute("data-line") == str(size_line)
     # And under the form control; no alert was raised.
-    assert "greater than or equal to 1" in page.inner_text('.control-error[data-for="size"]')
+    assert "must be at least 1" in page.inner_text('.control-error[data-for="size"]')
     assert preview.log.dialogs == []
     assert page.get_attribute("#status", "data-kind") == "error"
     # Fixing the value clears the error; the page renders again.

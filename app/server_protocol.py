@@ -1,0 +1,53 @@
+"""uvicorn's HTTP/1.1 protocol with the two limits it lacks: a deadline for a new
+connection's request head, and a bound on the head's size (llhttp has none).
+
+uvicorn arms its keep-alive timer only after a response, so a client that connects and then
+sends its headers slowly (or never) held the connection for ever; here the same timer is armed
+when the connection is made, and uvicorn cancels it as usual once the headers are complete.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
+
+_TOO_LARGE = (
+    b"HTTP/1.1 431 Request Header Fields Too Large\r\n"
+    b"content-type: application/problem+json\r\nconnection: close\r\ncontent-length: %d\r\n\r\n"
+)
+_TOO_LARGE_BODY = (
+    b'{"type":"urn:cubeprobe:problem:headers-too-large","title":"Request header fields too '
+    b'large","status":431,"detail":"the request head exceeds CUBEPROBE_MAX_HEADER_BYTES"}'
+)
+
+
+def protocol_class(header_timeout_s: float, max_header_bytes: int) -> type[HttpToolsProtocol]:
+    class LimitedHttpToolsProtocol(HttpToolsProtocol):
+        _head_bytes = 0
+
+        def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
+            super().connection_made(transport)
+            self.timeout_keep_alive_task = self.loop.call_later(
+                header_timeout_s, self.timeout_keep_alive_handler
+            )
+
+        def on_message_begin(self) -> None:
+            self._head_bytes = 0
+            super().on_message_begin()
+
+        def on_url(self, url: bytes) -> None:
+            self._count(len(url))
+            super().on_url(url)
+
+        def on_header(self, name: bytes, value: bytes) -> None:
+            self._count(len(name) + len(value) + 4)
+            super().on_header(name, value)
+
+        def _count(self, n: int) -> None:
+            self._head_bytes += n
+            if self._head_bytes > max_header_bytes and not self.transport.is_closing():
+                self.transport.write(_TOO_LARGE % len(_TOO_LARGE_BODY) + _TOO_LARGE_BODY)
+                self.transport.close()
+
+    return LimitedHttpToolsProtocol

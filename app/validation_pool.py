@@ -1,0 +1,77 @@
+"""Big request bodies are parsed, validated and keyed in other processes, so the event loop
+(and /healthz) never waits on the GIL for them.
+
+A child parses the body once and answers the cache key and a *summary*: the request with an
+empty scene that remembers the body. The summary is small to send back (a 26 MiB mesh as a
+pickled model cost ~0.7 s each way); the render worker rebuilds the full request from the
+body (`renderer.request.RenderRequest.full`), in its own process.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+
+from renderer.cache_key import cache_key
+from renderer.limits import RenderLimits
+from renderer.request import parse_json
+from renderer.validate import validate_request
+
+# A child holds a parsed body's objects until it returns; replacing children now and then
+# hands their memory back to the system (CPython keeps freed arenas).
+_TASKS_PER_CHILD = 4
+
+
+def summarize(body: bytes, limits: RenderLimits) -> tuple[str, Any]:
+    """In the child: ("ok", (summary, key)), ("invalid", errors) or ("malformed", message).
+    Errors travel as plain data: pydantic's ValidationError does not pickle."""
+    try:
+        req = validate_request(parse_json(body), limits)
+    except ValueError as exc:
+        if isinstance(exc, ValidationError):
+            errors = [
+                {"type": e["type"], "loc": e["loc"], "msg": e["msg"], "input": None}
+                for e in exc.errors(include_url=False)
+            ]
+            return "invalid", errors
+        return "malformed", str(exc)
+    return "ok", (req.summary(body), cache_key(req))
+
+
+def rebuild_error(errors: list[dict[str, Any]]) -> ValidationError:
+    details = [
+        InitErrorDetails(type=PydanticCustomError(e["type"], e["msg"]), loc=e["loc"], input=None)
+        for e in errors
+    ]
+    return ValidationError.from_exception_data("RenderRequest", details)
+
+
+class ValidationPool:
+    """A lazily started ProcessPoolExecutor (spawn: the server has threads and GL contexts)."""
+
+    def __init__(self, processes: int) -> None:
+        self.processes = processes
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.processes,
+                mp_context=multiprocessing.get_context("spawn"),
+                max_tasks_per_child=_TASKS_PER_CHILD,
+            )
+        return self._pool
+
+    async def summarize(self, body: bytes, limits: RenderLimits) -> tuple[str, Any]:
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(self._executor(), summarize, body, limits)
+
+    def stop(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None

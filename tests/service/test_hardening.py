@@ -1,0 +1,191 @@
+"""Issue 13, items 1-4, 7 and 8: inputs from an outside attack run that answered 500, and the
+POST routes that disagreed. Over the ASGI transport, one app for the module."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from .conftest import AsgiClient, asgi_app, unique_request
+
+PROBLEM = "application/problem+json"
+JSON = {"Content-Type": "application/json"}
+GRID = {"min": [0, 1, 0], "max": [0, 1, 0], "count": [1, 1, 1]}
+
+
+@pytest.fixture(scope="module")
+def app_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Any, AsgiClient]]:
+    with asgi_app(tmp_path_factory.mktemp("hardening"), max_size=64) as pair:
+        yield pair
+
+
+@pytest.fixture(scope="module")
+def asgi(app_client: tuple[Any, AsgiClient]) -> AsgiClient:
+    return app_client[1]
+
+
+def _problem(response: Any, status: int) -> dict[str, Any]:
+    assert response.status_code == status, response.text
+    assert response.headers["content-type"] == PROBLEM
+    body: dict[str, Any] = response.json()
+    return body
+
+
+def _batch(asgi: AsgiClient) -> str:
+    created = asgi.post("/batches", json={"scene": {}, "defaults": {"size": 4}, "grid": GRID})
+    assert created.status_code == 202, created.text
+    return str(created.json()["id"])
+
+
+# 1 -----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("offset", ["9223372036854775808", "9223372036854775807", "10" * 40])
+def test_a_huge_batch_offset_is_422_naming_it(asgi: AsgiClient, offset: str) -> None:
+    batch = _batch(asgi)
+    problem = _problem(asgi.get(f"/batches/{batch}?offset={offset}"), 422)
+    assert "offset" in problem["detail"]
+    assert asgi.get(f"/batches/{batch}?offset=0").status_code == 200  # still serving
+
+
+# 2 -----------------------------------------------------------------------------------------
+
+POINT = {"type": "point", "position": [0, 3, 0]}
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "where"),
+    [
+        ("range", 1e155, "scene.lights[0].range"),
+        ("range", 1e-170, "scene.lights[0].range"),
+        ("intensity", 1e300, "scene.lights[0].intensity"),
+        ("position", [0, 1e300, 0], "scene.lights[0].position[1]"),
+    ],
+)
+def test_extreme_finite_floats_are_422_on_cubemap_and_in_batches(
+    asgi: AsgiClient, field: str, value: Any, where: str
+) -> None:
+    scene = {"lights": [{**POINT, field: value}]}
+    problem = _problem(asgi.post("/cubemap", json={"size": 4, "scene": scene}), 422)
+    assert where in problem["detail"]
+    # The batch validator is the same one: the batch is refused, no item fails later.
+    batch = {"scene": scene, "defaults": {"size": 4}, "grid": GRID}
+    problem = _problem(asgi.post("/batches", json=batch), 422)
+    assert where in problem["detail"]
+
+
+def test_the_bounds_still_render(asgi: AsgiClient) -> None:
+    scene = {
+        "lights": [{**POINT, "range": 1e-6, "intensity": 1e6}, {**POINT, "range": 1e6}],
+        "objects": [{"type": "sphere", "center": [0, 0, -1e6], "radius": 1e6}],
+        "ambient": [1e6, 0, 0],
+    }
+    ok = asgi.post("/cubemap", json={"size": 2, "exposure": 1e-6, "scene": scene})
+    assert ok.status_code == 200, ok.text
+
+
+# 3 -----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("length", [255, 256, 4096])
+def test_a_long_static_name_is_404(asgi: AsgiClient, length: int) -> None:
+    problem = _problem(asgi.get("/static/" + "a" * length), 404)
+    assert problem["status"] == 404
+    assert _problem(asgi.get("/static/js/" + "b" * length + ".js"), 404)
+
+
+# 4 -----------------------------------------------------------------------------------------
+
+
+def test_an_unwritable_batch_database_is_503_batches_unavailable(tmp_path: Any) -> None:
+    with asgi_app(tmp_path) as (app, client):
+        db = app.state.batches.db
+        # Unwritable at run time (root ignores file modes): reopen the connection read-only.
+        db._conn.close()
+        db._conn = sqlite3.connect(
+            f"file:{db.path}?mode=ro", uri=True, isolation_level=None, check_same_thread=False
+        )
+        body = {"scene": {}, "defaults": {"size": 4}, "grid": GRID}
+        problem = _problem(client.post("/batches", json=body), 503)
+        assert problem["type"] == "urn:cubeprobe:problem:batches-unavailable"
+        assert client.post("/cubemap", json={"size": 4}).status_code == 200
+
+
+# 7 -----------------------------------------------------------------------------------------
+
+_SMALL = json.dumps({"size": 4, "scene": {"objects": [{"type": "plane"}]}})
+_BATCH = json.dumps({"scene": {"objects": [{"type": "plane"}]}, "grid": GRID})
+ODD_BODIES = {
+    "utf-8 bom": lambda text: b"\xef\xbb\xbf" + text.encode(),
+    "utf-16": lambda text: text.encode("utf-16"),
+    "utf-16-le no bom": lambda text: text.encode("utf-16-le"),
+    "utf-32": lambda text: text.encode("utf-32"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(ODD_BODIES))
+def test_bom_and_utf16_bodies_get_the_same_400_on_every_route(asgi: AsgiClient, kind: str) -> None:
+    answers = []
+    for path, text in (("/cubemap", _SMALL), ("/batches", _BATCH)):
+        problem = _problem(asgi.post(path, content=ODD_BODIES[kind](text), headers=JSON), 400)
+        assert problem["type"] == "urn:cubeprobe:problem:malformed-json"
+        answers.append(problem["detail"])
+    assert answers[0] == answers[1]
+
+
+@pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity", "1e400"])
+def test_non_finite_literals_get_the_same_422_on_every_route(
+    asgi: AsgiClient, literal: str
+) -> None:
+    cubemap = _problem(
+        asgi.post("/cubemap", content=f'{{"size": 4, "exposure": {literal}}}', headers=JSON), 422
+    )
+    batch = _problem(
+        asgi.post(
+            "/batches",
+            content=f'{{"scene": {{}}, "defaults": {{"exposure": {literal}}}, "grid": '
+            + json.dumps(GRID)
+            + "}",
+            headers=JSON,
+        ),
+        422,
+    )
+    assert "exposure" in cubemap["detail"] and "defaults.exposure" in batch["detail"]
+    assert cubemap["errors"][0]["message"] == batch["errors"][0]["message"]
+
+
+# 8 -----------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def stored(asgi: AsgiClient) -> tuple[str, bytes]:
+    r = asgi.post("/cubemap", json=unique_request(size=8))
+    assert r.status_code == 200
+    return r.headers["location"], r.content
+
+
+@pytest.mark.parametrize(
+    "header", ["bytes=--1", "bytes=+1-2", "bytes= 1-2x", "bytes=-+5", "bytes=1_0-20", "bytes=5-3"]
+)
+def test_malformed_ranges_are_ignored(
+    asgi: AsgiClient, stored: tuple[str, bytes], header: str
+) -> None:
+    url, data = stored
+    whole = asgi.get(url, headers={"Range": header})
+    assert whole.status_code == 200 and whole.content == data
+
+
+def test_a_5000_digit_start_is_past_the_end(asgi: AsgiClient, stored: tuple[str, bytes]) -> None:
+    # RFC 9110 14.1.1: first-pos = 1*DIGIT, any length; it lies past the end: 416.
+    url, data = stored
+    problem = _problem(asgi.get(url, headers={"Range": "bytes=" + "9" * 5000 + "-"}), 416)
+    assert problem["type"] == "urn:cubeprobe:problem:range-not-satisfiable"
+    # A 5000-digit last-pos just means "to the end"; a long zero-padded start is a number.
+    tail = asgi.get(url, headers={"Range": "bytes=3-" + "9" * 5000})
+    assert tail.status_code == 206 and tail.content == data[3:]
+    padded = asgi.get(url, headers={"Range": "bytes=" + "0" * 5000 + "2-4"})
+    assert padded.status_code == 206 and padded.content == data[2:5]
