@@ -20,10 +20,14 @@ def get_context() -> moderngl.Context:
     with _lock:
         if _ctx is None:
             backend = os.environ.get("CUBEPROBE_GL_BACKEND", "egl")
+            # glcontext's EGL loader asks for libGL.so / libEGL.so by default, the -dev
+            # packages' symlinks; name the run-time sonames (Debian's libgl1, libegl1).
+            libs = {"libgl": "libGL.so.1", "libegl": "libEGL.so.1"} if backend == "egl" else {}
             try:
                 _ctx = moderngl.create_standalone_context(
                     require=330,
                     backend=backend,  # type: ignore[arg-type]  # the stub types **settings wrongly
+                    **libs,  # type: ignore[arg-type]
                 )
             except Exception as exc:  # moderngl raises plain Exception subclasses
                 raise GLUnavailable(f"cannot create an OpenGL context ({backend}): {exc}") from exc
