@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -11,7 +10,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from .request import RenderRequest
+from .request import RenderRequest, Scene, parse_json
 from .validate import error_lines, validate_request
 
 EXIT_INVALID = 2
@@ -85,13 +84,35 @@ def _load(args: argparse.Namespace) -> dict[str, Any]:
     elif args.scene is None:
         raise SystemExit("cubeprobe render: give SCENE.json, '-' or --demo")
     else:
-        text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
-        data = json.loads(text)
-        if not isinstance(data, dict):
-            raise ValueError("the file must hold a JSON object")
-        if "scene" not in data:  # a bare scene
-            data = {"scene": data}
+        raw = sys.stdin.buffer.read() if args.scene == "-" else Path(args.scene).read_bytes()
+        data = request_or_scene(parse_json(raw))
     return data
+
+
+def request_or_scene(data: Any) -> dict[str, Any]:
+    """A whole request when the top-level keys are request fields, `{"scene": data}` when
+    they are scene fields; a clear ValueError when they are neither."""
+    if not isinstance(data, dict):
+        raise ValueError("the file must hold a JSON object (a request or a scene)")
+    keys = set(data)
+    request_fields, scene_fields = set(RenderRequest.model_fields), set(Scene.model_fields)
+    if "scene" in keys or (keys and keys <= request_fields):
+        return data
+    if keys <= scene_fields:
+        return {"scene": data}
+    unknown = sorted(keys - request_fields - scene_fields)
+    if unknown:
+        why = f"unknown top-level field(s) {', '.join(unknown)}"
+    else:
+        why = (
+            f"request fields ({', '.join(sorted(keys & request_fields))}) and scene fields "
+            f"({', '.join(sorted(keys & scene_fields))}) at the same level; put the scene's "
+            "under \"scene\""
+        )
+    raise ValueError(
+        f"the file is neither a request nor a scene: {why} (a request has "
+        f"{', '.join(sorted(request_fields))}; a scene has {', '.join(sorted(scene_fields))})"
+    )
 
 
 def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
@@ -132,7 +153,7 @@ def run_render(
         for line in error_lines(exc):
             print(f"invalid request: {line}", file=sys.stderr)
         return EXIT_INVALID
-    except (OSError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
+    except (OSError, ValueError) as exc:  # InvalidJSON is a ValueError
         print(f"cannot read the request: {exc}", file=sys.stderr)
         return EXIT_INVALID
     if remote is not None:
