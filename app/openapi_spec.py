@@ -36,8 +36,7 @@ _STATUS_TEXT = {
     416: "Range outside the file.",
     422: "Invalid request; `detail` and `errors` name the offending fields.",
     500: "The renderer failed on this request.",
-    503: "Queue full, too many request bytes at once, worker died or no renderer; see "
-    "Retry-After.",
+    503: "Queue full, too many request bytes at once, worker died or no renderer; see Retry-After.",
     504: "The render passed CUBEPROBE_RENDER_DEADLINE_S.",
 }
 

@@ -6,9 +6,10 @@ import argparse
 import importlib
 
 SECTIONS = [
-    ("Renderer (issue 2)", "bench.render_bench"),
-    ("Service (issue 3)", "bench.service_bench"),
-    ("Batches (issue 5)", "bench.batch_bench"),
+    ("Renderer: render, readback and encode against GL floors", "bench.render_bench"),
+    ("Service: cache hits, misses and concurrency over HTTP", "bench.service_bench"),
+    ("Batches: throughput and interactive latency under a batch", "bench.batch_bench"),
+    ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
 ]
 
 

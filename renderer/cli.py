@@ -107,7 +107,7 @@ def request_or_scene(data: Any) -> dict[str, Any]:
         why = (
             f"request fields ({', '.join(sorted(keys & request_fields))}) and scene fields "
             f"({', '.join(sorted(keys & scene_fields))}) at the same level; put the scene's "
-            "under \"scene\""
+            'under "scene"'
         )
     raise ValueError(
         f"the file is neither a request nor a scene: {why} (a request has "

@@ -36,7 +36,7 @@ def test_a_bare_scene_is_still_a_scene(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("content", "words"),
     [
-        ({"size": 16, "objects": []}, ["neither a request nor a scene", "under \"scene\""]),
+        ({"size": 16, "objects": []}, ["neither a request nor a scene", 'under "scene"']),
         ({"sise": 16}, ["neither a request nor a scene", "unknown top-level field(s) sise"]),
         ([1, 2], ["must hold a JSON object"]),
     ],

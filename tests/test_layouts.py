@@ -50,8 +50,10 @@ def direction_sky(n: int, seam: str) -> np.ndarray:
 
 
 def solid_faces(n: int) -> np.ndarray:
-    colours = np.array([[255, 0, 0], [0, 255, 255], [0, 255, 0], [255, 0, 255], [0, 0, 255],
-                        [255, 255, 0]], dtype=np.uint8)
+    colours = np.array(
+        [[255, 0, 0], [0, 255, 255], [0, 255, 0], [255, 0, 255], [0, 0, 255], [255, 255, 0]],
+        dtype=np.uint8,
+    )
     faces = np.empty((6, n, n, 4), dtype=np.uint8)
     faces[..., :3] = colours[:, None, None, :]
     faces[..., 3] = 255
@@ -64,8 +66,9 @@ def expected_equirect_directions(w: int, h: int) -> np.ndarray:
     phi = 2 * np.pi * c / w - np.pi
     theta = np.pi / 2 - np.pi * r / h
     phi, theta = np.meshgrid(phi, theta)
-    return np.stack([np.cos(theta) * np.sin(phi), np.sin(theta),
-                     -np.cos(theta) * np.cos(phi)], axis=-1)
+    return np.stack(
+        [np.cos(theta) * np.sin(phi), np.sin(theta), -np.cos(theta) * np.cos(phi)], axis=-1
+    )
 
 
 # ---------------------------------------------------------------- tile layouts
@@ -183,10 +186,12 @@ def test_layouts_reject_bad_faces() -> None:
 
 def test_arrange_dispatch() -> None:
     faces = tagged_faces(4)
-    for name, fn in [("cross-horizontal", layouts.cross_horizontal),
-                     ("cross-vertical", layouts.cross_vertical),
-                     ("strip-horizontal", layouts.strip_horizontal),
-                     ("strip-vertical", layouts.strip_vertical)]:
+    for name, fn in [
+        ("cross-horizontal", layouts.cross_horizontal),
+        ("cross-vertical", layouts.cross_vertical),
+        ("strip-horizontal", layouts.strip_horizontal),
+        ("strip-vertical", layouts.strip_vertical),
+    ]:
         assert np.array_equal(layouts.arrange(faces, name, "fov"), fn(faces))
         assert np.array_equal(layouts.arrange(faces, name.replace("-", "_"), "none"), fn(faces))
     sky = direction_sky(8, "none")
@@ -285,8 +290,14 @@ def test_faces_zip() -> None:
     with zipfile.ZipFile(io.BytesIO(data)) as zf:
         assert zf.testzip() is None
         infos = zf.infolist()
-        assert [i.filename for i in infos] == ["px.png", "nx.png", "py.png", "ny.png", "pz.png",
-                                               "nz.png"]
+        assert [i.filename for i in infos] == [
+            "px.png",
+            "nx.png",
+            "py.png",
+            "ny.png",
+            "pz.png",
+            "nz.png",
+        ]
         for f, info in enumerate(infos):
             assert info.date_time == (1980, 1, 1, 0, 0, 0)
             with Image.open(io.BytesIO(zf.read(info))) as im:

@@ -123,9 +123,10 @@ def test_round_trip_empty_regions(shape: tuple[int, int], small_pieces: None) ->
     assert np.array_equal(read_pypng(data), img)
 
 
-@pytest.mark.parametrize(("backend", "level"), [("isal", 0), ("isal", 1), ("isal", 2),
-                                                ("isal", 3), ("zlib", 1), ("zlib", 6),
-                                                ("zlib", 9)])
+@pytest.mark.parametrize(
+    ("backend", "level"),
+    [("isal", 0), ("isal", 1), ("isal", 2), ("isal", 3), ("zlib", 1), ("zlib", 6), ("zlib", 9)],
+)
 def test_backends_and_levels_decode(backend: str, level: int, small_pieces: None) -> None:
     img = smooth_with_holes(40, 70)
     img[5:9, 10:50] = random_image(4, 40, seed=3)
@@ -203,8 +204,15 @@ def test_empty_regions_are_cheap() -> None:
     assert cross < 1.06 * strip
 
 
-@pytest.mark.parametrize("bad", [np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4, 4), np.uint16),
-                                 np.zeros((0, 4, 4), np.uint8), np.zeros((16,), np.uint8)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        np.zeros((4, 4, 3), np.uint8),
+        np.zeros((4, 4, 4), np.uint16),
+        np.zeros((0, 4, 4), np.uint8),
+        np.zeros((16,), np.uint8),
+    ],
+)
 def test_rejects_bad_input(bad: np.ndarray) -> None:
     with pytest.raises(ValueError):
         encode_png(bad)

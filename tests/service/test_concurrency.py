@@ -3,6 +3,7 @@ slow (CUBEPROBE_TEST_RENDER_DELAY_S, a settings-only switch no request can reach
 
 from __future__ import annotations
 
+import json
 import threading
 import time
 from collections.abc import Iterator
@@ -123,3 +124,8 @@ def test_full_queue_answers_503_with_retry_after(slow_server: LiveServer) -> Non
     assert max(latencies) < DELAY_S / 2, f"/healthz took {max(latencies) * 1e3:.0f} ms"
     assert 503 in ready_codes, "/readyz never reported the saturated queue"
     assert slow_server.metric("cubeprobe_queue_rejected_total") >= len(refused)
+    # Load shedding is logged as a rate-limited warning, not one error line per 503.
+    logged = [json.loads(line) for line in slow_server.log().splitlines() if line.startswith("{")]
+    shed = [e for e in logged if "QueueFull" in e["msg"] or "queue-full" in e["msg"]]
+    assert not [e for e in shed if e["level"] == "error"], shed[:3]
+    assert 1 <= len(shed) <= 2 < len(refused), shed

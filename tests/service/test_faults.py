@@ -46,6 +46,7 @@ def test_kill_9_fails_only_that_request(start_server: StartServer) -> None:
         assert killed.status_code == 503, killed.text
         assert killed.headers["content-type"] == "application/problem+json"
         assert killed.json()["type"].endswith("worker-crashed")
+        assert "died during a render (killed by signal SIGKILL)" in server.log()
         assert "retry-after" in killed.headers
         after = httpx.post(f"{server.url}/cubemap", json=unique_request(), timeout=60)
         assert after.status_code == 200 and after.content.startswith(PNG_MAGIC)

@@ -189,3 +189,23 @@ def test_a_5000_digit_start_is_past_the_end(asgi: AsgiClient, stored: tuple[str,
     assert tail.status_code == 206 and tail.content == data[3:]
     padded = asgi.get(url, headers={"Range": "bytes=" + "0" * 5000 + "2-4"})
     assert padded.status_code == 206 and padded.content == data[2:5]
+
+
+# 13: one wording for every size error -------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("size", "seam", "message"),
+    [
+        (0, "none", "must be at least 1"),
+        (-5, "fov", "must be at least 1"),
+        (1, "fov", "must be at least 2 with seam 'fov'"),
+        (65, "none", "must be at most 64"),
+    ],
+)
+def test_size_errors_share_one_wording(
+    asgi: AsgiClient, size: int, seam: str, message: str
+) -> None:
+    problem = _problem(asgi.post("/cubemap", json={"size": size, "seam": seam}), 422)
+    assert [e["field"] for e in problem["errors"]] == ["size"]
+    assert problem["errors"][0]["message"].startswith(message), problem
