@@ -46,6 +46,8 @@ class ServerBusy(Exception):
             "too many request bytes are being received and validated at once "
             "(CUBEPROBE_MAX_INFLIGHT_BODY_BYTES); retry after Retry-After seconds"
         )
+        # The body is not read (that is the point): the connection cannot be reused.
+        self.headers = {"Connection": "close"}
 
 
 class UnsupportedMediaType(Exception):
@@ -126,10 +128,6 @@ class BodyReader:
                     self.budget.take(len(buf) + len(chunk) - held)
                     held = len(buf) + len(chunk)
                 buf += chunk
-        except ServerBusy:
-            self.budget.give(held)
-            await _drain(request, 0)
-            raise
         except BaseException:
             self.budget.give(held)
             raise

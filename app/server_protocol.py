@@ -1,9 +1,10 @@
 """uvicorn's HTTP/1.1 protocol with the two limits it lacks: a deadline for a new
 connection's request head, and a bound on the head's size (llhttp has none).
 
-uvicorn arms its keep-alive timer only after a response, so a client that connects and then
-sends its headers slowly (or never) held the connection for ever; here the same timer is armed
-when the connection is made, and uvicorn cancels it as usual once the headers are complete.
+uvicorn has no deadline for a request head (its keep-alive timer is cancelled by the first
+byte received), so a client that connects and then sends its headers slowly, or never, held
+the connection for ever. Here a head timer runs from the connection (or from the first byte
+of a later request on it) until the headers are complete; past it the connection is closed.
 """
 
 from __future__ import annotations
@@ -25,16 +26,38 @@ _TOO_LARGE_BODY = (
 def protocol_class(header_timeout_s: float, max_header_bytes: int) -> type[HttpToolsProtocol]:
     class LimitedHttpToolsProtocol(HttpToolsProtocol):
         _head_bytes = 0
+        _head_timer: asyncio.TimerHandle | None = None
+
+        def _arm(self) -> None:
+            if self._head_timer is None:
+                self._head_timer = self.loop.call_later(header_timeout_s, self._head_too_slow)
+
+        def _disarm(self) -> None:
+            if self._head_timer is not None:
+                self._head_timer.cancel()
+                self._head_timer = None
+
+        def _head_too_slow(self) -> None:
+            self._head_timer = None
+            if not self.transport.is_closing():
+                self.transport.close()
 
         def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
             super().connection_made(transport)
-            self.timeout_keep_alive_task = self.loop.call_later(
-                header_timeout_s, self.timeout_keep_alive_handler
-            )
+            self._arm()
+
+        def connection_lost(self, exc: Exception | None) -> None:
+            self._disarm()
+            super().connection_lost(exc)
 
         def on_message_begin(self) -> None:
             self._head_bytes = 0
+            self._arm()
             super().on_message_begin()
+
+        def on_headers_complete(self) -> None:
+            self._disarm()
+            super().on_headers_complete()
 
         def on_url(self, url: bytes) -> None:
             self._count(len(url))

@@ -1,0 +1,177 @@
+"""Issue 13, items 5 and 6, against a real uvicorn on loopback: a slow-drip body gets a 408,
+a crowd of half-open connections is cut off by the head deadline while /healthz stays fast,
+the body budget answers 503 + Retry-After before reading, and big bodies (validated in
+another process) still render and fail exactly like small ones. Every loop is bounded."""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import httpx
+import pytest
+
+from .conftest import LiveServer, run_server, unique_request
+
+MiB = 1 << 20
+BODY_TIMEOUT_S = 2.0
+HEADER_TIMEOUT_S = 1.0
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
+    settings = {
+        "body_timeout_s": BODY_TIMEOUT_S,
+        "header_timeout_s": HEADER_TIMEOUT_S,
+        "max_body_bytes": 4 * MiB,
+        "max_inflight_body_bytes": 6 * MiB,
+        "retry_after_s": 3,
+    }
+    with run_server(tmp_path_factory.mktemp("slow"), **settings) as server:
+        yield server
+
+
+def _connect(live: LiveServer) -> socket.socket:
+    host, port = live.url.removeprefix("http://").split(":")
+    sock = socket.create_connection((host, int(port)), timeout=10)
+    return sock
+
+
+def _head(length: int) -> bytes:
+    return (
+        f"POST /cubemap HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+        f"Content-Length: {length}\r\n\r\n"
+    ).encode()
+
+
+def _read_response(sock: socket.socket, timeout: float) -> bytes:
+    """Everything the server sends until it closes the connection (or `timeout`)."""
+    sock.settimeout(timeout)
+    data = b""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            chunk = sock.recv(65536)
+        except TimeoutError:
+            break
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def _healthz_ms(live: LiveServer, n: int = 10) -> list[float]:
+    out = []
+    with httpx.Client(base_url=live.url, timeout=10) as http:
+        for _ in range(n):
+            t = time.perf_counter()
+            assert http.get("/healthz").status_code == 200
+            out.append((time.perf_counter() - t) * 1e3)
+    return out
+
+
+def test_a_slow_drip_body_gets_408_at_the_deadline(live: LiveServer) -> None:
+    sock = _connect(live)
+    try:
+        sock.sendall(_head(1000) + b'{"size": ')
+        started = time.monotonic()
+        answer = b""
+        sock.settimeout(0.2)
+        for _ in range(int(BODY_TIMEOUT_S * 10) + 30):  # one byte every 0.2 s, bounded
+            try:
+                sock.sendall(b" ")
+                answer += sock.recv(65536)
+                if answer:
+                    break
+            except TimeoutError:
+                continue
+            except OSError:
+                break
+        answer += _read_response(sock, 3)
+        elapsed = time.monotonic() - started
+    finally:
+        sock.close()
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 408"), answer[:300]
+    assert b"application/problem+json" in head and b"connection: close" in head.lower()
+    assert json.loads(body)["type"] == "urn:cubeprobe:problem:body-timeout"
+    assert BODY_TIMEOUT_S - 0.5 < elapsed < BODY_TIMEOUT_S + 3
+
+
+def test_half_open_connections_are_cut_off_and_healthz_stays_fast(live: LiveServer) -> None:
+    crowd = [_connect(live) for _ in range(100)]
+    try:
+        for i, sock in enumerate(crowd):  # half the heads: no blank line, some no header at all
+            sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n" if i % 2 else b"GET /hea")
+        during = _healthz_ms(live)
+        assert max(during) < 500, during  # loopback on a shared 2-core box: generous
+        # All of them are closed by the server once the head deadline has passed.
+        deadline = time.monotonic() + HEADER_TIMEOUT_S + 5
+        for sock in crowd:
+            sock.settimeout(max(0.1, deadline - time.monotonic()))
+            assert sock.recv(1024) == b""  # EOF, not a timeout
+    finally:
+        for sock in crowd:
+            sock.close()
+    assert max(_healthz_ms(live)) < 500
+
+
+def test_the_body_budget_answers_503_before_reading(live: LiveServer) -> None:
+    first = _connect(live)
+    try:
+        first.sendall(_head(4 * MiB) + b"{")  # holds 4 of the 6 MiB while it is read
+        time.sleep(0.3)
+        second = _connect(live)
+        try:
+            second.sendall(_head(3 * MiB))
+            answer = _read_response(second, 5)
+        finally:
+            second.close()
+        head, _, body = answer.partition(b"\r\n\r\n")
+        assert head.startswith(b"HTTP/1.1 503"), answer[:300]
+        assert b"retry-after: 3" in head.lower()
+        assert json.loads(body)["type"] == "urn:cubeprobe:problem:server-busy"
+        # A small body still fits beside the first one.
+        ok = httpx.post(f"{live.url}/cubemap", json=unique_request(size=8), timeout=30)
+        assert ok.status_code == 200
+    finally:
+        first.close()
+    # Once the first connection is gone its bytes are given back: 3 MiB fits again.
+    time.sleep(0.3)
+    fits = httpx.post(
+        f"{live.url}/cubemap",
+        content=b"{" + b" " * (3 * MiB) + b"}",
+        headers={"Content-Type": "application/json"},
+        timeout=60,
+    )
+    assert fits.status_code == 200, fits.text[:300]
+
+
+def _mesh(triangles: int, **mesh: Any) -> dict[str, Any]:
+    positions = [[float(i // 2) * 0.01, float(i % 2) * 0.01, -5.0] for i in range(triangles + 2)]
+    indices = [[i, i + 1, i + 2] for i in range(triangles)]
+    obj = {"type": "mesh", "positions": positions, "indices": indices, **mesh}
+    return {"size": 8, "exposure": 1.2345, "scene": {"objects": [obj]}}
+
+
+def test_big_bodies_render_and_fail_like_small_ones(live: LiveServer) -> None:
+    with httpx.Client(base_url=live.url, timeout=120) as http:
+        big = _mesh(12_000)
+        text = json.dumps(big)
+        assert len(text) > 300 * 1024  # past the inline limit: validated in a process
+        rendered = http.post("/cubemap", content=text, headers={"Content-Type": "application/json"})
+        assert rendered.status_code == 200, rendered.text[:300]
+        # The same request, small enough to be validated inline, has the same key.
+        assert rendered.headers["etag"] == http.post("/cubemap", json=big).headers["etag"]
+        bad = _mesh(12_000)
+        bad["scene"]["objects"][0]["indices"][7][1] = 10**6
+        problem = http.post("/cubemap", json=bad).json()
+        assert problem["type"] == "urn:cubeprobe:problem:invalid-request"
+        assert problem["errors"][0]["field"] == "scene.objects[0].indices[7][1]"
+        broken = http.post(
+            "/cubemap", content=text[:-1], headers={"Content-Type": "application/json"}
+        )
+        assert broken.status_code == 400 and broken.json()["type"].endswith("malformed-json")
