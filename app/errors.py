@@ -20,6 +20,7 @@ from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.requests import ClientDisconnect
+from starlette.routing import Match
 
 from renderer.validate import field_path
 
@@ -144,6 +145,23 @@ def rule_for(exc: BaseException) -> ErrorRule:
     return ERROR_TABLE[-1]
 
 
+def _allowed_methods(request: Request) -> str:
+    """Every method of every route on this path: Starlette's 405 names only the first
+    route's (GET /batches/{id} and DELETE /batches/{id} are two routes)."""
+    methods: set[str] = set()
+    todo = list(request.app.routes)
+    while todo:
+        route = todo.pop()
+        match, _ = route.matches(request.scope)
+        if match is Match.NONE:
+            continue
+        inner = getattr(route, "original_router", None)  # an included router: its routes
+        if inner is not None:
+            todo += inner.routes
+        methods |= set(getattr(route, "methods", None) or ())
+    return ", ".join(sorted(methods))
+
+
 def _field_errors(exc: BaseException) -> list[dict[str, str]]:
     if isinstance(exc, ValidationError):
         raw = exc.errors()
@@ -193,6 +211,8 @@ async def handle(request: Request, exc: Exception) -> Response:
         title = HTTPStatus(status).phrase
         detail = exc.detail if isinstance(exc.detail, str) else title
         headers.update(exc.headers or {})
+        if status == 405:
+            headers["Allow"] = _allowed_methods(request) or headers.get("Allow", "")
         return problem(request, status, f"http-{status}", title, detail, headers)
     errors = _field_errors(exc)
     if errors:

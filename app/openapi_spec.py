@@ -14,9 +14,14 @@ from fastapi.openapi.utils import get_openapi
 from pydantic.json_schema import models_json_schema
 
 from renderer.demo import demo_request
+from renderer.limits import RenderLimits
 from renderer.request import RenderRequest
 
+from .auth import ApiKeys
 from .models import Problem
+
+BEARER = "ApiKey"  # auth.bearer_scheme's scheme_name
+READ_OPERATIONS = ("getCubemap", "headCubemap")
 
 PROBLEM_TYPE = "application/problem+json"
 _REF = "#/components/schemas/{model}"
@@ -104,8 +109,31 @@ def build_openapi(app: FastAPI) -> dict[str, Any]:
     for name, schema in defs["$defs"].items():
         schemas.setdefault(name, schema)
     _fill_examples(schemas)
+    _apply_limits(schemas, app.state.ctx.limits)
+    _apply_security(spec, app.state.ctx.api_keys)
     app.openapi_schema = spec
     return app.openapi_schema
+
+
+def _apply_limits(schemas: dict[str, Any], limits: RenderLimits) -> None:
+    """State this server's limits where a schema can: the size bound and the list lengths
+    (the committed document, built with the defaults, states the default limits)."""
+    schemas["RenderRequest"]["properties"]["size"]["maximum"] = limits.max_size
+    scene = schemas["Scene"]["properties"]
+    scene["objects"]["maxItems"] = limits.max_objects
+    scene["lights"]["maxItems"] = limits.max_lights
+
+
+def _apply_security(spec: dict[str, Any], keys: ApiKeys) -> None:
+    """The bearer scheme is required only where this server checks it: without API keys
+    every operation also lists the empty requirement `{}` (no credentials needed); reads of
+    stored results need it only with CUBEPROBE_PROTECT_READS."""
+    for ops in spec["paths"].values():
+        for op in ops.values():
+            if op.get("operationId") in READ_OPERATIONS and keys.protect_reads:
+                op["security"] = [{BEARER: []}]
+            elif "security" in op and not keys.enabled:
+                op["security"] = [{BEARER: []}, {}]
 
 
 def spec_text(app: FastAPI) -> str:

@@ -64,6 +64,7 @@ MAX_RADIANCE = 1e6  # colours, emissive, sky and ambient radiance, light intensi
 MIN_EXPOSURE, MAX_EXPOSURE = 1e-6, 1e6
 Float = Annotated[float, Field(strict=True)]
 Int = Annotated[int, BeforeValidator(_reject_non_numbers)]  # 2.0 is accepted as 2
+Bool = Annotated[bool, Field(strict=True)]  # JSON true/false only: lax mode takes 0, "yes"
 Index = Annotated[int, Field(ge=0, strict=True)]  # JSON integers only: there may be millions
 Coord = Annotated[Float, Field(ge=-MAX_COORD, le=MAX_COORD)]
 NonNeg = Annotated[Float, Field(ge=0, le=MAX_RADIANCE)]
@@ -292,7 +293,7 @@ class GltfRef(Strict):
     scene: Annotated[int, Field(ge=0, strict=True)] | None = Field(
         None, description="Which of the file's scenes; null: its `scene`, else 0.", examples=[None]
     )
-    lights: bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
+    lights: Bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
 
 
 class Scene(Strict):
@@ -371,7 +372,7 @@ class RenderRequest(Strict):
         description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats (ktx2 only).",
         examples=["rgba8"],
     )
-    mipmaps: bool = Field(
+    mipmaps: Bool = Field(
         False,
         description="KTX2 only: full chain down to 1x1, each level seam-free.",
         examples=[False],

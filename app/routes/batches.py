@@ -46,6 +46,8 @@ _BATCH_BODY = {
                     "type": "object",
                     "additionalProperties": False,
                     "required": ["scene"],
+                    # Exactly one of them: a body with both, or neither, is a 422.
+                    "oneOf": [{"required": ["probes"]}, {"required": ["grid"]}],
                     "description": "A batch: every item is `defaults` + `scene` + its position "
                     "and overrides, validated like a POST /cubemap body.",
                     "properties": {
@@ -58,14 +60,14 @@ _BATCH_BODY = {
                         "probes": {
                             "type": "array",
                             "description": "Probe positions with optional per-probe overrides "
-                            "and names.",
+                            "and names (not with `grid`).",
                             "items": {"type": "object", "required": ["position"]},
                             "examples": [[{"position": [0, 1.5, 0], "name": "hall"}]],
                         },
                         "grid": {
                             "type": "object",
-                            "description": "Instead of probes: count[i] positions spread evenly "
-                            "from min to max on each axis.",
+                            "description": "Instead of probes (not with them): count[i] "
+                            "positions spread evenly from min to max on each axis.",
                             "examples": [_GRID_EXAMPLE],
                         },
                     },

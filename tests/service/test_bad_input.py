@@ -211,22 +211,24 @@ def _json_or_none(line: str) -> dict[str, Any] | None:
 
 
 def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> None:
-    # A live server with API keys (so `ignored_auth` is checked too) and small limits, so
-    # generated requests render quickly. `positive_data_acceptance` is left out: schema-valid
-    # requests may still break rules the schema cannot state (CUBEPROBE_MAX_SIZE and the other
-    # limits, far > near, format-only fields), and this service rightly answers them 422.
+    # Every check, every operation (batches too), against the live server's own document
+    # (it states this server's limits and, with keys, a required bearer scheme, so
+    # `ignored_auth` is meaningful). `positive_data_acceptance` also accepts 422: a
+    # schema-valid request may still break a rule JSON Schema cannot state (far > near, a
+    # 1-texel face with seam 'fov', format-only fields, a grid's product of counts, the
+    # triangle total); every other answer to valid data (400, 415, 5xx) fails it.
     key = "schemathesis-test-key"
-    limits = {"max_size": 64, "max_objects": 20, "max_triangles": 20_000}
+    limits = {"max_size": 64, "max_objects": 20, "max_triangles": 20_000, "batch_max_items": 4}
+    config = tmp_path / "schemathesis.toml"
+    statuses = '["2xx", "3xx", "401", "404", "422"]'
+    config.write_text(f"[checks.positive_data_acceptance]\nexpected-statuses = {statuses}\n")
     with run_server(tmp_path, workers=2, api_keys=[key], **limits) as live:
         cmd = [
-            str(BIN / "schemathesis"), "run", str(ROOT / "openapi" / "openapi.json"),
+            str(BIN / "schemathesis"), "--config-file", str(config),
+            "run", f"{live.url}/openapi.json",
             "--url", live.url,
             "--checks", "all",
-            "--exclude-checks", "positive_data_acceptance",
-            "--include-method", "POST", "--include-method", "GET",
-            # A generated batch fans out into up to 10,000 renders; tests/batches covers them.
-            "--exclude-tag", "batches",
-            "--max-examples", "50",
+            "--max-examples", "30",
             "--seed", "20261212",
             "--request-timeout", "60",
             "-H", f"Authorization: Bearer {key}",
@@ -238,8 +240,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         summary = re.search(r"Test cases:\s*\n\s*(\d+) generated, (\d+) passed(.*)", out)
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
-        assert generated > 500 and passed == generated and "fail" not in rest, out[-3000:]
-        assert "Tested: 5" in out, out[-3000:]  # POST /cubemap, GET cubemap/healthz/readyz/metrics
+        assert generated > 2000 and passed == generated and "fail" not in rest, out[-3000:]
+        assert "Tested: 11" in out, out[-3000:]  # every operation, the batch routes included
         lines = [_json_or_none(line) for line in live.log()[log_start:].splitlines()]
     served = [line for line in lines if line and line.get("event") == "request"]
     assert len(served) >= 500

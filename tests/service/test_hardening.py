@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import sqlite3
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -209,3 +210,52 @@ def test_size_errors_share_one_wording(
     problem = _problem(asgi.post("/cubemap", json={"size": size, "seam": seam}), 422)
     assert [e["field"] for e in problem["errors"]] == ["size"]
     assert problem["errors"][0]["message"].startswith(message), problem
+
+
+# 9: the OpenAPI document --------------------------------------------------------------------
+
+SPEC = json.loads((Path(__file__).resolve().parents[2] / "openapi" / "openapi.json").read_text())
+
+
+def test_authorization_is_a_bearer_scheme_optional_without_keys() -> None:
+    assert SPEC["components"]["securitySchemes"]["ApiKey"] == {
+        **SPEC["components"]["securitySchemes"]["ApiKey"],
+        "type": "http",
+        "scheme": "bearer",
+    }
+    for path, ops in SPEC["paths"].items():
+        for method, op in ops.items():
+            headers = [p["name"].lower() for p in op.get("parameters", []) if p["in"] == "header"]
+            assert "authorization" not in headers, (method, path)
+            if "security" in op:  # the committed document: a server without keys
+                assert {} in op["security"] and {"ApiKey": []} in op["security"], (method, path)
+    assert SPEC["paths"]["/cubemap"]["post"]["security"] == [{"ApiKey": []}, {}]
+
+
+def test_a_server_with_keys_documents_them_as_required(tmp_path: Path) -> None:
+    keys = {"api_keys": ["k" * 12], "protect_reads": True}
+    with asgi_app(tmp_path, **keys) as (_, client):
+        spec = client.get("/openapi.json").json()
+    assert spec["paths"]["/cubemap"]["post"]["security"] == [{"ApiKey": []}]
+    assert spec["paths"]["/cubemap/{key}.{ext}"]["get"]["security"] == [{"ApiKey": []}]
+
+
+def test_the_size_bound_and_probes_grid_exclusivity_are_in_the_schema(asgi: AsgiClient) -> None:
+    size = SPEC["components"]["schemas"]["RenderRequest"]["properties"]["size"]
+    assert (size["minimum"], size["maximum"]) == (1, 2048) and "CUBEPROBE_MAX_SIZE" in size[
+        "description"
+    ]
+    live = asgi.get("/openapi.json").json()  # this app has max_size=64
+    assert live["components"]["schemas"]["RenderRequest"]["properties"]["size"]["maximum"] == 64
+    body = SPEC["paths"]["/batches"]["post"]["requestBody"]["content"]["application/json"]
+    assert body["schema"]["oneOf"] == [{"required": ["probes"]}, {"required": ["grid"]}]
+
+
+def test_405_lists_every_method_of_the_path(asgi: AsgiClient) -> None:
+    r = asgi.request("OPTIONS", f"/batches/{'0' * 32}")
+    assert r.status_code == 405 and r.headers["allow"] == "DELETE, GET"
+
+
+def test_booleans_are_json_booleans(asgi: AsgiClient) -> None:
+    problem = _problem(asgi.post("/cubemap", json={"format": "ktx2", "mipmaps": 1}), 422)
+    assert problem["errors"][0]["field"] == "mipmaps"
