@@ -113,7 +113,11 @@ class BatchService:
 
     async def cancel(self, batch_id: str) -> BatchRow:
         self._check()
-        row = await self.runner.cancel(batch_id)
+        try:
+            row = await self.runner.cancel(batch_id)
+        except (OSError, sqlite3.Error) as exc:
+            log.error("batches unavailable: cannot write %s: %s", self.db.path, exc)
+            raise BatchesUnavailable() from None
         if row is None:
             raise BatchNotFound(batch_id)
         return row

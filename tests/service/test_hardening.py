@@ -103,7 +103,8 @@ def test_a_long_static_name_is_404(asgi: AsgiClient, length: int) -> None:
 
 
 def test_an_unwritable_batch_database_is_503_batches_unavailable(tmp_path: Any) -> None:
-    with asgi_app(tmp_path) as (app, client):
+    with asgi_app(tmp_path, test_render_delay_s=0.5) as (app, client):
+        batch = _batch(client)  # still running when the database turns read-only
         db = app.state.batches.db
         # Unwritable at run time (root ignores file modes): reopen the connection read-only.
         db._conn.close()
@@ -113,6 +114,9 @@ def test_an_unwritable_batch_database_is_503_batches_unavailable(tmp_path: Any) 
         body = {"scene": {}, "defaults": {"size": 4}, "grid": GRID}
         problem = _problem(client.post("/batches", json=body), 503)
         assert problem["type"] == "urn:cubeprobe:problem:batches-unavailable"
+        cancel = client.request("DELETE", f"/batches/{batch}")
+        assert _problem(cancel, 503)["type"] == "urn:cubeprobe:problem:batches-unavailable"
+        assert client.get(f"/batches/{batch}").status_code == 200  # reads still work
         assert client.post("/cubemap", json={"size": 4}).status_code == 200
 
 
