@@ -29,7 +29,7 @@ def estimated_output_bytes(req: RenderRequest) -> int:
     holds while encoding. Compressed files are smaller except for noise-like images, where
     PNG or zstd add a fraction of a percent of framing."""
     bytes_per_texel = 8 if req.pixel == "rgba16f" else 4
-    if req.format == "ktx2":
+    if req.format in ("ktx2", "dds"):
         texels = 6 * sum(n * n for n in level_sizes(req.size, req.mipmaps))
         return texels * bytes_per_texel
     return _LAYOUT_AREA[req.layout] * req.size * req.size * bytes_per_texel

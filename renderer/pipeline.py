@@ -29,6 +29,10 @@ def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
         return encode_ktx2(
             levels, pixel=req.pixel, supercompression=req.supercompression, seam=req.seam
         )
+    if req.format == "dds":
+        from .encode.dds import encode_dds
+
+        return encode_dds(levels, pixel=req.pixel)
     from .encode.layouts import arrange, faces_zip
     from .encode.png_encode import encode_png
 

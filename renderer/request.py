@@ -20,6 +20,13 @@ from pydantic import (
 from pydantic_core import PydanticCustomError
 
 SPHERE_SEGMENTS_DEFAULT = (32, 16)
+# File extension -> media type of every output the service delivers.
+MEDIA_TYPES = {
+    "png": "image/png",
+    "ktx2": "image/ktx2",
+    "dds": "image/vnd-ms.dds",
+    "zip": "application/zip",
+}
 
 
 def _reject_non_numbers(value: Any) -> Any:
@@ -317,7 +324,9 @@ class RenderRequest(Strict):
         "'none': 90 degrees.",
         examples=["fov"],
     )
-    format: Literal["png", "ktx2"] = Field("png", description="Output container.", examples=["png"])
+    format: Literal["png", "ktx2", "dds"] = Field(
+        "png", description="Output container.", examples=["png"]
+    )
     layout: Layout = Field(
         "cross-horizontal",
         description="PNG only: how the six faces are arranged.",
@@ -325,12 +334,12 @@ class RenderRequest(Strict):
     )
     pixel: Literal["rgba8", "rgba16f"] = Field(
         "rgba8",
-        description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats (ktx2 only).",
+        description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats (ktx2, dds).",
         examples=["rgba8"],
     )
     mipmaps: bool = Field(
         False,
-        description="KTX2 only: full chain down to 1x1, each level seam-free.",
+        description="KTX2 and DDS: full chain down to 1x1, each level seam-free.",
         examples=[False],
     )
     supercompression: Literal["none", "zstd"] = Field(
@@ -356,10 +365,10 @@ class RenderRequest(Strict):
 
     @property
     def extension(self) -> str:
-        if self.format == "ktx2":
-            return "ktx2"
+        if self.format in ("ktx2", "dds"):
+            return self.format
         return "zip" if self.layout == "faces" else "png"
 
     @property
     def media_type(self) -> str:
-        return {"ktx2": "image/ktx2", "zip": "application/zip", "png": "image/png"}[self.extension]
+        return MEDIA_TYPES[self.extension]

@@ -29,7 +29,8 @@ def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
 
 
 PNG_ONLY = ("layout",)
-KTX2_ONLY = ("mipmaps", "supercompression")
+KTX2_ONLY = ("supercompression",)
+TEXTURE_ONLY = ("mipmaps",)  # the texture containers, KTX2 and DDS
 
 
 def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
@@ -47,17 +48,7 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
         )
     if req.far <= req.near:
         errors.append(_err(("far",), "must be greater than near", req.far))
-    defaults = RenderRequest.model_fields
-    if req.format == "ktx2":
-        for name in PNG_ONLY:
-            if getattr(req, name) != defaults[name].default:
-                errors.append(_err((name,), "applies to format 'png' only", getattr(req, name)))
-    else:
-        for name in KTX2_ONLY:
-            if getattr(req, name) != defaults[name].default:
-                errors.append(_err((name,), "applies to format 'ktx2' only", getattr(req, name)))
-        if req.pixel != "rgba8":
-            errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2'", req.pixel))
+    errors.extend(_format_errors(req))
     scene = req.scene
     if len(scene.objects) > limits.max_objects:
         errors.append(
@@ -80,6 +71,23 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
                 total,
             )
         )
+    return errors
+
+
+def _format_errors(req: RenderRequest) -> list[InitErrorDetails]:
+    """Fields that do not apply to the chosen format must keep their defaults."""
+    errors = []
+    defaults = RenderRequest.model_fields
+    rules = [(PNG_ONLY, ("png",)), (TEXTURE_ONLY, ("ktx2", "dds")), (KTX2_ONLY, ("ktx2",))]
+    for names, formats in rules:
+        if req.format in formats:
+            continue
+        where = " and ".join(f"'{f}'" for f in formats)
+        for name in names:
+            if getattr(req, name) != defaults[name].default:
+                errors.append(_err((name,), f"applies to format {where} only", getattr(req, name)))
+    if req.pixel != "rgba8" and req.format == "png":
+        errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2' or 'dds'", req.pixel))
     return errors
 
 

@@ -30,7 +30,7 @@ def member_name(index: int, name: str | None, extension: str) -> str:
 
 def item_meta(req: RenderRequest, cell: tuple[int, int, int] | None = None) -> dict[str, Any]:
     """What an engine importer needs about one probe, derived from its request alone."""
-    levels = level_sizes(req.size, req.mipmaps) if req.format == "ktx2" else [req.size]
+    levels = level_sizes(req.size, req.mipmaps) if req.format in ("ktx2", "dds") else [req.size]
     return {
         "position": [float(c) for c in req.position],
         "cell": list(cell) if cell is not None else None,

@@ -8,6 +8,8 @@ from typing import Annotated, Any, Literal
 from fastapi import APIRouter, Depends, Header, Path, Request
 from fastapi.responses import Response
 
+from renderer.request import MEDIA_TYPES
+
 from ..auth import require_key, require_read_key
 from ..context import context, note
 from ..errors import NotFound
@@ -22,7 +24,7 @@ from ..store import KEY_RE
 router = APIRouter(tags=["cubemap"])
 
 _KEY_EXAMPLE = "3f1c2a9be0d4c6f8a7b5e3d1c9f0a2b4d6e8f0a1b3c5d7e9f1a3b5c7d9e1f3a5"
-_EXTENSIONS = {"png": "image/png", "ktx2": "image/ktx2", "zip": "application/zip"}
+_EXTENSIONS = MEDIA_TYPES
 
 IfNoneMatch = Annotated[
     str | None,
@@ -55,8 +57,8 @@ _FILE_HEADERS: dict[str, Any] = {
 
 _POST_RESPONSES: dict[int | str, dict[str, Any]] = {
     200: {
-        "description": "The rendered file: PNG image, KTX2 texture, or a ZIP of six PNG faces "
-        "(layout 'faces').",
+        "description": "The rendered file: PNG image, KTX2 or DDS texture, or a ZIP of six PNG "
+        "faces (layout 'faces').",
         "content": binary_responses(_EXTENSIONS.values()),
         "headers": _FILE_HEADERS,
     },
@@ -113,7 +115,7 @@ Key = Annotated[
     ),
 ]
 Extension = Annotated[
-    Literal["png", "ktx2", "zip"],
+    Literal["png", "ktx2", "dds", "zip"],
     Path(description="File extension of the stored result.", examples=["png"]),
 ]
 RangeHeader = Annotated[

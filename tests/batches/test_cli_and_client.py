@@ -42,6 +42,13 @@ def test_cli_server_and_local_give_the_same_outdir(
             {"position": [-1.0, 0.5, 1.0], "name": "ktx", "format": "ktx2", "mipmaps": True},
             {"position": [0.0, 2.0, -1.0], "layout": "faces", "seam": "none"},
             {"position": [0.5, 1.0, 0.5], "layout": "equirect", "samples": 4},
+            {
+                "position": [0.0, 1.0, 1.0],
+                "name": "dds",
+                "format": "dds",
+                "mipmaps": True,
+                "pixel": "rgba16f",
+            },
         ],
     }
     spec = tmp_path / "batch.json"
@@ -53,7 +60,7 @@ def test_cli_server_and_local_give_the_same_outdir(
     served_tree, local_tree = _tree(tmp_path / "served"), _tree(tmp_path / "local")
     assert list(served_tree) == [
         "00000-centre.png", "00001.png", "00002-ktx.ktx2", "00003.zip", "00004.png",
-        "manifest.json",
+        "00005-dds.dds", "manifest.json",
     ]  # fmt: skip
     assert served_tree == local_tree
     doc = json.loads(served_tree["manifest.json"])
@@ -61,6 +68,12 @@ def test_cli_server_and_local_give_the_same_outdir(
     ktx = doc["probes"][2]
     assert ktx["levels"] == [24, 12, 6, 3, 1] and ktx["level_lookup_scales"][1] == 11 / 12
     assert doc["probes"][3]["seam"] == "none" and doc["probes"][3]["lookup_scale"] == 1.0
+    dds = doc["probes"][5]
+    assert (dds["format"], dds["media_type"], dds["extension"], dds["layout"]) == (
+        "dds", "image/vnd-ms.dds", "dds", None,
+    )  # fmt: skip
+    assert dds["levels"] == [24, 12, 6, 3, 1] and dds["pixel"] == "rgba16f"
+    assert served_tree["00005-dds.dds"][:4] == b"DDS "
 
 
 def test_cli_reports_an_invalid_batch(batch_server: LiveServer, tmp_path: Path) -> None:

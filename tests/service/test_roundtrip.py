@@ -136,6 +136,22 @@ def test_ktx2_and_faces_zip_media_types(server: LiveServer, tmp_path: Path) -> N
         assert http.get(f"/cubemap/{key}.png").status_code == 404
 
 
+def test_dds_media_type_cli_bytes_and_reads(server: LiveServer, tmp_path: Path) -> None:
+    req = unique_request(format="dds", mipmaps=True, size=16)
+    with server.client() as http:
+        dds = http.post("/cubemap", json=req)
+        assert dds.status_code == 200, dds.text
+        assert dds.headers["content-type"] == "image/vnd-ms.dds"
+        assert dds.headers["location"].endswith(".dds")
+        assert "rgba8-mips" in dds.headers["content-disposition"]
+        assert dds.content.startswith(b"DDS |\0\0\0")  # magic, then dwSize 124
+        assert dds.content == cli_render(tmp_path, req, ".dds")
+        again = http.get(dds.headers["location"])  # the memory tier's fast path
+        ranged = http.get(dds.headers["location"], headers={"Range": "bytes=0-3"})  # routed
+        assert again.content == dds.content and again.headers["content-type"] == "image/vnd-ms.dds"
+        assert ranged.status_code == 206 and ranged.content == b"DDS "
+
+
 def test_ranges_and_head(server: LiveServer) -> None:
     with server.client() as http:
         full = http.post("/cubemap", json=unique_request(size=64))
