@@ -167,6 +167,9 @@ def test_direction_sky_texels(pixel: str, seam: str) -> None:
         ref = direction_sky(n, seam) if n == size else direction_sky_footprint(n, seam)
         if seam == "fov" and n < size:
             ref = with_shared_edges_averaged(ref)
+        # Left-handed: each texel shows the scene along its direction with x negated, and
+        # the sky's red is 0.5 * x + 0.5.
+        ref[..., 0] = 1.0 - ref[..., 0]
         if lv.dtype == np.uint8:
             assert np.abs(lv[..., :3].astype(np.int64) - srgb8(ref)).max() <= 1, n
             assert (lv[..., 3] == 255).all()
@@ -175,7 +178,9 @@ def test_direction_sky_texels(pixel: str, seam: str) -> None:
             assert (lv[..., 3] == 1.0).all()
 
 
-def test_same_texels_as_ktx2() -> None:
+def test_the_ktx2_cube_mirrored() -> None:
+    """The same texels as the KTX2 file of the request, +X and -X swapped and each face
+    mirrored left to right (what test_direction_sky_texels pins analytically)."""
     from tests.readers import levels_from_ktx2
 
     fields = {"size": 32, "mipmaps": True, "scene": {"background": {"type": "direction"}}}
@@ -183,7 +188,7 @@ def test_same_texels_as_ktx2() -> None:
     dds = levels_of(parse_dds(render_request(validate_request({**fields, "format": "dds"})).data))
     assert len(ktx) == len(dds) == 6
     for a, b in zip(ktx, dds, strict=True):
-        assert np.array_equal(a, b)
+        assert np.array_equal(a[[1, 0, 2, 3, 4, 5], :, ::-1], b)
 
 
 @pytest.mark.parametrize(

@@ -16,8 +16,14 @@ File produced
 - rgba16f: FourCC "DX10", DXGI_FORMAT_R16G16B16A16_FLOAT, TEXTURE2D, miscFlag TEXTURECUBE,
   arraySize 1 (one cube); linear half floats.
 - Faces +X, -X, +Y, -Y, +Z, -Z, each face's whole mip chain (largest first) before the next
-  face; rows top first. The face and texel addressing of Direct3D cube maps is the same as
-  OpenGL's, so the texels are exactly those of the KTX2 file.
+  face; rows top first, with Direct3D's cube addressing (the same table as OpenGL's).
+- Left-handed: the cube as seen in the world with X negated, `left_handed(level)`. The
+  engines that read DDS cube maps sample them with left-handed world vectors: Unity and
+  Babylon.js are left-handed and their glTF importers negate X (UnityGLTF's
+  CoordinateSpaceConversionScale is (-1, 1, 1)); three.js negates x when it samples any
+  CubeTexture that is not a render target. A lookup along an engine's direction d then
+  shows what the probe saw along cubeprobe's (-d.x, d.y, d.z), the same place in the scene.
+  KTX2 and PNG keep cubeprobe's right-handed faces (README: Engines).
 - DDSCAPS2_CUBEMAP with all six face flags; DDSCAPS_COMPLEX (a cube map is a complex
   surface) and, with mip levels, DDSCAPS_MIPMAP and DDSD_MIPMAPCOUNT.
 """
@@ -97,8 +103,17 @@ def dds_header(size: int, levels: int, pixel: Pixel) -> bytes:
     return MAGIC + head + pf + caps_block + dx10
 
 
+def left_handed(level: np.ndarray) -> np.ndarray:
+    """The cube of the world with X negated, from faces (6, N, N, C) in cubeprobe's
+    right-handed convention: +X and -X swapped, every face mirrored left to right. (Face
+    +X at (sc, tc) must hold what -X holds at (-sc, tc): both look along (-1, -tc, -sc);
+    likewise for the other faces, whose sc axis is +-X.)"""
+    return level[[1, 0, 2, 3, 4, 5], :, ::-1, :]
+
+
 def encode_dds(levels: list[np.ndarray], *, pixel: Pixel) -> bytes:
-    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4) RGBA, as a DDS file."""
+    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4) RGBA, as a DDS file;
+    the faces are written as given (the pipeline passes them through `left_handed`)."""
     size = _check_levels(levels, pixel)
     arrays = [np.asarray(level, dtype=_DTYPE[pixel]) for level in levels]
     if pixel == "rgba8":

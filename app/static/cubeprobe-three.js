@@ -1,0 +1,295 @@
+// cubeprobe-three.js: load cubeprobe probes into three.js with one call.
+//
+//   import * as THREE from 'three';
+//   import { loadProbe, loadLightProbe } from '/static/cubeprobe-three.js';
+//   const probe = await loadProbe('/cubemap/KEY.ktx2', { three: THREE });
+//   scene.environment = scene.background = probe;
+//   scene.add(await loadLightProbe('/probe-sh.json', { three: THREE }));
+//
+// Written against three.js's public API of r163 and later (SRGBColorSpace, CubeTexture with
+// DataTexture faces and mipmaps, envMapRotation in the envmap shader chunk); tested with
+// three 0.187.0. The module imports nothing by itself: `three` is the caller's THREE
+// namespace, and ktx-parse / fzstd (KTX2 only) are imported on demand from next to this file
+// unless `ktxParse` / `zstdDecompress` (or their URLs) are given, so a copy of this one file
+// works anywhere.
+//
+// Orientation. cubeprobe's KTX2 faces follow the OpenGL cube-map table in its right-handed,
+// +Y-up world (the README's Conventions), which is three.js's world too. three.js negates x
+// when it samples a CubeTexture that is not a render target (cube images are taken to be
+// left-handed, like DDS files, which cubeprobe writes left-handed), so loadProbe hands three
+// the KTX2 cube mirrored (+X and -X swapped, every face mirrored left to right) and the DDS
+// cube as it is: either way a lookup along world direction d shows what the probe saw along d.
+
+export const SUPPORTED_THREE = 'r163 - r187 (tested with 0.187.0)';
+
+const KTX2_MAGIC = [0xab, 0x4b, 0x54, 0x58, 0x20, 0x32, 0x30, 0xbb];
+const VK_R8G8B8A8_SRGB = 43;
+const VK_R16G16B16A16_SFLOAT = 97;
+const DXGI_R16G16B16A16_FLOAT = 10;
+const SEAM_KEY = 'cubeprobe.seam';
+
+async function bytesOf(source) {
+  if (source instanceof ArrayBuffer) return new Uint8Array(source);
+  if (ArrayBuffer.isView(source)) {
+    return new Uint8Array(source.buffer, source.byteOffset, source.byteLength);
+  }
+  const response = await fetch(source);
+  if (!response.ok) throw new Error(`cubeprobe: ${source}: HTTP ${response.status}`);
+  return new Uint8Array(await response.arrayBuffer());
+}
+
+function moduleUrl(name) {
+  return new URL(name, import.meta.url).href;
+}
+
+// --- containers -> { size, pixel, seam, levels: [typed array of 6 faces, largest first] }
+
+function isKtx2(bytes) {
+  return KTX2_MAGIC.every((b, i) => bytes[i] === b);
+}
+
+function isDds(bytes) {
+  return bytes[0] === 0x44 && bytes[1] === 0x44 && bytes[2] === 0x53 && bytes[3] === 0x20;
+}
+
+async function readKtx2(bytes, options) {
+  const ktx = options.ktxParse ?? (await import(options.ktxParseUrl ?? moduleUrl('./vendor/ktx-parse/ktx-parse.js')));
+  const container = ktx.read(bytes);
+  const pixel = { [VK_R8G8B8A8_SRGB]: 'rgba8', [VK_R16G16B16A16_SFLOAT]: 'rgba16f' }[container.vkFormat];
+  if (!pixel || container.faceCount !== 6) {
+    throw new Error('cubeprobe: not a cubeprobe cube map (RGBA8 sRGB or RGBA16F, six faces)');
+  }
+  let unzstd = null;
+  if (container.supercompressionScheme === 2) {
+    unzstd = options.zstdDecompress
+      ?? (await import(options.zstdUrl ?? moduleUrl('./vendor/fzstd/fzstd.js'))).decompress;
+  } else if (container.supercompressionScheme !== 0) {
+    throw new Error(`cubeprobe: unsupported supercompression ${container.supercompressionScheme}`);
+  }
+  const levels = container.levels.map((level) => {
+    const raw = unzstd ? unzstd(level.levelData) : level.levelData;
+    const copy = raw.slice(); // own, aligned buffer
+    return pixel === 'rgba8' ? copy : new Uint16Array(copy.buffer);
+  });
+  let seam = null;
+  const value = container.keyValue[SEAM_KEY];
+  if (value) {
+    const text = typeof value === 'string' ? value : new TextDecoder().decode(value);
+    seam = JSON.parse(text.replace(/\0+$/, ''));
+  }
+  return { size: container.pixelWidth, pixel, seam, levels, leftHanded: false };
+}
+
+// DDS as cubeprobe writes it (renderer/encode/dds.py): legacy A8R8G8B8 or DX10 RGBA16F, a
+// cube with each face's mip chain before the next face. Parsed here (a few fields) because
+// three's DDSLoader reads no float DDS and lives outside the THREE namespace.
+function readDds(bytes) {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  const u32 = (offset) => view.getUint32(offset, true);
+  const size = u32(16);
+  const levelCount = u32(8) & 0x20000 ? Math.max(1, u32(28)) : 1;
+  const cube = (u32(112) & 0xfe00) === 0xfe00;
+  const dx10 = (u32(80) & 0x4) !== 0 && u32(84) === 0x30315844; // 'DX10'
+  let pixel;
+  let offset = 128;
+  if (dx10) {
+    if (u32(128) !== DXGI_R16G16B16A16_FLOAT || !(u32(136) & 0x4)) {
+      throw new Error('cubeprobe: only DXGI_FORMAT_R16G16B16A16_FLOAT cube DDS files are read');
+    }
+    pixel = 'rgba16f';
+    offset = 148;
+  } else if (u32(88) === 32 && u32(92) === 0xff0000 && u32(96) === 0xff00 && u32(100) === 0xff) {
+    pixel = 'rgba8';
+  } else {
+    throw new Error('cubeprobe: only A8R8G8B8 and RGBA16F DDS files are read');
+  }
+  if (!cube) throw new Error('cubeprobe: the DDS file is not a cube map with six faces');
+  const texel = pixel === 'rgba8' ? 4 : 8;
+  const levels = [];
+  for (let level = 0; level < levelCount; level++) {
+    const n = Math.max(1, size >> level);
+    levels.push(pixel === 'rgba8' ? new Uint8Array(6 * n * n * 4) : new Uint16Array(6 * n * n * 4));
+  }
+  for (let face = 0; face < 6; face++) {
+    for (let level = 0; level < levelCount; level++) {
+      const n = Math.max(1, size >> level);
+      const count = n * n * texel;
+      const src = bytes.slice(offset, offset + count);
+      offset += count;
+      const dst = levels[level];
+      if (pixel === 'rgba8') {
+        for (let i = 0; i < count; i += 4) { // B, G, R, A -> R, G, B, A
+          const at = face * count + i;
+          dst[at] = src[i + 2]; dst[at + 1] = src[i + 1]; dst[at + 2] = src[i]; dst[at + 3] = src[i + 3];
+        }
+      } else {
+        dst.set(new Uint16Array(src.buffer), face * n * n * 4);
+      }
+    }
+  }
+  return { size, pixel, seam: null, levels, leftHanded: true };
+}
+
+// --- the cube three.js wants: left-handed (see the top)
+
+function splitFaces(data, n, mirror) {
+  const faceLength = n * n * 4;
+  if (!mirror) return [0, 1, 2, 3, 4, 5].map((f) => data.slice(f * faceLength, (f + 1) * faceLength));
+  return [1, 0, 2, 3, 4, 5].map((from) => {
+    const out = new data.constructor(faceLength);
+    const base = from * faceLength;
+    for (let row = 0; row < n; row++) {
+      for (let col = 0; col < n; col++) {
+        const src = base + (row * n + col) * 4;
+        const dst = (row * n + (n - 1 - col)) * 4;
+        out[dst] = data[src]; out[dst + 1] = data[src + 1];
+        out[dst + 2] = data[src + 2]; out[dst + 3] = data[src + 3];
+      }
+    }
+    return out;
+  });
+}
+
+function cubeTexture(THREE, probe) {
+  const type = probe.pixel === 'rgba8' ? THREE.UnsignedByteType : THREE.HalfFloatType;
+  const faceTextures = (data, n) => splitFaces(data, n, !probe.leftHanded)
+    .map((face) => new THREE.DataTexture(face, n, n, THREE.RGBAFormat, type));
+  const sizes = probe.levels.map((_, i) => Math.max(1, probe.size >> i));
+  const texture = new THREE.CubeTexture(faceTextures(probe.levels[0], sizes[0]));
+  // Uncompressed cube textures list the levels below the base in .mipmaps, each with its six faces.
+  texture.mipmaps = probe.levels.slice(1).map((data, i) => ({ image: faceTextures(data, sizes[i + 1]) }));
+  texture.format = THREE.RGBAFormat;
+  texture.type = type;
+  texture.colorSpace = probe.pixel === 'rgba8' ? THREE.SRGBColorSpace : THREE.LinearSRGBColorSpace;
+  texture.mapping = THREE.CubeReflectionMapping;
+  texture.generateMipmaps = false;
+  texture.minFilter = probe.levels.length > 1 ? THREE.LinearMipmapLinearFilter : THREE.LinearFilter;
+  texture.magFilter = THREE.LinearFilter;
+  texture.flipY = false;
+  texture.needsUpdate = true;
+  return texture;
+}
+
+async function viaKtx2Loader(loader, bytes) {
+  // three's KTX2Loader builds cube textures only for compressed formats (0.187 returns a 2D
+  // DataTexture for our uncompressed cubes); use its result only when it is a cube.
+  try {
+    const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+    const texture = await new Promise((resolve, reject) => loader.parse(buffer, resolve, reject));
+    if (texture && texture.isCubeTexture) return texture;
+    texture?.dispose?.();
+  } catch (error) {
+    console.debug('cubeprobe: KTX2Loader could not read the probe, using ktx-parse', error);
+  }
+  return null;
+}
+
+/**
+ * Load a cubeprobe KTX2 or DDS cube map as a THREE.CubeTexture with every mip level.
+ * source: URL, ArrayBuffer or typed array. options: { three (required), ktx2Loader (a
+ * configured KTX2Loader to try first), ktxParse / ktxParseUrl, zstdDecompress / zstdUrl }.
+ * texture.userData.cubeprobe = { size, pixel, levels, seam, lookupScales, loader }.
+ */
+export async function loadProbe(source, options = {}) {
+  const THREE = options.three;
+  if (!THREE || !THREE.CubeTexture) throw new Error('cubeprobe: pass { three: THREE }');
+  const bytes = await bytesOf(source);
+  let probe;
+  let via = 'ktx-parse';
+  if (isKtx2(bytes)) {
+    if (options.ktx2Loader) {
+      const texture = await viaKtx2Loader(options.ktx2Loader, bytes);
+      if (texture) return describe(texture, null, 'KTX2Loader');
+    }
+    probe = await readKtx2(bytes, options);
+  } else if (isDds(bytes)) {
+    probe = readDds(bytes);
+    via = 'dds';
+  } else {
+    throw new Error('cubeprobe: neither a KTX2 nor a DDS file');
+  }
+  return describe(cubeTexture(THREE, probe), probe, via);
+}
+
+function describe(texture, probe, via) {
+  const size = probe ? probe.size : texture.image[0].width;
+  const levels = probe ? probe.levels.length : Math.max(1, texture.image[0].mipmaps?.length ?? 1);
+  const mode = probe?.seam?.mode ?? null;
+  const scales = Array.from({ length: levels }, (_, i) => {
+    const n = Math.max(1, size >> i);
+    return mode === 'fov' ? (n - 1) / n : 1;
+  });
+  texture.userData.cubeprobe = { size, pixel: probe?.pixel, levels, seam: mode, lookupScales: scales, loader: via };
+  return texture;
+}
+
+// --- the lookup correction for seam "fov" (README: Seams), as a material patch
+
+const LOOKUP_GLSL = /* glsl */ `
+vec3 cubeprobeLookup( vec3 dir, float n ) {
+  vec3 a = abs( dir );
+  float k = ( n - 1.0 ) / n;
+  if ( a.x >= a.y && a.x >= a.z ) dir.yz *= k;
+  else if ( a.y >= a.z ) dir.xz *= k;
+  else dir.xy *= k;
+  return dir;
+}
+`;
+const ENV_LOOKUP = 'textureCube( envMap, envMapRotation * reflectVec )';
+
+/**
+ * Make `material` look its envMap up with the seam correction of a `seam: "fov"` probe:
+ * the two minor components of the lookup vector scaled by (N-1)/N, N the face size of level
+ * 0 (which magnified and mirror-like lookups sample). For materials that sample the cube
+ * directly (MeshBasicMaterial, MeshLambertMaterial, MeshPhongMaterial with envMap set):
+ * MeshStandardMaterial and scene.environment go through PMREM, which resamples the cube
+ * first. `probe`: a texture from loadProbe, or the face size. Chains an existing
+ * onBeforeCompile.
+ */
+export function applyLookupCorrection(material, probe, options = {}) {
+  const THREE = options.three;
+  if (!THREE || !THREE.ShaderChunk) throw new Error('cubeprobe: pass { three: THREE }');
+  const size = typeof probe === 'number' ? probe : probe?.userData?.cubeprobe?.size;
+  if (!(size >= 2)) throw new Error('cubeprobe: the lookup correction needs a face size >= 2');
+  const chunk = THREE.ShaderChunk.envmap_fragment;
+  if (!chunk.includes(ENV_LOOKUP)) {
+    throw new Error(`cubeprobe: this three.js (r${THREE.REVISION}) samples envMap differently; supported: ${SUPPORTED_THREE}`);
+  }
+  const corrected = chunk.replace(ENV_LOOKUP, 'textureCube( envMap, cubeprobeLookup( envMapRotation * reflectVec, cubeprobeSize ) )');
+  const previous = material.onBeforeCompile;
+  material.onBeforeCompile = (shader, renderer) => {
+    previous?.call(material, shader, renderer);
+    shader.uniforms.cubeprobeSize = { value: size };
+    shader.fragmentShader = shader.fragmentShader
+      .replace('#include <envmap_pars_fragment>', `#include <envmap_pars_fragment>\nuniform float cubeprobeSize;\n${LOOKUP_GLSL}`)
+      .replace('#include <envmap_fragment>', corrected);
+  };
+  const key = material.customProgramCacheKey.bind(material);
+  material.customProgramCacheKey = () => `${key()}|cubeprobe-lookup`;
+  material.needsUpdate = true;
+  return material;
+}
+
+/**
+ * Load a cubeprobe `format: "sh"` JSON (URL or the parsed object) as a THREE.LightProbe:
+ * nine [r, g, b] coefficients in the basis of three.js's SphericalHarmonics3.
+ */
+export async function loadLightProbe(source, options = {}) {
+  const THREE = options.three;
+  if (!THREE || !THREE.LightProbe) throw new Error('cubeprobe: pass { three: THREE }');
+  let doc = source;
+  if (typeof source === 'string' || source instanceof URL) {
+    const response = await fetch(source);
+    if (!response.ok) throw new Error(`cubeprobe: ${source}: HTTP ${response.status}`);
+    doc = await response.json();
+  }
+  const c = doc && doc.coefficients;
+  if (!Array.isArray(c) || c.length !== 9 || !c.every((v) => Array.isArray(v) && v.length === 3 && v.every(Number.isFinite))) {
+    throw new Error('cubeprobe: "coefficients" must be nine [r, g, b] triples of numbers');
+  }
+  if (doc.basis !== undefined && doc.basis !== 'three.js SphericalHarmonics3') {
+    throw new Error(`cubeprobe: SH basis "${doc.basis}" is not three.js's SphericalHarmonics3`);
+  }
+  const sh = new THREE.SphericalHarmonics3().fromArray(c.flat());
+  return new THREE.LightProbe(sh, options.intensity ?? 1);
+}

@@ -1,0 +1,176 @@
+// Test harness: builds three.js scenes the way a user would and hands back canvas pixels
+// (RGBA, rows top first, base64) for tests/browser/test_three.py to check.
+import * as THREE from 'three';
+import { DDSLoader } from 'three/addons/loaders/DDSLoader.js';
+import { KTX2Loader } from 'three/addons/loaders/KTX2Loader.js';
+import { loadProbe, loadLightProbe, applyLookupCorrection, SUPPORTED_THREE } from '/static/cubeprobe-three.js';
+
+function base64(bytes) {
+  let text = '';
+  for (let i = 0; i < bytes.length; i += 0x8000) text += String.fromCharCode(...bytes.subarray(i, i + 0x8000));
+  return btoa(text);
+}
+
+function makeRenderer(size) {
+  const renderer = new THREE.WebGLRenderer({ antialias: false, alpha: false });
+  renderer.setPixelRatio(1);
+  renderer.setSize(size, size);
+  renderer.toneMapping = THREE.NoToneMapping;
+  renderer.outputColorSpace = THREE.SRGBColorSpace;
+  document.body.appendChild(renderer.domElement);
+  return renderer;
+}
+
+function readCanvas(renderer) {
+  const gl = renderer.getContext();
+  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+  const raw = new Uint8Array(w * h * 4);
+  gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, raw);
+  const out = new Uint8Array(w * h * 4);
+  for (let row = 0; row < h; row++) out.set(raw.subarray((h - 1 - row) * w * 4, (h - row) * w * 4), row * w * 4);
+  return out;
+}
+
+function camera(spec) {
+  const cam = new THREE.PerspectiveCamera(spec.fov, 1, 0.1, 100);
+  cam.position.fromArray(spec.position);
+  cam.up.set(0, 1, 0);
+  cam.lookAt(new THREE.Vector3().fromArray(spec.target));
+  cam.updateMatrixWorld();
+  return cam;
+}
+
+async function ktx2Loader(renderer) {
+  // A user's KTX2Loader, tried first by loadProbe (no transcoder is needed for raw formats).
+  return new KTX2Loader().setTranscoderPath('/node_modules/three/examples/jsm/libs/basis/').detectSupport(renderer);
+}
+
+// Mirror sphere with scene.environment and scene.background from the probe; then the same
+// probe as the background alone, seen from the centre along each of `dirs`.
+async function mirrorScene({ url, size, view, dirs, sphere }) {
+  const renderer = makeRenderer(size);
+  const probe = await loadProbe(url, { three: THREE, ktx2Loader: await ktx2Loader(renderer) });
+  const scene = new THREE.Scene();
+  scene.environment = probe;
+  scene.background = probe;
+  const mesh = new THREE.Mesh(
+    new THREE.SphereGeometry(1, sphere[0], sphere[1]),
+    new THREE.MeshStandardMaterial({ color: 0xffffff, metalness: 1, roughness: 0 }),
+  );
+  scene.add(mesh);
+  renderer.render(scene, camera(view));
+  const mirror = base64(readCanvas(renderer));
+  mesh.visible = false;
+  const background = [];
+  const half = size >> 1;
+  for (const d of dirs) {
+    renderer.render(scene, camera({ fov: 20, position: [0, 0, 0], target: d }));
+    const px = readCanvas(renderer);
+    background.push(Array.from(px.subarray((half * size + half) * 4, (half * size + half) * 4 + 3)));
+  }
+  const info = { ...probe.userData.cubeprobe, isCubeTexture: probe.isCubeTexture === true,
+    instanceOfCubeTexture: probe instanceof THREE.CubeTexture, type: probe.type,
+    colorSpace: probe.colorSpace, mapping: probe.mapping, mipmaps: probe.mipmaps.length,
+    expected: { HalfFloatType: THREE.HalfFloatType, UnsignedByteType: THREE.UnsignedByteType,
+      SRGBColorSpace: THREE.SRGBColorSpace, LinearSRGBColorSpace: THREE.LinearSRGBColorSpace,
+      CubeReflectionMapping: THREE.CubeReflectionMapping } };
+  renderer.dispose();
+  renderer.domElement.remove();
+  return { mirror, background, info };
+}
+
+// three's own DDSLoader. (1) A raw samplerCube lookup (OpenGL semantics, no three.js flip)
+// of every mip level along each direction: one output pixel per (level, direction). (2) The
+// faces as a THREE.CompressedCubeTexture (three's cube class for them) set as
+// scene.background, seen from the centre along each direction: three.js's own sampling.
+async function ddsAxes({ url, dirs }) {
+  const renderer = makeRenderer(16);
+  const texture = await new DDSLoader().loadAsync(url);
+  const levels = texture.image[0].mipmaps.length;
+  const target = new THREE.WebGLRenderTarget(dirs.length, levels, { type: THREE.UnsignedByteType });
+  const material = new THREE.ShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    uniforms: { map: { value: texture }, dirs: { value: dirs.map((d) => new THREE.Vector3().fromArray(d)) } },
+    vertexShader: 'void main() { gl_Position = vec4(position.xy * 2.0, 0.0, 1.0); }',
+    fragmentShader: `uniform samplerCube map; uniform vec3 dirs[${dirs.length}]; out vec4 color;
+      void main() { ivec2 p = ivec2(gl_FragCoord.xy); color = textureLod(map, dirs[p.x], float(p.y)); }`,
+  });
+  const quad = new THREE.Scene();
+  quad.add(new THREE.Mesh(new THREE.PlaneGeometry(1, 1), material));
+  renderer.setRenderTarget(target);
+  renderer.render(quad, new THREE.Camera());
+  const px = new Uint8Array(dirs.length * levels * 4);
+  renderer.readRenderTargetPixels(target, 0, 0, dirs.length, levels, px);
+  renderer.setRenderTarget(null);
+
+  const cube = new THREE.CompressedCubeTexture(texture.image, texture.format, texture.type);
+  cube.colorSpace = THREE.SRGBColorSpace;
+  cube.minFilter = THREE.LinearMipmapLinearFilter;
+  cube.needsUpdate = true;
+  const scene = new THREE.Scene();
+  scene.background = cube;
+  const size = 16, half = 8;
+  const background = [];
+  for (const d of dirs) {
+    renderer.render(scene, camera({ fov: 10, position: [0, 0, 0], target: d }));
+    const canvas = readCanvas(renderer);
+    background.push(Array.from(canvas.subarray((half * size + half) * 4, (half * size + half) * 4 + 3)));
+  }
+  renderer.dispose();
+  renderer.domElement.remove();
+  const info = { faces: texture.image.length, levels, width: texture.image[0].width,
+    format: texture.format, RGBAFormat: THREE.RGBAFormat };
+  return { pixels: base64(px), background, info };
+}
+
+// A white Lambert sphere lit only by the LightProbe from the SH JSON at `url`, and three's
+// SphericalHarmonics3.getIrradianceAt for each of `normals` (the reference).
+async function lightProbeScene({ url, size, view, normals, sphere }) {
+  const renderer = makeRenderer(size);
+  const light = await loadLightProbe(url, { three: THREE });
+  const scene = new THREE.Scene();
+  scene.add(light);
+  scene.add(new THREE.Mesh(new THREE.SphereGeometry(1, sphere[0], sphere[1]),
+    new THREE.MeshLambertMaterial({ color: 0xffffff })));
+  renderer.render(scene, camera(view));
+  const pixels = base64(readCanvas(renderer));
+  const irradiance = normals.map((n) => light.sh.getIrradianceAt(new THREE.Vector3().fromArray(n), new THREE.Vector3()).toArray());
+  renderer.dispose();
+  renderer.domElement.remove();
+  return { pixels, irradiance, isLightProbe: light.isLightProbe === true };
+}
+
+// A mirror sphere whose MeshLambertMaterial samples its envMap directly (reflectivity 1, mix),
+// with or without applyLookupCorrection.
+async function directEnvScene({ url, size, view, sphere, correct }) {
+  const renderer = makeRenderer(size);
+  const probe = await loadProbe(url, { three: THREE });
+  const material = new THREE.MeshLambertMaterial({ color: 0x000000, envMap: probe,
+    combine: THREE.MixOperation, reflectivity: 1 });
+  if (correct) applyLookupCorrection(material, probe, { three: THREE });
+  const scene = new THREE.Scene();
+  scene.add(new THREE.Mesh(new THREE.SphereGeometry(1, sphere[0], sphere[1]), material));
+  renderer.render(scene, camera(view));
+  const pixels = base64(readCanvas(renderer));
+  renderer.dispose();
+  renderer.domElement.remove();
+  return { pixels, info: probe.userData.cubeprobe };
+}
+
+// The module copied elsewhere (nothing next to it), given ktx-parse and fzstd by the caller.
+async function fromACopy({ url }) {
+  const copy = await import('/copy/cubeprobe-three.js');
+  const ktxParse = await import('/static/vendor/ktx-parse/ktx-parse.js');
+  const { decompress } = await import('/static/vendor/fzstd/fzstd.js');
+  const probe = await copy.loadProbe(url, { three: THREE, ktxParse, zstdDecompress: decompress });
+  let missing = null;
+  try {
+    await copy.loadProbe(url, { three: THREE });
+  } catch (error) {
+    missing = String(error);
+  }
+  return { info: probe.userData.cubeprobe, isCubeTexture: probe.isCubeTexture, missing };
+}
+
+window.harness = { fromACopy,  mirrorScene, ddsAxes, lightProbeScene, directEnvScene, revision: THREE.REVISION, SUPPORTED_THREE };
+document.body.dataset.ready = 'true';
