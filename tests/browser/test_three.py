@@ -3,9 +3,8 @@ rgba8 DDS cube with its mips; app/static/cubeprobe-three.js loads KTX2 and DDS p
 textures that show the right directions on a mirror sphere and as the background, corrects
 the seam lookup, and turns SH JSON into a LightProbe that matches getIrradianceAt.
 
-Pages are served from disk through Playwright's request routing (no server): the harness in
-three_page/, node_modules/three, and app/static/ as the service serves it. Where each
-direction appears on the sphere is computed here by ray tracing the same camera.
+Pages are served from disk (engine_pages.py). Where each direction appears on the sphere is
+computed here by ray tracing the same camera.
 """
 
 from __future__ import annotations
@@ -13,9 +12,7 @@ from __future__ import annotations
 import base64
 import json
 import math
-import mimetypes
 from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,11 +22,8 @@ from renderer.pipeline import render_request
 from renderer.validate import validate_request
 from tests.analytic import srgb8
 
-from .conftest import WAIT_MS
+from .engine_pages import ROOT, engine_page
 
-ROOT = Path(__file__).resolve().parents[2]
-HARNESS = Path(__file__).resolve().parent / "three_page"
-ORIGIN = "http://cubeprobe.test"
 AXES = [(1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), (0, 0, 1), (0, 0, -1)]
 DIAGONALS = [(1, 1, 1), (-1, 1, 1), (1, -1, 1), (1, 1, -1)]
 SKY = {"background": {"type": "direction"}}
@@ -112,41 +106,9 @@ def files() -> dict[str, bytes]:
 
 @pytest.fixture(scope="module")
 def harness(browser: Any, files: dict[str, bytes]) -> Iterator[Any]:
-    context = browser.new_context(viewport={"width": 800, "height": 600})
-    context.set_default_timeout(WAIT_MS)
-    module = ROOT / "app" / "static" / "cubeprobe-three.js"
-    roots = {"/node_modules/three/": ROOT / "node_modules" / "three",
-             "/static/": ROOT / "app" / "static", "/harness/": HARNESS,
-             "/copy/cubeprobe-three.js": module}  # fmt: skip
-
-    def serve(route: Any) -> None:
-        path = route.request.url[len(ORIGIN) :].split("?")[0]
-        if path.startswith("/files/") and path[7:] in files:
-            route.fulfill(status=200, body=files[path[7:]], content_type="application/octet-stream")
-            return
-        for prefix, root in roots.items():
-            if path.startswith(prefix):
-                target = (root / path[len(prefix) :]).resolve() if root.is_dir() else root
-                if target.is_file() and (target == root or root.resolve() in target.parents):
-                    kind = mimetypes.guess_type(target.name)[0] or "application/octet-stream"
-                    if target.suffix in (".js", ".mjs"):
-                        kind = "text/javascript"
-                    route.fulfill(status=200, body=target.read_bytes(), content_type=kind)
-                    return
-        route.fulfill(status=404, body="not found")
-
-    context.route(f"{ORIGIN}/**", serve)
-    page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda e: errors.append(str(e)))
-    page.goto(f"{ORIGIN}/harness/index.html")
-    page.wait_for_selector("body[data-ready=true]", state="attached", timeout=WAIT_MS)
-    assert page.evaluate("harness.revision") == "187"
-    try:
+    with engine_page(browser, files, "index.html") as page:
+        assert page.evaluate("harness.revision") == "187"
         yield page
-    finally:
-        assert errors == []
-        context.close()
 
 
 def test_three_ddsloader_reads_the_rgba8_cube_with_its_mips(
