@@ -71,13 +71,25 @@ async function readKtx2(bytes, options) {
     const copy = raw.slice(); // own, aligned buffer
     return pixel === 'rgba8' ? copy : new Uint16Array(copy.buffer);
   });
-  let seam = null;
-  const value = container.keyValue[SEAM_KEY];
-  if (value) {
-    const text = typeof value === 'string' ? value : new TextDecoder().decode(value);
-    seam = JSON.parse(text.replace(/\0+$/, ''));
+  return { size: container.pixelWidth, pixel, seam: ktx2Seam(bytes), levels, leftHanded: false };
+}
+
+// The `cubeprobe.seam` key/value entry (KTX 2.0 section 3.11: u32 length, key NUL value).
+function ktx2Seam(bytes) {
+  const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+  let at = view.getUint32(56, true);
+  const end = at + view.getUint32(60, true);
+  const decoder = new TextDecoder();
+  while (at + 4 <= end) {
+    const length = view.getUint32(at, true);
+    const entry = bytes.subarray(at + 4, at + 4 + length);
+    const nul = entry.indexOf(0);
+    if (decoder.decode(entry.subarray(0, nul)) === SEAM_KEY) {
+      return JSON.parse(decoder.decode(entry.subarray(nul + 1)).replace(/\0+$/, ''));
+    }
+    at += 4 + length + ((4 - (length % 4)) % 4);
   }
-  return { size: container.pixelWidth, pixel, seam, levels, leftHanded: false };
+  return null;
 }
 
 // DDS as cubeprobe writes it (renderer/encode/dds.py): legacy A8R8G8B8 or DX10 RGBA16F, a
@@ -170,13 +182,28 @@ function cubeTexture(THREE, probe) {
   return texture;
 }
 
-async function viaKtx2Loader(loader, bytes) {
+async function viaKtx2Loader(THREE, loader, bytes) {
   // three's KTX2Loader builds cube textures only for compressed formats (0.187 returns a 2D
-  // DataTexture for our uncompressed cubes); use its result only when it is a cube.
+  // DataTexture for our uncompressed cubes): use its parse only when it gives a cube, and
+  // rebuild that cube left-handed like any other (its faces are the file's, right-handed).
   try {
     const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
     const texture = await new Promise((resolve, reject) => loader.parse(buffer, resolve, reject));
-    if (texture && texture.isCubeTexture) return texture;
+    const faces = texture?.isCubeTexture ? texture.image : null;
+    const raw = faces?.length === 6 && faces.every((f) => f.mipmaps?.length > 0)
+      && texture.format === THREE.RGBAFormat  // not block-compressed: texels we can mirror
+      && (texture.type === THREE.UnsignedByteType || texture.type === THREE.HalfFloatType);
+    if (raw) {
+      const levels = faces[0].mipmaps.map((_, level) => {
+        const parts = faces.map((f) => f.mipmaps[level].data);
+        const out = new parts[0].constructor(parts.reduce((n, d) => n + d.length, 0));
+        parts.forEach((d, i) => out.set(d, i * d.length));
+        return out;
+      });
+      const pixel = texture.type === THREE.HalfFloatType ? 'rgba16f' : 'rgba8';
+      texture.dispose();
+      return { size: faces[0].width, pixel, seam: ktx2Seam(bytes), levels, leftHanded: false };
+    }
     texture?.dispose?.();
   } catch (error) {
     console.debug('cubeprobe: KTX2Loader could not read the probe, using ktx-parse', error);
@@ -197,11 +224,9 @@ export async function loadProbe(source, options = {}) {
   let probe;
   let via = 'ktx-parse';
   if (isKtx2(bytes)) {
-    if (options.ktx2Loader) {
-      const texture = await viaKtx2Loader(options.ktx2Loader, bytes);
-      if (texture) return describe(texture, null, 'KTX2Loader');
-    }
-    probe = await readKtx2(bytes, options);
+    probe = options.ktx2Loader ? await viaKtx2Loader(THREE, options.ktx2Loader, bytes) : null;
+    if (probe) via = 'KTX2Loader';
+    else probe = await readKtx2(bytes, options);
   } else if (isDds(bytes)) {
     probe = readDds(bytes);
     via = 'dds';
@@ -212,14 +237,14 @@ export async function loadProbe(source, options = {}) {
 }
 
 function describe(texture, probe, via) {
-  const size = probe ? probe.size : texture.image[0].width;
-  const levels = probe ? probe.levels.length : Math.max(1, texture.image[0].mipmaps?.length ?? 1);
-  const mode = probe?.seam?.mode ?? null;
+  const { size } = probe;
+  const levels = probe.levels.length;
+  const mode = probe.seam?.mode ?? null;
   const scales = Array.from({ length: levels }, (_, i) => {
     const n = Math.max(1, size >> i);
     return mode === 'fov' ? (n - 1) / n : 1;
   });
-  texture.userData.cubeprobe = { size, pixel: probe?.pixel, levels, seam: mode, lookupScales: scales, loader: via };
+  texture.userData.cubeprobe = { size, pixel: probe.pixel, levels, seam: mode, lookupScales: scales, loader: via };
   return texture;
 }
 

@@ -142,14 +142,20 @@ def test_three_ddsloader_reads_the_rgba8_cube_with_its_mips(
         assert np.abs(got[level] - want).max() <= 1.0, level
 
 
-@pytest.mark.parametrize("name", ["sky-rgba8.ktx2", "sky-rgba16f.ktx2", "sky-zstd.ktx2",
-                                  "sky-rgba8.dds", "sky-rgba16f.dds"])  # fmt: skip
-def test_mirror_sphere_and_background_show_each_direction(harness: Any, name: str) -> None:
+@pytest.mark.parametrize(
+    ("name", "cube_loader"),
+    [("sky-rgba8.ktx2", False), ("sky-rgba16f.ktx2", False), ("sky-zstd.ktx2", False),
+     ("sky-rgba8.dds", False), ("sky-rgba16f.dds", False), ("sky-rgba16f.ktx2", True)],
+)  # fmt: skip
+def test_mirror_sphere_and_background_show_each_direction(
+    harness: Any, name: str, cube_loader: bool
+) -> None:
+    """cube_loader: a KTX2Loader that gives cube textures is used (three 0.187's gives 2D)."""
     dirs = [list(map(float, d)) for d in AXES + DIAGONALS]
     out = harness.evaluate(
         "(a) => harness.mirrorScene(a)",
         {"url": f"/files/{name}", "size": CANVAS, "view": VIEW, "dirs": dirs,
-         "sphere": SPHERE_SEGMENTS},
+         "sphere": SPHERE_SEGMENTS, "cubeLoader": cube_loader},
     )  # fmt: skip
     info = out["info"]
     rgba16f = "rgba16f" in name
@@ -159,7 +165,8 @@ def test_mirror_sphere_and_background_show_each_direction(harness: Any, name: st
     space = "LinearSRGBColorSpace" if rgba16f else "SRGBColorSpace"
     assert info["colorSpace"] == info["expected"][space]
     assert info["mapping"] == info["expected"]["CubeReflectionMapping"]
-    assert info["loader"] == ("dds" if name.endswith(".dds") else "ktx-parse")
+    via = "KTX2Loader" if cube_loader else "ktx-parse"
+    assert info["loader"] == ("dds" if name.endswith(".dds") else via)
     if name.endswith(".ktx2"):
         assert info["seam"] == "fov" and info["lookupScales"][0] == 63 / 64
     img = pixels(out["mirror"], CANVAS)

@@ -45,11 +45,31 @@ async function ktx2Loader(renderer) {
   return new KTX2Loader().setTranscoderPath('/node_modules/three/examples/jsm/libs/basis/').detectSupport(renderer);
 }
 
+// Stands in for a KTX2Loader that builds cube textures for raw formats (0.187's does not):
+// the CompressedCubeTexture three's own compressed path builds, from ktx-parse.
+async function cubeBuildingKtx2Loader() {
+  const ktx = await import('/static/vendor/ktx-parse/ktx-parse.js');
+  return {
+    parse(buffer, onLoad) {
+      const c = ktx.read(new Uint8Array(buffer));
+      const half = c.vkFormat === 97;
+      const faces = [0, 1, 2, 3, 4, 5].map((f) => ({ width: c.pixelWidth, height: c.pixelHeight,
+        mipmaps: c.levels.map((level, i) => {
+          const n = Math.max(1, c.pixelWidth >> i);
+          const data = level.levelData.slice().subarray(f * n * n * 4 * (half ? 2 : 1), (f + 1) * n * n * 4 * (half ? 2 : 1));
+          return { data: half ? new Uint16Array(data.slice().buffer) : data, width: n, height: n };
+        }) }));
+      onLoad(new THREE.CompressedCubeTexture(faces, THREE.RGBAFormat, half ? THREE.HalfFloatType : THREE.UnsignedByteType));
+    },
+  };
+}
+
 // Mirror sphere with scene.environment and scene.background from the probe; then the same
 // probe as the background alone, seen from the centre along each of `dirs`.
-async function mirrorScene({ url, size, view, dirs, sphere }) {
+async function mirrorScene({ url, size, view, dirs, sphere, cubeLoader }) {
   const renderer = makeRenderer(size);
-  const probe = await loadProbe(url, { three: THREE, ktx2Loader: await ktx2Loader(renderer) });
+  const loader = cubeLoader ? await cubeBuildingKtx2Loader() : await ktx2Loader(renderer);
+  const probe = await loadProbe(url, { three: THREE, ktx2Loader: loader });
   const scene = new THREE.Scene();
   scene.environment = probe;
   scene.background = probe;
