@@ -30,9 +30,9 @@ def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
             levels, pixel=req.pixel, supercompression=req.supercompression, seam=req.seam
         )
     if req.format == "dds":
-        from .encode.dds import encode_dds, left_handed
+        from .encode.dds import encode_dds
 
-        return encode_dds([left_handed(level) for level in levels], pixel=req.pixel)
+        return encode_dds(levels, pixel=req.pixel, left_handed=True)
     from .encode.layouts import arrange, faces_zip
     from .encode.png_encode import encode_png
 

@@ -17,7 +17,7 @@ File produced
   arraySize 1 (one cube); linear half floats.
 - Faces +X, -X, +Y, -Y, +Z, -Z, each face's whole mip chain (largest first) before the next
   face; rows top first, with Direct3D's cube addressing (the same table as OpenGL's).
-- Left-handed: the cube as seen in the world with X negated, `left_handed(level)`. The
+- Left-handed: the cube as seen in the world with X negated (`left_handed=True`). The
   engines that read DDS cube maps sample them with left-handed world vectors: Unity and
   Babylon.js are left-handed and their glTF importers negate X (UnityGLTF's
   CoordinateSpaceConversionScale is (-1, 1, 1)); three.js negates x when it samples any
@@ -103,22 +103,27 @@ def dds_header(size: int, levels: int, pixel: Pixel) -> bytes:
     return MAGIC + head + pf + caps_block + dx10
 
 
-def left_handed(level: np.ndarray) -> np.ndarray:
-    """The cube of the world with X negated, from faces (6, N, N, C) in cubeprobe's
-    right-handed convention: +X and -X swapped, every face mirrored left to right. (Face
-    +X at (sc, tc) must hold what -X holds at (-sc, tc): both look along (-1, -tc, -sc);
-    likewise for the other faces, whose sc axis is +-X.)"""
-    return level[[1, 0, 2, 3, 4, 5], :, ::-1, :]
+# Left-handed: face f of the file is face _LH_SOURCE[f] mirrored left to right. (Face +X at
+# (sc, tc) must hold what -X holds at (-sc, tc): both look along cubeprobe's (-1, -tc, -sc),
+# the file's (1, -tc, -sc) with X negated; likewise the other faces, whose sc axis is +-X.)
+_LH_SOURCE = (1, 0, 2, 3, 4, 5)
 
 
-def encode_dds(levels: list[np.ndarray], *, pixel: Pixel) -> bytes:
-    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4) RGBA, as a DDS file;
-    the faces are written as given (the pipeline passes them through `left_handed`)."""
+def encode_dds(levels: list[np.ndarray], *, pixel: Pixel, left_handed: bool = False) -> bytes:
+    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4) RGBA in cubeprobe's
+    faces, as a DDS file; `left_handed` writes the cube of the world with X negated (what
+    the service delivers), else the faces as given."""
     size = _check_levels(levels, pixel)
     arrays = [np.asarray(level, dtype=_DTYPE[pixel]) for level in levels]
-    if pixel == "rgba8":
-        arrays = [a[..., [2, 1, 0, 3]] for a in arrays]  # A8R8G8B8 little-endian: B, G, R, A
     parts = [dds_header(size, len(levels), pixel)]
     for face in range(6):
-        parts.extend(np.ascontiguousarray(a[face]).tobytes() for a in arrays)
+        for a in arrays:
+            src = a[_LH_SOURCE[face], :, ::-1] if left_handed else a[face]
+            if pixel == "rgba8":  # A8R8G8B8 little-endian: bytes B, G, R, A
+                out = np.empty(src.shape, np.uint8)
+                out[..., 0], out[..., 1], out[..., 2] = src[..., 2], src[..., 1], src[..., 0]
+                out[..., 3] = src[..., 3]
+                parts.append(out.tobytes())
+            else:
+                parts.append(np.ascontiguousarray(src).tobytes())
     return b"".join(parts)
