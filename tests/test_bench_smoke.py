@@ -31,3 +31,11 @@ def test_breakdown_builds_the_bench_scene_up_to_itself() -> None:
     names = [line[:34].strip() for line in lines[1:]]
     assert names[0] == "floor 2" and names[-1] == "+ point light (bench scene)"
     assert render_bench.breakdown_scenes()[-1][1] == render_bench.bench_scene()
+
+
+def test_dds_table_has_both_pixels_per_size() -> None:
+    from bench import engines_bench
+
+    table = engines_bench.run(quick=True, sizes=(8,)).splitlines()
+    assert [row.split()[:2] for row in table[1:]] == [["8", "rgba8"], ["8", "rgba16f"]]
+    assert all(float(c) >= 0 for row in table[1:] for c in row.split()[2:])
