@@ -114,12 +114,17 @@ def encode_dds(levels: list[np.ndarray], *, pixel: Pixel, left_handed: bool = Fa
     faces, as a DDS file; `left_handed` writes the cube of the world with X negated (what
     the service delivers), else the faces as given."""
     size = _check_levels(levels, pixel)
-    arrays = [np.asarray(level, dtype=_DTYPE[pixel]) for level in levels]
+    arrays = [np.ascontiguousarray(level, dtype=_DTYPE[pixel]) for level in levels]
+    if pixel == "rgba16f":
+        # One u64 per texel: the mirrored copy moves whole texels, ten times faster than
+        # moving half floats (measured at 1024: 0.03 against 0.3 ms per face).
+        arrays = [a.view(np.dtype("<u8"))[..., 0] for a in arrays]
     parts = [dds_header(size, len(levels), pixel)]
     for face in range(6):
         for a in arrays:
             src = a[_LH_SOURCE[face], :, ::-1] if left_handed else a[face]
             if pixel == "rgba8":  # A8R8G8B8 little-endian: bytes B, G, R, A
+                # Channel by channel: faster here than a u32 byte swap or an index array.
                 out = np.empty(src.shape, np.uint8)
                 out[..., 0], out[..., 1], out[..., 2] = src[..., 2], src[..., 1], src[..., 0]
                 out[..., 3] = src[..., 3]
