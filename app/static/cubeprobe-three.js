@@ -117,6 +117,9 @@ function readDds(bytes) {
   }
   if (!cube) throw new Error('cubeprobe: the DDS file is not a cube map with six faces');
   const texel = pixel === 'rgba8' ? 4 : 8;
+  let expected = offset;
+  for (let level = 0; level < levelCount; level++) expected += 6 * texel * Math.max(1, size >> level) ** 2;
+  if (bytes.byteLength < expected) throw new Error(`cubeprobe: the DDS file is truncated (${bytes.byteLength} of ${expected} bytes)`);
   const levels = [];
   for (let level = 0; level < levelCount; level++) {
     const n = Math.max(1, size >> level);
@@ -214,7 +217,8 @@ async function viaKtx2Loader(THREE, loader, bytes) {
 /**
  * Load a cubeprobe KTX2 or DDS cube map as a THREE.CubeTexture with every mip level.
  * source: URL, ArrayBuffer or typed array. options: { three (required), ktx2Loader (a
- * configured KTX2Loader to try first), ktxParse / ktxParseUrl, zstdDecompress / zstdUrl }.
+ * configured KTX2Loader to try first), ktxParse / ktxParseUrl, zstdDecompress / zstdUrl,
+ * seam ('fov' | 'none': for DDS files, which do not record it; KTX2 files do) }.
  * texture.userData.cubeprobe = { size, pixel, levels, seam, lookupScales, loader }.
  */
 export async function loadProbe(source, options = {}) {
@@ -233,13 +237,13 @@ export async function loadProbe(source, options = {}) {
   } else {
     throw new Error('cubeprobe: neither a KTX2 nor a DDS file');
   }
-  return describe(cubeTexture(THREE, probe), probe, via);
+  return describe(cubeTexture(THREE, probe), probe, via, options.seam);
 }
 
-function describe(texture, probe, via) {
+function describe(texture, probe, via, seam) {
   const { size } = probe;
   const levels = probe.levels.length;
-  const mode = probe.seam?.mode ?? null;
+  const mode = probe.seam?.mode ?? seam ?? null; // a DDS carries no seam key: options.seam
   const scales = Array.from({ length: levels }, (_, i) => {
     const n = Math.max(1, size >> i);
     return mode === 'fov' ? (n - 1) / n : 1;

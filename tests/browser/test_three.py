@@ -155,7 +155,8 @@ def test_mirror_sphere_and_background_show_each_direction(
     out = harness.evaluate(
         "(a) => harness.mirrorScene(a)",
         {"url": f"/files/{name}", "size": CANVAS, "view": VIEW, "dirs": dirs,
-         "sphere": SPHERE_SEGMENTS, "cubeLoader": cube_loader},
+         "sphere": SPHERE_SEGMENTS, "cubeLoader": cube_loader,
+         "seam": "fov" if name.endswith(".dds") else None},
     )  # fmt: skip
     info = out["info"]
     rgba16f = "rgba16f" in name
@@ -167,8 +168,8 @@ def test_mirror_sphere_and_background_show_each_direction(
     assert info["mapping"] == info["expected"]["CubeReflectionMapping"]
     via = "KTX2Loader" if cube_loader else "ktx-parse"
     assert info["loader"] == ("dds" if name.endswith(".dds") else via)
-    if name.endswith(".ktx2"):
-        assert info["seam"] == "fov" and info["lookupScales"][0] == 63 / 64
+    # KTX2 records its seam mode; for a DDS the test passes it, as a user would.
+    assert info["seam"] == "fov" and info["lookupScales"][0] == 63 / 64
     img = pixels(out["mirror"], CANVAS)
     worst = 0
     for d in dirs:

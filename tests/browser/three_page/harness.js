@@ -66,10 +66,10 @@ async function cubeBuildingKtx2Loader() {
 
 // Mirror sphere with scene.environment and scene.background from the probe; then the same
 // probe as the background alone, seen from the centre along each of `dirs`.
-async function mirrorScene({ url, size, view, dirs, sphere, cubeLoader }) {
+async function mirrorScene({ url, size, view, dirs, sphere, cubeLoader, seam }) {
   const renderer = makeRenderer(size);
   const loader = cubeLoader ? await cubeBuildingKtx2Loader() : await ktx2Loader(renderer);
-  const probe = await loadProbe(url, { three: THREE, ktx2Loader: loader });
+  const probe = await loadProbe(url, { three: THREE, ktx2Loader: loader, seam });
   const scene = new THREE.Scene();
   scene.environment = probe;
   scene.background = probe;
