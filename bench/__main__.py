@@ -10,6 +10,7 @@ SECTIONS = [
     ("Service: cache hits, misses and concurrency over HTTP", "bench.service_bench"),
     ("Batches: throughput and interactive latency under a batch", "bench.batch_bench"),
     ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
+    ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
 ]
 
 
