@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from renderer.conventions import (
+    FACE_BASIS,
+    FACE_NAMES,
     direction_to_face,
     face_directions,
     fov_degrees,
@@ -21,7 +23,7 @@ from renderer.conventions import (
 from renderer.render.face_render import render_levels
 from renderer.render.gl_context import get_context
 from renderer.validate import validate_request
-from tests.analytic import srgb8
+from tests.analytic import FACE_ORDER, gl_face_direction, srgb8, texel_directions
 from tests.scenes import MARKER_COLOURS, markers_scene
 
 
@@ -51,6 +53,25 @@ def test_table(n: int) -> None:
     np.testing.assert_allclose(s2, np.broadcast_to(sc[None, None, :], s2.shape), atol=1e-12)
     np.testing.assert_allclose(t2, np.broadcast_to(sc[None, :, None], t2.shape), atol=1e-12)
     assert lookup_scale(n, "fov") == (n - 1) / n
+
+
+@pytest.mark.parametrize("seam", ["fov", "none"])
+@pytest.mark.parametrize("n", [2, 3, 5, 8])
+def test_hand_written_table_matches_the_renderer(n: int, seam: str) -> None:
+    """tests/analytic.py's table (from the README) and renderer.conventions, entry by entry."""
+    ours = texel_directions(n, seam, normalize=False)
+    theirs = face_directions(n, seam, normalize=False)  # type: ignore[arg-type]
+    for f, name in enumerate(FACE_ORDER):
+        for j in range(n):
+            for i in range(n):
+                assert ours[f, j, i].tolist() == theirs[f, j, i].tolist(), (name, j, i)
+    assert FACE_NAMES == ("px", "nx", "py", "ny", "pz", "nz")
+    for f in range(6):  # the basis rows are the table at (0,0), and its sc and tc slopes
+        fwd, right, down = FACE_BASIS[f]
+        zero, one = np.zeros(()), np.ones(())
+        np.testing.assert_array_equal(gl_face_direction(f, zero, zero), fwd)
+        np.testing.assert_array_equal(gl_face_direction(f, one, zero) - fwd, right)
+        np.testing.assert_array_equal(gl_face_direction(f, zero, one) - fwd, down)
 
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.conventions import face_directions
 from renderer.encode import layouts
 from renderer.encode.srgb import (
     SRGB8_TO_LINEAR,
@@ -19,6 +18,7 @@ from renderer.encode.srgb import (
     srgb8_to_linear,
     srgb_to_linear,
 )
+from tests.analytic import texel_directions
 
 PX, NX, PY, NY, PZ, NZ = range(6)
 # Expected placements written out independently of the module: face -> (cell row, cell col).
@@ -42,7 +42,7 @@ def tile(img: np.ndarray, n: int, r: int, c: int) -> np.ndarray:
 
 
 def direction_sky(n: int, seam: str) -> np.ndarray:
-    d = face_directions(n, seam)  # type: ignore[arg-type]
+    d = texel_directions(n, seam)
     faces = np.empty((6, n, n, 4), dtype=np.uint8)
     faces[..., :3] = linear_to_srgb8(0.5 * d + 0.5)
     faces[..., 3] = 255
@@ -135,7 +135,7 @@ def _shared_edges_continuous(img: np.ndarray, n: int, cells: dict[int, tuple[int
 def test_crosses_are_continuous_across_every_seam(n: int) -> None:
     # With seam "fov" the edge texels of adjacent faces look along the very same directions,
     # so laying out the direction table itself must give identical texels across each seam.
-    dirs = face_directions(n, "fov")
+    dirs = texel_directions(n, "fov")
     h = layouts.cross_horizontal(dirs)
     assert _shared_edges_continuous(h, n, CROSS_H)
     # The horizontal cross also wraps around: -Z's right edge meets -X's left edge.
