@@ -5,7 +5,8 @@ few hundred KB over loopback, and the speed goal is measured against nginx servi
 file. So a plain read that the memory tier can answer is answered here, with the same
 headers (respond.file_response); anything else (Range, If-None-Match, If-Range, protected
 reads, a disk-only or missing entry) goes on to the routes in routes/cubemap.py, unchanged.
-It sits inside AccessLog and SecurityHeaders, so logs, metrics and headers are the same.
+It sits inside AccessLog and SecurityHeaders, so logs, metrics and headers are the same;
+the counter `cubeprobe_fast_reads_total` and the log field `fast_read` show that it was taken.
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ class FastReads:
                     if result is not None and result.extension == ext:
                         scope["route"] = _ROUTE
                         scope.setdefault("state", {}).setdefault("log_fields", {}).update(
-                            key=key, cache="hit"
+                            key=key, cache="hit", fast_read=True
                         )
+                        self.ctx.metrics.fast_reads.inc()
                         head = scope["method"] == "HEAD"
                         await file_response(key, result, "hit", head=head)(scope, receive, send)
                         return

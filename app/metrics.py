@@ -48,6 +48,12 @@ class Metrics:
             registry=self.registry,
         )
 
+        self.fast_reads = Counter(
+            "cubeprobe_fast_reads",
+            "Plain GET/HEAD of an in-memory result answered by app/fast_reads.py, before routing.",
+            registry=self.registry,
+        )
+
     def observe_render(self, req: RenderRequest, seconds: float, outcome: str) -> None:
         if outcome == "ok":
             self.render_seconds.labels(size_label(req.size)).observe(seconds)

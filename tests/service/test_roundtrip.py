@@ -179,10 +179,14 @@ def test_fast_and_routed_reads_answer_alike(server: LiveServer) -> None:
         requests_before = server.metric(
             "cubeprobe_http_requests_total", route="/cubemap/{key}.{ext}", status="200"
         )
+        fast_before = server.metric("cubeprobe_fast_reads_total")
         fast = http.get(loc)
+        assert server.metric("cubeprobe_fast_reads_total") == fast_before + 1  # it was taken
         routed = http.get(loc, headers={"If-None-Match": '"stale"'})
+        assert server.metric("cubeprobe_fast_reads_total") == fast_before + 1  # it was not
         for method in ("GET", "HEAD"):
             assert http.request(method, loc).status_code == 200
+        assert server.metric("cubeprobe_fast_reads_total") == fast_before + 3
     assert fast.status_code == routed.status_code == 200
     assert fast.content == routed.content
     drop = {"date"}
