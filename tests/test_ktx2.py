@@ -217,7 +217,7 @@ def test_ktx_parse_reads_what_we_wrote(
     values = {entry["key"]: entry["value"] for entry in got["keyValue"]}
     assert keys == sorted(keys, key=str.encode)
     assert values["KTXwriter"] == f"cubeprobe {writer_version()}"
-    assert values.get("KTXorientation", "rd") == "rd"
+    assert values["KTXorientation"] == "rd"  # the README promises the key, not just the default
     assert {k for k in keys if k.lower().startswith("ktx")} <= {"KTXwriter", "KTXorientation"}
     seam_info = json.loads(values["cubeprobe.seam"])
     assert seam_info["mode"] == seam

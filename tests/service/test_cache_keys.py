@@ -140,18 +140,21 @@ def test_spelling_does_not_change_the_key(data: dict[str, Any], rng: random.Rand
     assert key_of(_respell(data, rng)) == cache_key(req)
 
 
-_SEEN: dict[str, str] = {}
-
-
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(requests, min_size=2, max_size=6))
 def test_distinct_requests_get_distinct_keys(batch: list[dict[str, Any]]) -> None:
-    for data in batch:
-        req = validate_request(data)
-        canon, key = canonical_json(req), cache_key(req)
-        # Across every example of the run: one key per meaning, one meaning per key.
-        assert _SEEN.setdefault(key, canon) == canon
+    reqs = [validate_request(data) for data in batch]
+    canons = [canonical_json(req) for req in reqs]
+    for req, canon in zip(reqs, canons, strict=True):
+        # The canonical text holds the whole meaning: it reads back as the same request.
         assert RenderRequest.model_validate_json(canon) == req
+    for a in range(len(reqs)):
+        for b in range(a + 1, len(reqs)):
+            # Two meanings (validated models) differ exactly when their canonical texts do,
+            # and the key follows the text.
+            same = reqs[a] == reqs[b]
+            assert (canons[a] == canons[b]) == same, (canons[a], canons[b])
+            assert (cache_key(reqs[a]) == cache_key(reqs[b])) == same
 
 
 @settings(max_examples=150, deadline=None)
