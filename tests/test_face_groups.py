@@ -24,7 +24,12 @@ def test_face_groups_keep_each_target_within_the_limits() -> None:
     texel = (16 + 4) * 4
     groups = face_groups(4096, texel, 16384)
     assert groups == [(f,) for f in range(6)]
-    assert 4096 * 4096 * 16 * 4 < 2 << 30  # each colour buffer under llvmpipe's 2 GiB
+    # llvmpipe refuses a resource over 2 GiB (a single 4096^2 4x RGBA32F face is 1 GiB):
+    # every group face_groups hands out, at every size the limits allow, fits.
+    for m in (1024, 2048, 4096):
+        for g in face_groups(m, texel, 16384):
+            assert len(g) * m * m * texel <= 2 << 30, (m, g)
+            assert len(g) * m <= 16384
     # The atlas height is bounded too: 6 x 4096 > 16384, 3 x 4096 fits.
     assert face_groups(4096, 1, 16384) == [(0, 1, 2), (3, 4, 5)]
     assert face_groups(4096, 1, 8192) == [(0, 1), (2, 3), (4, 5)]

@@ -61,4 +61,7 @@ def test_equirect_axes(size: int) -> None:
         3: (h - 1, w // 2),
     }
     for face, (r, c) in spots.items():
-        assert tuple(img[r, c, :3] // 255) == MARKER_COLOURS[face], (face, AXES[face])
+        # each channel saturated (>= 250) or dark (<= 5), never in between
+        got = img[r, c, :3].astype(int)
+        assert ((got >= 250) | (got <= 5)).all(), (face, got)
+        assert tuple(int(v >= 250) for v in got) == MARKER_COLOURS[face], (face, AXES[face])

@@ -79,7 +79,8 @@ def test_example_and_render_show_cross_key_and_facts(preview: PreviewPage) -> No
     assert re.fullmatch(r"[0-9a-f]{64}", info["key"])
     assert page.inner_text("#result-key") == info["key"]
     assert page.get_attribute("#result-bytes", "data-bytes") == str(info["bytes"])
-    assert page.inner_text("#result-cache") in ("hit", "miss")
+    assert info["cache"] in ("hit", "miss")  # an earlier test may have rendered it already
+    assert page.inner_text("#result-cache") == info["cache"]  # the page shows the answer
     assert "ms render" in page.inner_text("#result-render-ms")
     assert page.is_hidden("#progress")
     # The cross image: a 4x3 grid of 64-texel faces, decoded by the browser.
@@ -305,6 +306,15 @@ def test_seam_split_shows_the_fov_trick_under_per_face_filtering(preview: Previe
     assert _edge_jump(preview, none_vp, True) < results["x|z"][1] / 2
 
 
+SHOT_NAMES = (
+    "room-skybox",
+    "room-mirror-sphere",
+    "inline-422",
+    "seam-split-direction-sky-per-face",
+    "seam-split-error-view",
+)
+
+
 def test_screenshots(preview: PreviewPage) -> None:
     """PNGs of the page for a person to look at, under test-output/screenshots/."""
     page = preview.page
@@ -336,4 +346,5 @@ def test_screenshots(preview: PreviewPage) -> None:
         img = Image.open(path)
         assert img.size == (1500, 950)
         assert np.asarray(img.convert("RGB")).std() > 10  # not a blank page
-    assert sorted(p.name for p in SCREENSHOTS.glob("0*.png")) >= sorted(p.name for p in shots)
+    assert [p.name for p in shots] == [f"0{i}-{n}.png" for i, n in enumerate(SHOT_NAMES, 1)]
+    assert {p.name for p in shots} <= {p.name for p in SCREENSHOTS.glob("0*.png")}

@@ -8,6 +8,8 @@ import json
 import re
 import shutil
 import subprocess
+from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any
 
@@ -97,8 +99,15 @@ def _curl_block() -> str:
     return match.group(1)
 
 
-def test_readme_curl_examples_work_as_written(server: LiveServer, tmp_path: Path) -> None:
+def test_readme_curl_examples_work_as_written(
+    start_server: Callable[..., AbstractContextManager[LiveServer]], tmp_path: Path
+) -> None:
     assert shutil.which("curl"), "curl is needed to check the README's examples"
+    with start_server() as server:  # its own, empty cache: the first POST must be a miss
+        _run_curl_block(server, tmp_path)
+
+
+def _run_curl_block(server: LiveServer, tmp_path: Path) -> None:
     block = _curl_block()
     assert "http://127.0.0.1:8000" in block
     script = "set -euo pipefail\n" + block.replace("http://127.0.0.1:8000", server.url)
@@ -115,8 +124,8 @@ def test_readme_curl_examples_work_as_written(server: LiveServer, tmp_path: Path
     assert (tmp_path / "stored.png").read_bytes() == probe
     assert (tmp_path / "first-kb.bin").read_bytes() == probe[:1024]
     assert (tmp_path / "probe.ktx2").read_bytes()[:4] == b"\xabKTX"
-    assert re.search(r"(?i)x-cache: miss", out) or re.search(r"(?i)x-cache: hit", out)
-    assert re.search(r"(?im)^x-cache: hit", out), "the second POST should be a hit"
+    # The two POSTs that print their headers: the first renders, the second is a hit.
+    assert re.findall(r"(?im)^x-cache: (\w+)", out)[:2] == ["miss", "hit"], out[:2000]
     assert re.search(r"(?m)^304$", out), "the If-None-Match example should print 304"
     assert '"status":422' in out and "size:" in out
     assert '{"status":"ok"}' in out
