@@ -41,12 +41,18 @@ def test_members_round_trip_with_real_local_headers() -> None:
 
 
 def test_unzip_accepts_it(tmp_path: Path) -> None:
-    if shutil.which("unzip") is None:
-        pytest.skip("unzip is not installed")
+    # test-system-packages.txt installs unzip; a missing one is a failure, not a skip.
+    assert shutil.which("unzip"), "unzip is needed (test-system-packages.txt)"
     path = tmp_path / "a.zip"
     path.write_bytes(_build(MEMBERS))
     run = subprocess.run(["unzip", "-t", str(path)], capture_output=True, text=True, timeout=30)
     assert run.returncode == 0, run.stdout + run.stderr
+    out = tmp_path / "out"
+    run = subprocess.run(
+        ["unzip", "-q", str(path), "-d", str(out)], capture_output=True, text=True, timeout=30
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert sorted((p.name, p.read_bytes()) for p in out.iterdir()) == sorted(MEMBERS)
 
 
 def test_zip64_records_when_offsets_need_them(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -203,11 +203,23 @@ def test_body_limit_setting_applies(small_server: LiveServer) -> None:
         assert _post_text(http, fits).status_code == 200
 
 
-def _json_or_none(line: str) -> dict[str, Any] | None:
-    try:
-        return dict(json.loads(line))
-    except ValueError:
-        return None  # e.g. a Python warning printed as plain text
+_WARNING = re.compile(r"^\S+:\d+: \w*Warning: ")  # warnings.showwarning's first line
+
+
+def _log_records(text: str) -> list[dict[str, Any]]:
+    """Every line of a server log as JSON. A Python warning (its line and the indented source
+    line after it) is let through; any other plain text, a traceback above all, fails."""
+    records, stray = [], []
+    lines = text.splitlines()
+    for n, line in enumerate(lines):
+        if _WARNING.match(line) or (n and _WARNING.match(lines[n - 1]) and line[:1] == " "):
+            continue
+        try:
+            records.append(dict(json.loads(line)))
+        except ValueError:
+            stray.append(line)
+    assert not stray, "plain text in the server log:\n" + "\n".join(stray[:20])
+    return records
 
 
 def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> None:
@@ -240,8 +252,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
         assert generated > 500 and passed == generated and "fail" not in rest, out[-3000:]
         assert "Tested: 5" in out, out[-3000:]  # POST /cubemap, GET cubemap/healthz/readyz/metrics
-        lines = [_json_or_none(line) for line in live.log()[log_start:].splitlines()]
-    served = [line for line in lines if line and line.get("event") == "request"]
+        lines = _log_records(live.log()[log_start:])
+    served = [line for line in lines if line.get("event") == "request"]
     assert len(served) >= 500
     errors = [line for line in served if line["status"] >= 500]
     assert not errors, errors[:5]
