@@ -13,6 +13,7 @@ help:
 	@echo "make serve   - install and start the service with a demo scene on :8000"
 	@echo "make test    - install everything the suite needs and run it"
 	@echo "make bench   - print the speed tables"
+	@echo "make mutants - apply each deliberate bug to a copy of the tree; its tests must fail"
 	@echo "make demo    - render the demo scene to demo.png"
 	@echo "make openapi - regenerate openapi/openapi.json from the app"
 
@@ -65,3 +66,9 @@ openapi: install
 
 clean:
 	rm -rf $(VENV) node_modules .pytest_cache test-output
+
+# Deliberate bugs (tests/mutants/mutants.toml), each applied alone to a copy of the tree; the
+# tests named for it must fail. Not part of `make test`; .ci/run runs it after the suite.
+.PHONY: mutants
+mutants: test-deps
+	$(BIN)/python -m tests.mutants

@@ -20,12 +20,7 @@ def main() -> None:
     for title, module in SECTIONS:
         if args.only and args.only not in module:
             continue
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-            continue  # that part of the product is not built yet
+        mod = importlib.import_module(module)  # a missing section is an error, not a skip
         print(f"\n== {title} ==")
         print(mod.run(quick=args.quick))
 

@@ -124,20 +124,24 @@ class Floors:
 
 
 class RenderTimer:
-    """Renders a request; each call returns draw + readback ms and keeps the best split."""
+    """Renders a request; each call returns the whole render() call's ms (draw, readback and
+    the CPU work after the last readback: edge averaging, the rgba16f conversion) and keeps
+    the best split (draw, readback, after)."""
 
     def __init__(self, renderer: CubeRenderer, req: RenderRequest) -> None:
         self.renderer, self.req = renderer, req
         self.geometry = build_geometry(req.scene, req.position, req.near)
-        self.best = (float("inf"), float("inf"))
+        self.best = (float("inf"), float("inf"), float("inf"))
         self.levels: list[np.ndarray] = []
 
     def __call__(self) -> float:
+        started = time.perf_counter()
         self.levels = self.renderer.render(self.req, self.geometry)
+        total = (time.perf_counter() - started) * 1e3
         t = self.renderer.last_timings
-        if t["draw_ms"] + t["read_ms"] < sum(self.best):
-            self.best = (t["draw_ms"], t["read_ms"])
-        return t["draw_ms"] + t["read_ms"]
+        if total < sum(self.best):
+            self.best = (t["draw_ms"], t["read_ms"], total - t["draw_ms"] - t["read_ms"])
+        return total
 
 
 def breakdown_scenes() -> list[tuple[str, dict[str, Any]]]:
@@ -161,7 +165,7 @@ def breakdown(renderer: CubeRenderer, floors: Floors, n: int, repeat: int) -> li
     }
     _, flat = floors.prepare(n, np.asarray(base["position"]))
     best = interleaved_best({"floor 2": flat, **timers}, repeat)
-    lines = [f"N = {n}: render + readback, ms and x floor 2 (interleaved, best of {repeat})"]
+    lines = [f"N = {n}: whole render call, ms and x floor 2 (interleaved, best of {repeat})"]
     for name, ms in best.items():
         lines.append(f"  {name:<32} {ms:>7.1f} {ms / best['floor 2']:>6.2f}x")
     return lines
@@ -181,27 +185,28 @@ def run(quick: bool = False, sizes: tuple[int, ...] | None = None) -> str:
         render = RenderTimer(renderer, validate_request({**base, "size": n}))
         empty, flat = floors.prepare(n, eye)
         best = interleaved_best({"render": render, "floor1": empty, "floor2": flat}, repeat)
-        draw, read = render.best
+        draw, read, after = render.best
         levels = render.levels
         faces = levels[0]
         png = best_ms(partial(png_cross, faces), repeat)
         ktx = best_ms(partial(ktx2_rgba8, levels, "none"), repeat)
         zstd = best_ms(partial(ktx2_rgba8, levels, "zstd"), repeat)
-        rows.append((n, draw, read, png, ktx, zstd, best["floor1"], best["floor2"]))
+        rows.append((n, draw, read, after, png, ktx, zstd, best["floor1"], best["floor2"]))
     head = (
-        f"{'N':>5} {'render':>8} {'readback':>9} {'png cross':>10} {'ktx2':>7} {'ktx2+zstd':>10}"
-        f" {'floor1':>7} {'floor2':>7} {'(r+rb)/floor2':>14} {'png/render':>11}"
+        f"{'N':>5} {'render':>8} {'readback':>9} {'edges':>6} {'png cross':>10} {'ktx2':>7}"
+        f" {'ktx2+zstd':>10} {'floor1':>7} {'floor2':>7} {'total/floor2':>13} {'png/total':>10}"
     )
     lines = [
         f"renderer: {renderer.ctx.info['GL_RENDERER']}, {geometry.triangle_count} triangles,"
         f" milliseconds, best of {repeat}, render and floors measured in turns",
         head,
     ]
-    for n, draw, read, png, ktx, zstd, floor1, floor2 in rows:
+    for n, draw, read, after, png, ktx, zstd, floor1, floor2 in rows:
+        total = draw + read + after
         lines.append(
-            f"{n:>5} {draw:>8.1f} {read:>9.1f} {png:>10.1f} {ktx:>7.1f} {zstd:>10.1f}"
-            f" {floor1:>7.1f} {floor2:>7.1f} {(draw + read) / floor2:>14.2f}"
-            f" {png / draw:>11.2f}"
+            f"{n:>5} {draw:>8.1f} {read:>9.1f} {after:>6.1f} {png:>10.1f} {ktx:>7.1f}"
+            f" {zstd:>10.1f} {floor1:>7.1f} {floor2:>7.1f} {total / floor2:>13.2f}"
+            f" {png / total:>10.2f}"
         )
     for n in [m for m in (256, 1024) if m in sizes]:
         lines += ["", *breakdown(renderer, floors, n, repeat)]

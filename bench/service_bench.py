@@ -85,7 +85,7 @@ http {{
 
 
 async def _client(host: str, port: int, path: str, stop_at: float, warm_until: float,
-                  latencies: list[float], expect: int) -> None:  # fmt: skip
+                  latencies: list[float], ends: list[float], expect: int) -> None:  # fmt: skip
     reader, writer = await asyncio.open_connection(host, port, limit=1 << 22)
     request = f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\n\r\n".encode()
     try:
@@ -103,7 +103,9 @@ async def _client(host: str, port: int, path: str, stop_at: float, warm_until: f
             if not head.startswith(b"HTTP/1.1 200") or len(body) != expect:
                 raise RuntimeError(f"bad answer from {path}: {head[:80]!r}")
             if started >= warm_until:
-                latencies.append(time.perf_counter() - started)
+                ended = time.perf_counter()
+                latencies.append(ended - started)
+                ends.append(ended)
     finally:
         writer.close()
 
@@ -113,16 +115,19 @@ def _get_load(url: str, path: str, seconds: float, expect: int, clients: int = C
 
     async def main() -> tuple[list[float], float]:
         latencies: list[float] = []
+        ends: list[float] = []
         start = time.perf_counter()
         warm_until = start + min(1.0, seconds / 4)
         stop_at = warm_until + seconds
         await asyncio.gather(
             *(
-                _client(host, int(port), path, stop_at, warm_until, latencies, expect)
+                _client(host, int(port), path, stop_at, warm_until, latencies, ends, expect)
                 for _ in range(clients)
             )
         )
-        return latencies, seconds
+        # The measured window: from the first counted request's start to the last one's end
+        # (the requests in flight at stop_at finish after it), not the planned `seconds`.
+        return latencies, max(ends, default=warm_until) - warm_until
 
     try:
         import uvloop

@@ -14,7 +14,7 @@ def test_render_table_has_a_row_per_size_with_every_column() -> None:
     rows = {line.split()[0]: line.split() for line in table[2:4]}
     assert set(rows) == {"16", "32"}
     for cells in rows.values():
-        assert len(cells) == 10 and all(float(c) >= 0 for c in cells)
+        assert len(cells) == 11 and all(float(c) >= 0 for c in cells)
 
 
 def test_breakdown_builds_the_bench_scene_up_to_itself() -> None:

@@ -383,3 +383,38 @@ def test_big_scenes_are_validated_and_keyed_off_the_event_loop(
 
     asyncio.run(main())
     assert on_loop == {"expand": [True, False], "keys": [False, False]}
+
+
+class GatedStore(MemoryStore):
+    """A store whose writes wait for `release`; `entered` is set when one starts."""
+
+    def __init__(self) -> None:
+        super().__init__(1 << 30)
+        self.entered = asyncio.Event()
+        self.release = asyncio.Event()
+
+    async def put(self, key: str, result: StoredResult) -> None:
+        self.entered.set()
+        await self.release.wait()
+        await super().put(key, result)
+
+
+def test_an_item_is_done_only_after_its_result_is_stored(tmp_path: Path) -> None:
+    """The README's promise that makes kill -9 safe, checked with an explicit hook: while the
+    store write of the only item is held, nothing may call that item done."""
+
+    async def main() -> None:
+        store = GatedStore()
+        async with batches(tmp_path, FakeExecutor(), store) as service:
+            row = await service.create(grid_batch((1, 1, 1)))
+            async with asyncio.timeout(10):
+                await store.entered.wait()  # rendered; its result is not stored yet
+            _, items = await service.page(row.id, 0, 10)
+            assert items[0].status == "running"
+            assert (await service.get(row.id)).done == 0
+            store.release.set()
+            final = await ended(service, row.id)
+            assert (final.status, final.done) == ("done", 1)
+            assert store.peek(items[0].key) is not None
+
+    asyncio.run(main())
