@@ -78,7 +78,10 @@ def create_app(
             retry_after_s=settings.retry_after_s,
             start_timeout_s=settings.worker_start_timeout_s,
             start_method=settings.worker_start_method,
-            options=WorkerOptions(test_render_delay_s=settings.test_render_delay_s),
+            options=WorkerOptions(
+                test_render_delay_s=settings.test_render_delay_s,
+                test_render_delay_min_size=settings.test_render_delay_min_size,
+            ),
             on_render=metrics_.observe_render,
         )
     store = store or build_store(

@@ -108,6 +108,12 @@ class ServiceSettings(RenderLimits):
         le=600,
         description="Testing only: workers sleep this long before each render.",
     )
+    test_render_delay_min_size: int = Field(
+        0,
+        ge=0,
+        le=1 << 16,
+        description="Testing only: the delay applies to renders of at least this size.",
+    )
 
     @field_validator("api_keys", "cors_origins", mode="before")
     @classmethod

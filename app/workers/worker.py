@@ -18,6 +18,9 @@ from multiprocessing.connection import Connection
 @dataclass(frozen=True)
 class WorkerOptions:
     test_render_delay_s: float = 0.0
+    # tests: only renders of at least this face size are delayed, so one slow render can be
+    # paired with quick ones on the same server (0: every render)
+    test_render_delay_min_size: int = 0
     test_broken_after: int = 0  # tests: every render after this many fails (0: never)
 
 
@@ -45,7 +48,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             return  # the parent went away
         if req is None:
             return
-        if options.test_render_delay_s:
+        if options.test_render_delay_s and req.size >= options.test_render_delay_min_size:
             time.sleep(options.test_render_delay_s)
         try:
             served += 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -14,7 +14,19 @@ import pytest
 
 from .conftest import LiveServer, run_server, unique_request
 
-DELAY_S = 1.0
+DELAY_S = 2.0  # the window in which a test's callers must all have arrived
+
+
+def _wait_for(predicate: Callable[[], bool], what: str, timeout: float = 20.0) -> None:
+    """Poll the server's own state (not the clock) until `predicate` holds."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.01)
+
+
+def _busy(server: LiveServer) -> float:
+    return server.metric("cubeprobe_workers", state="busy")
 
 
 @pytest.fixture(scope="module")
@@ -56,17 +68,24 @@ def test_a_waiter_that_disconnects_does_not_cancel_the_render(slow_server: LiveS
     req = unique_request()
     before = slow_server.renders()
 
+    left = threading.Event()
+
     def impatient() -> str:
         try:
-            with httpx.Client(base_url=slow_server.url, timeout=0.3) as http:
+            with httpx.Client(base_url=slow_server.url, timeout=DELAY_S / 4) as http:
                 http.post("/cubemap", json=req)
         except httpx.TimeoutException:
             return "gave up"
+        finally:
+            left.set()
         return "answered"
 
+    _wait_for(lambda: _busy(slow_server) == 0, "an idle worker")
     with ThreadPoolExecutor(3) as pool:
-        gone = pool.submit(impatient)  # the first caller leads the flight, then leaves
-        time.sleep(0.1)
+        gone = pool.submit(impatient)
+        # The impatient caller leads: its render is on the worker before anyone else asks.
+        _wait_for(lambda: _busy(slow_server) == 1 or left.is_set(), "the leader's render")
+        assert not left.is_set(), "the leader gave up before its render started"
         patient = [pool.submit(_post_all, slow_server.url, [req]) for _ in range(2)]
         assert gone.result(timeout=30) == "gave up"
         results = [f.result(timeout=30)[0] for f in patient]
@@ -79,47 +98,53 @@ def test_a_waiter_that_disconnects_does_not_cancel_the_render(slow_server: LiveS
 
 
 def test_full_queue_answers_503_with_retry_after(slow_server: LiveServer) -> None:
-    # One render runs and two wait (queue_size=2); the rest must be refused at once.
-    bodies = [unique_request() for _ in range(10)]
+    # One render runs and two wait (queue_size=2): three are accepted, then the queue is full
+    # (seen in the server's own gauges, not guessed from the clock) and the rest are refused.
+    accepted_bodies = [unique_request() for _ in range(3)]
+    refused_bodies = [unique_request() for _ in range(7)]
     latencies: list[float] = []
-    ready_codes: list[int] = []
+    errors: list[BaseException] = []
     stop = threading.Event()
 
     def watch_health() -> None:
-        with httpx.Client(base_url=slow_server.url, timeout=5) as http:
-            while not stop.is_set():
-                t0 = time.perf_counter()
-                assert http.get("/healthz").status_code == 200
-                latencies.append(time.perf_counter() - t0)
-                ready_codes.append(http.get("/readyz").status_code)
-                time.sleep(0.02)
+        try:
+            with httpx.Client(base_url=slow_server.url, timeout=5) as http:
+                while not stop.is_set():
+                    t0 = time.perf_counter()
+                    assert http.get("/healthz").status_code == 200
+                    latencies.append(time.perf_counter() - t0)
+                    time.sleep(0.02)
+        except BaseException as exc:  # re-raised in the test's thread below
+            errors.append(exc)
 
+    def queued() -> float:
+        return slow_server.metric("cubeprobe_queue_depth", priority="interactive")
+
+    _wait_for(lambda: _busy(slow_server) == 0 and queued() == 0, "an idle pool")
     watcher = threading.Thread(target=watch_health)
     watcher.start()
     try:
-        time.sleep(0.2)
-        started = time.monotonic()
-        responses = _post_all(slow_server.url, bodies, timeout=20)
-        elapsed = time.monotonic() - started
-        time.sleep(0.2)
+        with ThreadPoolExecutor(3) as pool:
+            accepted = [pool.submit(_post_all, slow_server.url, [b], 30) for b in accepted_bodies]
+            _wait_for(lambda: _busy(slow_server) == 1 and queued() == 2, "a full queue")
+            with httpx.Client(base_url=slow_server.url, timeout=5) as http:
+                assert http.get("/readyz").status_code == 503, "/readyz must report it"
+            refused = _post_all(slow_server.url, refused_bodies, timeout=20)
+            assert queued() == 2 and _busy(slow_server) == 1, "the queue drained meanwhile"
+            ok = [f.result(timeout=60)[0] for f in accepted]
     finally:
         stop.set()
         watcher.join(timeout=10)
-    codes = [r.status_code for r in responses]
-    ok = [r for r in responses if r.status_code == 200]
-    refused = [r for r in responses if r.status_code == 503]
-    assert len(ok) + len(refused) == 10, codes
-    assert 1 <= len(ok) <= 3, codes  # one worker + a queue of two
-    assert len(refused) >= 7, codes
+    if errors:
+        raise errors[0]
+    assert [r.status_code for r in ok] == [200] * 3
+    assert [r.status_code for r in refused] == [503] * 7
     for r in refused:
         assert r.headers["retry-after"] == "3"
         assert r.headers["content-type"] == "application/problem+json"
         assert r.json()["type"].endswith("queue-full")
-    # Nothing hung: the accepted ones took about len(ok) render delays.
-    assert elapsed < len(ok) * DELAY_S + 8
     assert latencies, "the health watcher never ran"
     # /healthz never waits for the pool: it answers well inside one render delay, even on a
     # loaded machine (a tight millisecond bound here was flaky on a shared 2-core CI box).
     assert max(latencies) < DELAY_S / 2, f"/healthz took {max(latencies) * 1e3:.0f} ms"
-    assert 503 in ready_codes, "/readyz never reported the saturated queue"
     assert slow_server.metric("cubeprobe_queue_rejected_total") >= len(refused)

@@ -33,15 +33,20 @@ def _worker(server: LiveServer) -> dict:
     return server.readyz()["workers"][0]
 
 
+# Renders of 2048 texels sleep 60 s in the worker first (the test render delay), so "busy"
+# means "still rendering" for as long as the test needs, on any machine; smaller renders in
+# the same test are not delayed.
+SLOW = {"test_render_delay_s": 60, "test_render_delay_min_size": 2048}
+
+
 def test_kill_9_fails_only_that_request(start_server: StartServer) -> None:
-    with start_server(workers=1) as server:
+    with start_server(workers=1, **SLOW) as server:
         victim = _worker(server)["pid"]
-        big = {**demo_request(), "size": 2048}  # about 2 s of rendering here
+        big = {**demo_request(), "size": 2048}
         with ThreadPoolExecutor(1) as pool:
             pending = pool.submit(httpx.post, f"{server.url}/cubemap", json=big, timeout=60)
             _wait_for(lambda: _worker(server)["state"] == "busy", 20, "the render to start")
-            time.sleep(0.3)
-            os.kill(victim, signal.SIGKILL)
+            os.kill(victim, signal.SIGKILL)  # within its 60 s delay: mid-render for certain
             killed = pending.result(timeout=60)
         assert killed.status_code == 503, killed.text
         assert killed.headers["content-type"] == "application/problem+json"
@@ -107,7 +112,9 @@ def test_unusable_cache_directory_still_serves(start_server: StartServer, tmp_pa
 
 
 def test_deadline_answers_504_and_replaces_the_worker(start_server: StartServer) -> None:
-    with start_server(workers=1, render_deadline_s=0.5) as server:
+    # The 2048 render sleeps 60 s, far past the deadline; the quick one after it is not
+    # delayed and has the whole 5 s (a new worker's first render, on a loaded machine).
+    with start_server(workers=1, render_deadline_s=5, **SLOW) as server:
         victim = _worker(server)["pid"]
         slow = httpx.post(
             f"{server.url}/cubemap", json={**demo_request(), "size": 2048}, timeout=60
