@@ -8,13 +8,9 @@ batch items in flight at batch priority, so a single waits for at most those ren
 
 from __future__ import annotations
 
-import statistics
-import time
-
 from tests.service.conftest import LiveServer, unique_request
 
 from .conftest import (
-    SLOW_RENDER_S,
     all_items,
     archive,
     grid_batch,
@@ -24,10 +20,11 @@ from .conftest import (
     wait_for,
 )
 
-# A single request waits for the batch renders in flight (one render time, two workers)
-# and its own render: about 2 render times. Without the fair share it would wait for the
-# ~190 queued renders (about 10 s). The bounds sit far from both, for a loaded CI machine.
-SINGLE_BOUND_S = 30 * SLOW_RENDER_S
+# Counted in renders, not seconds: while one single request is answered, the workers may
+# finish the batch renders in flight (two per worker: one running, one queued) and a few
+# more on the other worker during the single's own render. Without the fair share it would
+# wait behind the ~190 queued ones. The bound sits far from both, whatever the machine speed.
+BATCH_RENDERS_PER_SINGLE = 8
 
 
 def test_single_requests_answer_promptly_during_a_200_item_batch(slow_server: LiveServer) -> None:
@@ -35,18 +32,16 @@ def test_single_requests_answer_promptly_during_a_200_item_batch(slow_server: Li
         created = submit(http, grid_batch((10, 5, 4)))
         assert created["total"] == 200
         before = wait_for(http, created["id"], until=lambda s: s["done"] >= 4)
-        latencies = []
+        behind = []  # batch renders finished while each single request waited
         for _ in range(6):
-            started = time.monotonic()
+            renders = slow_server.renders()
             single = http.post("/cubemap", json=unique_request(size=32))
-            latencies.append(time.monotonic() - started)
+            behind.append(slow_server.renders() - renders - 1)  # less the single's own
             assert single.status_code == 200 and single.headers["x-cache"] == "miss"
         after = state(http, created["id"], limit=0)
         assert not after["ended"] and after["done"] < 200, "the batch ended too soon to tell"
         assert after["done"] > before["done"], "the batch should progress meanwhile"
-        # Without fair share each would wait for the ~190 queued renders: about 10 s.
-        assert max(latencies) < SINGLE_BOUND_S, latencies
-        assert statistics.median(latencies) < 15 * SLOW_RENDER_S, latencies
+        assert max(behind) <= BATCH_RENDERS_PER_SINGLE, behind
         http.delete(f"/batches/{created['id']}")
         wait_for(http, created["id"])
 
@@ -59,8 +54,11 @@ def test_cancel_stops_pending_items(slow_server: LiveServer) -> None:
         cancelled = http.delete(f"/batches/{batch_id}")
         assert cancelled.status_code == 200 and cancelled.json()["status"] == "cancelled"
         final = wait_for(http, batch_id)
+        # Ended: the items that were rendering have finished. Nothing is left to render:
+        # no worker busy, no batch job queued (the server's own gauges, not a wait).
         renders = slow_server.renders()
-        time.sleep(4 * SLOW_RENDER_S)
+        assert slow_server.metric("cubeprobe_workers", state="busy") == 0
+        assert slow_server.metric("cubeprobe_queue_depth", priority="batch") == 0
         assert slow_server.renders() == renders, "nothing renders after the cancel settles"
         assert final["status"] == "cancelled" and final["failed"] == 0
         assert final["done"] + final["cancelled"] == 40
