@@ -56,8 +56,8 @@ def test_static_refuses_what_is_not_a_page_file(server: Server, path: str) -> No
 @pytest.mark.parametrize("target", sorted(FILES))
 def test_vendored_copies_match_node_modules(target: str) -> None:
     source = NODE_MODULES / FILES[target]
-    if not source.exists():
-        pytest.skip("node_modules not installed (make test-deps runs npm install)")
+    # make test-deps runs npm install; a missing package is a failure, not a skip
+    assert source.exists(), f"{source} missing: run make test-deps"
     assert (VENDOR / target).read_text() == vendored_text(source), (
         f"app/static/vendor/{target} differs from node_modules: python -m tests.browser.vendor"
     )

@@ -158,7 +158,9 @@ def try_mutant(repo: Path, m: Mutant, baseline: bool) -> Outcome:
     finally:
         path.write_text(text)
     verdict = {"fail": "caught", "timeout": "timeout", "pass": "MISSED"}.get(status, "BROKEN")
-    return Outcome(m, verdict, seconds, "" if verdict == "caught" else tail, base_s)
+    if verdict == "caught":  # name the test that failed, so a reader can check it is the one
+        tail = "\n".join(line for line in tail.splitlines() if line.startswith("FAILED"))
+    return Outcome(m, verdict, seconds, tail, base_s)
 
 
 def main(argv: list[str] | None = None) -> int:
