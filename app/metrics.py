@@ -47,7 +47,6 @@ class Metrics:
             buckets=_RENDER_BUCKETS,
             registry=self.registry,
         )
-
         self.fast_reads = Counter(
             "cubeprobe_fast_reads",
             "Plain GET/HEAD of an in-memory result answered by app/fast_reads.py, before routing.",
