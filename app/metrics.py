@@ -47,6 +47,11 @@ class Metrics:
             buckets=_RENDER_BUCKETS,
             registry=self.registry,
         )
+        self.fast_reads = Counter(
+            "cubeprobe_fast_reads",
+            "Plain GET/HEAD of an in-memory result answered by app/fast_reads.py, before routing.",
+            registry=self.registry,
+        )
 
     def observe_render(self, req: RenderRequest, seconds: float, outcome: str) -> None:
         if outcome == "ok":
