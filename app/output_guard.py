@@ -14,6 +14,7 @@ _LAYOUT_AREA = {
     "equirect": 2,
     "faces": 6,
 }
+SH_DOCUMENT_BYTES = 2048  # format "sh": 27 numbers and a few labels
 
 
 class OutputTooLarge(Exception):
@@ -29,8 +30,11 @@ def estimated_output_bytes(req: RenderRequest) -> int:
     holds while encoding. Compressed files are smaller except for noise-like images, where
     PNG or zstd add a fraction of a percent of framing."""
     bytes_per_texel = 8 if req.pixel == "rgba16f" else 4
+    if req.format == "sh":
+        return SH_DOCUMENT_BYTES
     if req.format == "ktx2":
-        texels = 6 * sum(n * n for n in level_sizes(req.size, req.mipmaps))
+        chain = req.mipmaps or req.filter == "ggx"  # a ggx map is always the whole chain
+        texels = 6 * sum(n * n for n in level_sizes(req.size, chain))
         return texels * bytes_per_texel
     return _LAYOUT_AREA[req.layout] * req.size * req.size * bytes_per_texel
 

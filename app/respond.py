@@ -19,6 +19,8 @@ def location(key: str, extension: str) -> str:
 
 def download_name(req: RenderRequest, key: str) -> str:
     kind = req.layout if req.format == "png" else f"{req.pixel}{'-mips' if req.mipmaps else ''}"
+    kind = "sh" if req.format == "sh" else kind
+    kind = kind if req.filter == "none" else f"{req.filter}-{kind}"
     return f"probe-{req.size}-{kind}-{key[:12]}.{req.extension}"
 
 

@@ -24,7 +24,10 @@ def canonical_dumps(value: Any) -> str:
 
 # Fields added after keys were first handed out, left out of the canonical text while they
 # hold their default, so every key of a request that does not use them stays as it was.
-LATER_FIELDS: tuple[tuple[tuple[str, ...], Any], ...] = ((("scene", "gltf"), None),)
+LATER_FIELDS: tuple[tuple[tuple[str, ...], Any], ...] = (
+    (("scene", "gltf"), None),
+    (("filter",), "none"),
+)
 
 
 def canonical_json(req: RenderRequest) -> str:

@@ -14,6 +14,9 @@ class RenderLimits(BaseSettings):
     max_size: int = Field(2048, ge=2, le=16384, description="Largest face edge in texels.")
     max_objects: int = Field(10_000, ge=1, description="Most objects in one scene.")
     max_triangles: int = Field(2_000_000, ge=1, description="Most triangles in one scene.")
+    max_sh_size: int = Field(
+        256, ge=1, le=16384, description="Largest face edge sampled for format 'sh'."
+    )
     max_lights: int = Field(64, ge=0, le=256, description="Most lights in one scene.")
 
 

@@ -22,12 +22,18 @@ class RenderResult:
     encode_ms: float  # layout and container
 
 
-def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
+def encode_levels(
+    req: RenderRequest, levels: list[np.ndarray], key_values: dict[str, str] | None = None
+) -> bytes:
     if req.format == "ktx2":
         from .encode.ktx2 import encode_ktx2
 
         return encode_ktx2(
-            levels, pixel=req.pixel, supercompression=req.supercompression, seam=req.seam
+            levels,
+            pixel=req.pixel,
+            supercompression=req.supercompression,
+            seam=req.seam,
+            key_values=key_values,
         )
     from .encode.layouts import arrange, faces_zip
     from .encode.png_encode import encode_png
@@ -40,9 +46,16 @@ def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
 def render_request(req: RenderRequest) -> RenderResult:
     """Render and encode a validated request."""
     t0 = time.perf_counter()
-    levels = render_levels(req)
-    t1 = time.perf_counter()
-    data = encode_levels(req, levels)
+    if req.filter != "none" or req.format == "sh":  # filtered maps and SH: renderer/ibl
+        from .ibl.probe import render_ibl
+
+        out = render_ibl(req)
+        t1 = time.perf_counter()
+        data = out.document or encode_levels(req, out.levels, out.key_values)
+    else:
+        levels = render_levels(req)
+        t1 = time.perf_counter()
+        data = encode_levels(req, levels)
     t2 = time.perf_counter()
     return RenderResult(
         data=data,

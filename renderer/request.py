@@ -317,7 +317,11 @@ class RenderRequest(Strict):
         "'none': 90 degrees.",
         examples=["fov"],
     )
-    format: Literal["png", "ktx2"] = Field("png", description="Output container.", examples=["png"])
+    format: Literal["png", "ktx2", "sh"] = Field(
+        "png",
+        description="Output container; 'sh': JSON of 9 spherical-harmonic coefficients.",
+        examples=["png"],
+    )
     layout: Layout = Field(
         "cross-horizontal",
         description="PNG only: how the six faces are arranged.",
@@ -335,6 +339,12 @@ class RenderRequest(Strict):
     )
     supercompression: Literal["none", "zstd"] = Field(
         "none", description="KTX2 only: per-level zstd.", examples=["none"]
+    )
+    filter: Literal["none", "ggx", "lambertian"] = Field(
+        "none",
+        description="'none': radiance; 'ggx': KTX2 chain, level L prefiltered at roughness "
+        "L/(levels-1); 'lambertian': irradiance map (1/pi) * integral of L max(0, n.w) dw.",
+        examples=["none"],
     )
     samples: Annotated[Literal[1, 4, 8], BeforeValidator(_reject_non_numbers)] = Field(
         1, description="Anti-aliasing samples per texel.", examples=[1]
@@ -356,10 +366,15 @@ class RenderRequest(Strict):
 
     @property
     def extension(self) -> str:
-        if self.format == "ktx2":
-            return "ktx2"
+        if self.format in ("ktx2", "sh"):
+            return "ktx2" if self.format == "ktx2" else "json"
         return "zip" if self.layout == "faces" else "png"
 
     @property
     def media_type(self) -> str:
-        return {"ktx2": "image/ktx2", "zip": "application/zip", "png": "image/png"}[self.extension]
+        return {
+            "ktx2": "image/ktx2",
+            "zip": "application/zip",
+            "png": "image/png",
+            "json": "application/json",
+        }[self.extension]

@@ -58,6 +58,7 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
                 errors.append(_err((name,), "applies to format 'ktx2' only", getattr(req, name)))
         if req.pixel != "rgba8":
             errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2'", req.pixel))
+    errors.extend(_ibl_errors(req, limits))
     scene = req.scene
     if len(scene.objects) > limits.max_objects:
         errors.append(
@@ -79,6 +80,27 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
                 f"{total} triangles in all, at most {limits.max_triangles}",
                 total,
             )
+        )
+    return errors
+
+
+def _ibl_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
+    """Filters and spherical harmonics (renderer/ibl)."""
+    errors = []
+    if req.format == "sh":
+        if req.size > limits.max_sh_size:
+            errors.append(
+                _err(("size",), f"must be at most {limits.max_sh_size} with format 'sh'", req.size)
+            )
+        if req.layout != RenderRequest.model_fields["layout"].default:
+            errors.append(_err(("layout",), "applies to format 'png' only", req.layout))
+        if req.filter != "none":
+            errors.append(
+                _err(("filter",), "must be 'none' with format 'sh' (SH is of radiance)", req.filter)
+            )
+    if req.filter == "ggx" and req.format != "ktx2":
+        errors.append(
+            _err(("filter",), "'ggx' needs format 'ktx2' (it is a mip chain)", req.filter)
         )
     return errors
 

@@ -19,7 +19,15 @@ from ..render_service import RenderService
 from ..workers import Priority
 from .db import BatchDB, ItemRow
 from .expand import item_request
-from .manifest import MANIFEST_NAME, manifest_bytes, manifest_entry, member_name
+from .manifest import (
+    MANIFEST_NAME,
+    SH_PROBES_NAME,
+    manifest_bytes,
+    manifest_entry,
+    member_name,
+    sh_probe,
+    sh_probes_bytes,
+)
 from .runner import error_text
 from .zipstream import ZipStream
 
@@ -62,6 +70,7 @@ async def archive_stream(
     source = _Rerender(db, service, batch_id)
     probes: list[dict[str, object]] = []
     missing: list[dict[str, object]] = []
+    sh_probes: list[dict[str, object]] = []
     offset = 0
     while page := await db.items(batch_id, offset, _PAGE):
         offset = page[-1].index + 1
@@ -78,6 +87,11 @@ async def archive_stream(
             for chunk in await _add(zip_, member_name(item.index, item.name, item.extension), data):
                 yield chunk
             probes.append(manifest_entry(item.index, item.name, item.key, item.meta, len(data)))
+            if (sh := sh_probe(probes[-1], data)) is not None:
+                sh_probes.append(sh)
+    if sh_probes:
+        for chunk in zip_.add(SH_PROBES_NAME, sh_probes_bytes(sh_probes)):
+            yield chunk
     for chunk in zip_.add(MANIFEST_NAME, manifest_bytes(total, probes, missing)):
         yield chunk
     for chunk in zip_.finish():

@@ -11,7 +11,15 @@ from typing import Any
 from renderer.limits import RenderLimits, default_limits
 
 from .expand import expand
-from .manifest import MANIFEST_NAME, manifest_bytes, manifest_entry, member_name
+from .manifest import (
+    MANIFEST_NAME,
+    SH_PROBES_NAME,
+    manifest_bytes,
+    manifest_entry,
+    member_name,
+    sh_probe,
+    sh_probes_bytes,
+)
 from .outdir import write_file
 from .progress import BatchProgress
 from .settings import BatchSettings
@@ -47,6 +55,7 @@ def run_local(
     total = len(batch.items)
     probes: list[dict[str, Any]] = []
     missing: list[dict[str, Any]] = []
+    sh_probes: list[dict[str, Any]] = []
 
     def report(event: str, item: dict[str, Any] | None) -> None:
         if on_progress is not None:
@@ -71,7 +80,11 @@ def run_local(
         ext = str(item.meta["extension"])
         write_file(outdir, member_name(item.index, item.name, ext), result.data)
         probes.append(manifest_entry(item.index, item.name, item.key, item.meta, len(result.data)))
+        if (sh := sh_probe(probes[-1], result.data)) is not None:
+            sh_probes.append(sh)
         report("progress", {"index": item.index, "name": item.name, "status": "done"})
+    if sh_probes:
+        write_file(outdir, SH_PROBES_NAME, sh_probes_bytes(sh_probes))
     write_file(outdir, MANIFEST_NAME, manifest_bytes(total, probes, missing))
     report("end", None)
     return LocalResult(total, len(probes), len(missing))

@@ -15,6 +15,8 @@ from renderer.conventions import CONVENTIONS_VERSION, level_sizes, lookup_scale
 from renderer.request import RenderRequest
 
 MANIFEST_NAME = "manifest.json"
+SH_PROBES_NAME = "probes.json"  # batches with format "sh": the light-probe group
+SH_PROBES_FORMAT = "cubeprobe-sh-probes/1"
 MANIFEST_FORMAT = "cubeprobe-batch-manifest/1"
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$")
 LOOKUP_CORRECTION = (
@@ -30,7 +32,8 @@ def member_name(index: int, name: str | None, extension: str) -> str:
 
 def item_meta(req: RenderRequest, cell: tuple[int, int, int] | None = None) -> dict[str, Any]:
     """What an engine importer needs about one probe, derived from its request alone."""
-    levels = level_sizes(req.size, req.mipmaps) if req.format == "ktx2" else [req.size]
+    chain = req.mipmaps or req.filter == "ggx"
+    levels = level_sizes(req.size, chain) if req.format == "ktx2" else [req.size]
     return {
         "position": [float(c) for c in req.position],
         "cell": list(cell) if cell is not None else None,
@@ -43,6 +46,7 @@ def item_meta(req: RenderRequest, cell: tuple[int, int, int] | None = None) -> d
         "media_type": req.media_type,
         "extension": req.extension,
         "seam": req.seam,
+        "filter": req.filter,
         "levels": levels,
         "lookup_scale": lookup_scale(req.size, req.seam),
         "level_lookup_scales": [lookup_scale(n, req.seam) for n in levels],
@@ -78,3 +82,31 @@ def manifest_bytes(
         "missing": missing,
     }
     return (json.dumps(doc, indent=2, ensure_ascii=False) + "\n").encode()
+
+
+def sh_probe(entry: dict[str, Any], data: bytes) -> dict[str, Any] | None:
+    """One probes.json entry from a manifest entry and its SH document (None for others)."""
+    if entry.get("format") != "sh":
+        return None
+    doc = json.loads(data)
+    return {
+        "index": entry["index"],
+        "name": entry["name"],
+        "position": entry["position"],
+        "cell": entry["cell"],
+        "coefficients": doc["coefficients"],
+    }
+
+
+def sh_probes_bytes(probes: list[dict[str, Any]]) -> bytes:
+    """probes.json: every SH probe in index (= grid) order, x fastest, then y, then z."""
+    doc = {
+        "format": SH_PROBES_FORMAT,
+        "basis": "three.js SphericalHarmonics3",
+        "quantity": "radiance: coefficient i = integral of L(w) Y_i(w) dw",
+        "space": "world, +Y up",
+        "conventions": CONVENTIONS_VERSION,
+        "count": len(probes),
+        "probes": probes,
+    }
+    return (json.dumps(doc, indent=1) + "\n").encode()

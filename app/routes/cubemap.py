@@ -113,7 +113,7 @@ Key = Annotated[
     ),
 ]
 Extension = Annotated[
-    Literal["png", "ktx2", "zip"],
+    Literal["png", "ktx2", "zip", "json"],
     Path(description="File extension of the stored result.", examples=["png"]),
 ]
 RangeHeader = Annotated[

@@ -165,8 +165,10 @@ def encode_ktx2(
     pixel: Pixel,
     supercompression: Supercompression,
     seam: Seam,
+    key_values: dict[str, str] | None = None,
 ) -> bytes:
-    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4), as a KTX2 file."""
+    """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4), as a KTX2 file.
+    `key_values` adds entries (NUL-terminated UTF-8), e.g. `cubeprobe.filter`."""
     size = _check_levels(levels, pixel)
     raw = [np.ascontiguousarray(level, dtype=DTYPE[pixel]).tobytes() for level in levels]
     if supercompression == "zstd":
@@ -183,6 +185,7 @@ def encode_ktx2(
             "KTXorientation": b"rd\0",
             "KTXwriter": _writer().encode() + b"\0",
             SEAM_KEY: seam_value(seam).encode() + b"\0",
+            **{k: v.encode() + b"\0" for k, v in (key_values or {}).items()},
         }
     )
     dfd_offset = _HEADER.size + _LEVEL.size * len(levels)
