@@ -12,9 +12,9 @@ from .roughness_filter import CubeFilter
 from .samples import cosine_table, ggx_table
 
 # Chosen with bench/ibl_bench.py (error against quadrature as a function of the count).
-# GGX: per level 1, 2, 3, 4 and beyond. The narrow lobes of the big first levels need few
-# samples (each reads fine mips); the wide lobes need many, on few texels.
-GGX_SAMPLES: tuple[int, ...] = (32, 64, 128, 256)
+# GGX: per level 1, 2, 3, 4 and beyond. Error falls about as 1/count; the big first levels
+# (narrow lobes) are most of the cost, the wide lobes need many samples on few texels.
+GGX_SAMPLES: tuple[int, ...] = (64, 128, 256, 512)
 LAMBERTIAN_SAMPLES = 256
 
 _filters: dict[int, CubeFilter] = {}

@@ -45,7 +45,7 @@ def lobe_kernel(alpha: float, cos_gamma: np.ndarray) -> np.ndarray:
     theta, _ = lobe(alpha)
     s = (np.arange(theta.size) + 0.5) / theta.size
     dtheta = 0.5 * math.pi * 4 * s**3 / theta.size
-    norm = (ggx_d(np.cos(theta / 2), alpha) * np.cos(theta) * 2 * math.pi * np.sin(theta) * dtheta)
+    norm = ggx_d(np.cos(theta / 2), alpha) * np.cos(theta) * 2 * math.pi * np.sin(theta) * dtheta
     return z / norm.sum()
 
 
@@ -60,3 +60,29 @@ def irradiance_over_pi(radiance, normals: np.ndarray, points: int = 256) -> np.n
     lw = radiance(d) * w.reshape(-1, 1)
     cos = np.maximum(normals.reshape(-1, 3) @ d.T, 0.0)
     return (cos @ lw / math.pi).reshape(*normals.shape[:-1], 3)
+
+
+def disc_prefiltered(
+    dirs: np.ndarray, centre: np.ndarray, radius: float, alpha: float, points: int = 64
+) -> np.ndarray:
+    """The prefiltered value at unit directions R (..., 3) of a disc of unit radiance and
+    angular radius `radius` around `centre`: integral over the disc of K(R.l) dl, by a
+    polar midpoint rule on the disc (alpha = 0: the disc's indicator itself)."""
+    e1 = np.cross(centre, [0.0, 1.0, 0.0] if abs(centre[1]) < 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(centre, e1)
+    rho = (np.arange(points) + 0.5) / points * radius
+    phi = (np.arange(2 * points) + 0.5) / (2 * points) * 2 * math.pi
+    rr, pp = np.meshgrid(rho, phi, indexing="ij")
+    w = (np.sin(rr) * (radius / points) * (math.pi / points)).reshape(-1)
+    l_dir = (
+        np.cos(rr)[..., None] * centre
+        + (np.sin(rr) * np.cos(pp))[..., None] * e1
+        + (np.sin(rr) * np.sin(pp))[..., None] * e2
+    ).reshape(-1, 3)
+    flat = dirs.reshape(-1, 3)
+    out = np.empty(len(flat))
+    for start in range(0, len(flat), 512):
+        cos = flat[start : start + 512] @ l_dir.T
+        out[start : start + 512] = lobe_kernel(alpha, cos) @ w
+    return out.reshape(dirs.shape[:-1])
