@@ -61,7 +61,7 @@ class RenderInfo(_Model):
     etag: str = Field(description="Strong ETag of the file.", examples=[f'"{_KEY_EXAMPLE}"'])
     bytes: int = Field(description="Size of the file.", examples=[202937])
     content_type: str = Field(description="Media type of the file.", examples=["image/png"])
-    extension: str = Field(description="File name extension: png, ktx2 or zip.", examples=["png"])
+    extension: str = Field(description="File name extension: png, ktx2, zip or json.", examples=["png"])
     cache: Literal["hit", "miss"] = Field(
         description="'miss' when this request rendered, 'hit' when it was stored or rendering.",
         examples=["miss"],
@@ -72,7 +72,7 @@ class RenderInfo(_Model):
     encode_ms: float = Field(description="Layout and encode time of that render.", examples=[18.4])
     size: int = Field(description="Face edge in texels.", examples=[256])
     seam: Literal["fov", "none"] = Field(description="Seam mode of the faces.", examples=["fov"])
-    format: Literal["png", "ktx2"] = Field(description="Output container.", examples=["png"])
+    format: Literal["png", "ktx2", "sh"] = Field(description="Output container.", examples=["png"])
     layout: str = Field(description="Face arrangement (PNG).", examples=["cross-horizontal"])
     pixel: Literal["rgba8", "rgba16f"] = Field(description="Texel format.", examples=["rgba8"])
 
