@@ -61,7 +61,9 @@ class RenderInfo(_Model):
     etag: str = Field(description="Strong ETag of the file.", examples=[f'"{_KEY_EXAMPLE}"'])
     bytes: int = Field(description="Size of the file.", examples=[202937])
     content_type: str = Field(description="Media type of the file.", examples=["image/png"])
-    extension: str = Field(description="File name extension: png, ktx2, zip or json.", examples=["png"])
+    extension: str = Field(
+        description="File name extension: png, ktx2, zip or json.", examples=["png"]
+    )
     cache: Literal["hit", "miss"] = Field(
         description="'miss' when this request rendered, 'hit' when it was stored or rendering.",
         examples=["miss"],
