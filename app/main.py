@@ -29,7 +29,7 @@ from .fast_reads import FastReads
 from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
-from .routes import cubemap, docs, health, metrics, preview
+from .routes import brdf_lut, cubemap, docs, health, metrics, preview
 from .security_headers import SecurityHeaders
 from .settings import ServiceSettings
 from .store import ResultStore, build_store
@@ -122,7 +122,7 @@ def create_app(
             expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
             max_age=600,
         )
-    for module in (cubemap, health, metrics, preview, docs):
+    for module in (cubemap, brdf_lut, health, metrics, preview, docs):
         app.include_router(module.router)
     install_batches(app, settings, service)  # routes, runner, lifespan: app/batches/
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]

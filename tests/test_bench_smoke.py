@@ -31,3 +31,11 @@ def test_breakdown_builds_the_bench_scene_up_to_itself() -> None:
     names = [line[:34].strip() for line in lines[1:]]
     assert names[0] == "floor 2" and names[-1] == "+ point light (bench scene)"
     assert render_bench.breakdown_scenes()[-1][1] == render_bench.bench_scene()
+
+
+def test_ibl_tables_run() -> None:
+    from bench import ibl_bench
+
+    lines = ibl_bench.cost_table((16,), repeat=1)
+    assert len(lines) == 2 and len(lines[1].split()) == 9
+    assert any("worst error" in line for line in ibl_bench.error_table(16, repeat=1))

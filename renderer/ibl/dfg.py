@@ -14,7 +14,11 @@ import numpy as np
 
 from .samples import hammersley
 
-DFG_SAMPLES = 1024
+DFG_SAMPLES = 4096  # worst error against quadrature 0.007 with 1024, 0.002 with 4096
+# Near grazing the estimate's variance is highest: against quadrature the worst error there
+# is 0.009 with 1024 samples and 0.0013 with 16384; those columns get GRAZING_SAMPLES.
+GRAZING_NDOTV = 0.125
+GRAZING_SAMPLES = 16384
 
 
 def smith_ggx_correlated(
@@ -51,6 +55,13 @@ def _dfg_row(roughness: float, n_dot_v: np.ndarray, count: int) -> np.ndarray:
 def dfg_lut(size: int, count: int = DFG_SAMPLES) -> np.ndarray:
     """(size, size, 2) float32 table, [row j = roughness, column i = NdotV]."""
     x = (np.arange(size) + 0.5) / size
-    out = np.stack([_dfg_row(float(r), x, count) for r in x]).astype(np.float32)
+    grazing = x < GRAZING_NDOTV
+    rows = []
+    for r in x:
+        row = np.empty((size, 2))
+        row[grazing] = _dfg_row(float(r), x[grazing], max(count, GRAZING_SAMPLES))
+        row[~grazing] = _dfg_row(float(r), x[~grazing], count)
+        rows.append(row)
+    out = np.stack(rows).astype(np.float32)
     out.setflags(write=False)
     return out
