@@ -28,6 +28,7 @@ _FIELD_OPTIONS = (
     "supercompression",
     "samples",
     "exposure",
+    "filter",
 )
 
 
@@ -46,7 +47,7 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--output",
         required=True,
         metavar="OUT",
-        help="output file (.png, .ktx2, .zip); '-' for standard output",
+        help="output file (.png, .ktx2, .zip, .json for SH); '-' for standard output",
     )
     p.add_argument("--size", type=int, help=fields["size"].description)
     p.add_argument(
@@ -59,7 +60,10 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--near", type=float, help=fields["near"].description)
     p.add_argument("--far", type=float, help=fields["far"].description)
     p.add_argument("--seam", choices=["fov", "none"], help=fields["seam"].description)
-    p.add_argument("--format", choices=["png", "ktx2"], help="default: from OUT's extension")
+    p.add_argument("--format", choices=["png", "ktx2", "sh"], help="default: from OUT's extension")
+    p.add_argument(
+        "--filter", choices=["none", "ggx", "lambertian"], help=fields["filter"].description
+    )
     p.add_argument("--layout", help=fields["layout"].description)
     p.add_argument("--pixel", choices=["rgba8", "rgba16f"], help=fields["pixel"].description)
     p.add_argument(
@@ -105,7 +109,7 @@ def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
     if args.mipmaps is not None:
         data["mipmaps"] = args.mipmaps
     suffix = Path(args.output).suffix.lower()
-    by_suffix = {".png": "png", ".ktx2": "ktx2"}.get(suffix)
+    by_suffix = {".png": "png", ".ktx2": "ktx2", ".json": "sh"}.get(suffix)
     if args.format is None and by_suffix is not None:
         # OUT's extension decides unless --format says otherwise, even over the file.
         if data.get("format", by_suffix) != by_suffix:
