@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tests.analytic import shared_texels, srgb8
-from tests.readers import faces_from_image, png_pixels
+from tests.readers import faces_from_image, levels_from_ktx2, png_pixels
 
 from . import quadrature
 from .common import (
@@ -167,3 +167,23 @@ def test_filter_computes_equal_edges_before_averaging() -> None:
         cube.release()
     worst = max(np.abs(np.array([raw[t] for t in g]) - raw[g[0]]).max() for g in shared_texels(16))
     assert worst <= 1e-6 * max(1.0, float(np.abs(raw).max()))
+
+
+@pytest.mark.parametrize("seam", ["fov", "none"])
+def test_ggx_level0_is_the_unfiltered_probe(seam: str) -> None:
+    from tests.scenes import edge_scene
+
+    common = {"size": 16, "format": "ktx2", "pixel": "rgba16f", "seam": seam}
+    filtered, _ = ktx2_levels(render(filter="ggx", scene=edge_scene(), **common))
+    plain = levels_from_ktx2(render(scene=edge_scene(), **common))
+    assert np.array_equal(filtered[0], plain[0].astype(np.float64))
+    assert len(filtered) == 5 and not np.array_equal(filtered[1][0, 0], filtered[0][0, 0])
+
+
+def test_lambertian_equirect() -> None:
+    from tests.analytic import equirect_directions
+
+    img = png_pixels(render(size=16, layout="equirect", filter="lambertian", scene=DIRECTION_SKY))
+    assert img.shape == (16, 32, 4)
+    want = srgb8(0.5 + equirect_directions(32, 16) / 3)
+    assert np.abs(img[..., :3].astype(np.int64) - want).max() <= 2

@@ -126,3 +126,26 @@ def test_quadrature_helper_agrees_with_irradiance_identity() -> None:
     sh_irradiance = (three_basis(n) * band) @ c
     direct = quadrature.irradiance_over_pi(lambda d: 0.5 + 0.5 * d, n, points=128) * math.pi
     assert np.abs(sh_irradiance - direct).max() < 1e-3
+
+
+def test_engine_conversion_in_the_readme_gives_irradiance_over_pi() -> None:
+    """The README's conversion to Unity's SphericalHarmonicsL2 / Filament's irradiance SH:
+    evaluated with the bare polynomials (as those engines' shaders do) it must give
+    (1/pi) * irradiance, here by direct quadrature of a two-colour sky."""
+    c = sphere_quadrature(lambda d: np.where(d[:, 1:2] > 0.3, [2.0, 1.0, 0.5], [0.1, 0.2, 0.3]))
+    k = [0.282095, 0.488603, 0.488603, 0.488603, 1.092548, 1.092548, 0.315392, 1.092548, 0.546274]
+    a = [1.0, 2 / 3, 2 / 3, 2 / 3, 0.25, 0.25, 0.25, 0.25, 0.25]
+    engine = np.array([[c[i][ch] * k[i] * a[i] for ch in range(3)] for i in range(9)])
+    n = np.array([[0.0, 1.0, 0.0], [0.6, 0.0, -0.8], [0.0, -1.0, 0.0]])
+    x, y, z = n.T
+    poly = np.stack(
+        [np.ones_like(x), y, z, x, x * y, y * z, 3 * z * z - 1, x * z, x * x - y * y], -1
+    )
+    direct = quadrature.irradiance_over_pi(
+        lambda d: np.where(d[:, 1:2] > 0.3, [2.0, 1.0, 0.5], [0.1, 0.2, 0.3]), n, points=200
+    )
+    # Nine coefficients hold irradiance to within a few percent of its range (Ramamoorthi).
+    assert np.abs(poly @ engine - direct).max() < 0.03 * direct.max()
+    # A uniform sky of radiance C gives coefficient 0 = C (Unity's AddAmbientLight).
+    uniform = sphere_quadrature(lambda d: np.ones((len(d), 3)))
+    assert uniform[0] * k[0] * a[0] == pytest.approx([1.0, 1.0, 1.0], rel=1e-4)
