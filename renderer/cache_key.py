@@ -30,17 +30,24 @@ LATER_FIELDS: tuple[tuple[tuple[str, ...], Any], ...] = (
 )
 
 
+def drop_later_defaults(data: dict[str, Any], root: tuple[str, ...] = ()) -> dict[str, Any]:
+    """In place: remove the LATER_FIELDS under `root` (the path `data` sits at) that hold
+    their default."""
+    for path, default in LATER_FIELDS:
+        if path[: len(root)] != root or len(path) == len(root):
+            continue
+        parent: Any = data
+        for part in path[len(root) : -1]:
+            parent = parent.get(part) if isinstance(parent, dict) else None
+        if isinstance(parent, dict) and parent.get(path[-1], default) == default:
+            parent.pop(path[-1], None)
+    return data
+
+
 def canonical_json(req: RenderRequest) -> str:
     """Sorted-key JSON of the validated request with every default filled in (but for
     LATER_FIELDS at their default)."""
-    data = req.model_dump(mode="json")
-    for path, default in LATER_FIELDS:
-        parent = data
-        for part in path[:-1]:
-            parent = parent[part]
-        if parent.get(path[-1], default) == default:
-            parent.pop(path[-1], None)
-    return canonical_dumps(data)
+    return canonical_dumps(drop_later_defaults(req.model_dump(mode="json")))
 
 
 def key_prefix() -> str:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from renderer.cache_key import canonical_dumps, key_prefix
+from renderer.cache_key import canonical_dumps, drop_later_defaults, key_prefix
 from renderer.request import RenderRequest, Scene
 
 _PLACEHOLDER = "\x00scene\x00"
@@ -22,10 +22,11 @@ class SceneKeys:
     """`key(req)` equals cache_key(req.model_copy(update={"scene": scene}))."""
 
     def __init__(self, scene: Scene) -> None:
-        self._scene = canonical_dumps(scene.model_dump(mode="json")).encode()
+        data = drop_later_defaults(scene.model_dump(mode="json"), ("scene",))
+        self._scene = canonical_dumps(data).encode()
 
     def key(self, req: RenderRequest) -> str:
-        fields = req.model_dump(mode="json", exclude={"scene"})
+        fields = drop_later_defaults(req.model_dump(mode="json", exclude={"scene"}))
         fields["scene"] = _PLACEHOLDER
         before, after = canonical_dumps(fields).split(_TOKEN, 1)
         digest = hashlib.sha256(f"{key_prefix()}{before}".encode())
