@@ -10,6 +10,7 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import Response
+from pydantic import AfterValidator
 
 from renderer.conventions import CONVENTIONS_VERSION
 
@@ -23,7 +24,24 @@ from ..store import StoredResult
 router = APIRouter(tags=["ibl"])
 
 LUT_VERSION = "brdf-lut/1"
-MAX_LUT_SIZE = 256  # numpy time grows with the area: about 6 s at 128, 4x that at 256
+LUT_SIZES = (16, 32, 64, 128, 256)  # numpy time grows with the area: about 1 s at 128
+
+
+def _lut_size(value: int) -> int:
+    if value not in LUT_SIZES:
+        raise ValueError(f"must be one of {', '.join(map(str, LUT_SIZES))}")
+    return value
+
+
+LutSize = Annotated[
+    int,
+    AfterValidator(_lut_size),
+    Query(
+        description="Edge in texels: 16, 32, 64, 128 or 256.",
+        examples=[128],
+        json_schema_extra={"enum": list(LUT_SIZES)},
+    ),
+]
 _MEDIA = {"png": "image/png", "ktx2": "image/ktx2"}
 
 
@@ -67,9 +85,7 @@ def make_lut(size: int, fmt: str) -> StoredResult:
 )
 async def get_brdf_lut(
     request: Request,
-    size: Annotated[
-        int, Query(ge=2, le=MAX_LUT_SIZE, description="Edge in texels.", examples=[128])
-    ] = 128,
+    size: LutSize = 128,
     format: Annotated[  # noqa: A002 - the parameter's public name
         Literal["png", "ktx2"], Query(description="File format.", examples=["png"])
     ] = "png",

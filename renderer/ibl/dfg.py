@@ -2,7 +2,8 @@
 
 Texel (i, j), row 0 first: NdotV = (i + 0.5) / S, roughness = (j + 0.5) / S, alpha =
 roughness^2. R = A and G = B with specular = F0 * A + B: the GGX lobe with the
-height-correlated Smith visibility of glTF-Sample-Viewer and Filament, importance-sampled.
+height-correlated Smith visibility of glTF-Sample-Viewer and Filament, importance-sampled
+through the visible normals.
 """
 
 from __future__ import annotations
@@ -14,11 +15,7 @@ import numpy as np
 
 from .samples import hammersley
 
-DFG_SAMPLES = 4096  # worst error against quadrature 0.007 with 1024, 0.002 with 4096
-# Near grazing the estimate's variance is highest: against quadrature the worst error there
-# is 0.009 with 1024 samples and 0.0013 with 16384; those columns get GRAZING_SAMPLES.
-GRAZING_NDOTV = 0.125
-GRAZING_SAMPLES = 16384
+DFG_SAMPLES = 1024  # worst error against quadrature 0.0009 (0.0028 with 512)
 
 
 def smith_ggx_correlated(
@@ -31,37 +28,47 @@ def smith_ggx_correlated(
 
 
 def _dfg_row(roughness: float, n_dot_v: np.ndarray, count: int) -> np.ndarray:
-    """(len(n_dot_v), 2) A and B for one roughness."""
-    alpha = roughness * roughness
+    """(len(n_dot_v), 2) A and B for one roughness.
+
+    Half vectors are drawn from the distribution of visible normals (Heitz 2018), so each
+    sample's weight f * n.l / pdf is G2(v, l) / G1(v), between 0 and 1: far less variance
+    than sampling D alone, whose weights blow up near grazing (error 0.009 there with 1024
+    samples, against 0.002 here with 512). Written out because no maintained package
+    offers the table."""
+    alpha = max(roughness * roughness, 1e-4)
     a2 = alpha * alpha
-    u, v = hammersley(count).T
-    cos_h = np.sqrt((1.0 - u) / (1.0 + (a2 - 1.0) * u))[None, :]
-    sin_h = np.sqrt(np.maximum(0.0, 1.0 - cos_h * cos_h))
-    cos_phi = np.cos(2.0 * math.pi * v)[None, :]
+    u1, u2 = (hammersley(count).T)[:, None, :]  # (1, count) each
     nv = n_dot_v[:, None]
-    # v = (sqrt(1 - nv^2), 0, nv); h = (sin_h cos_phi, sin_h sin_phi, cos_h).
-    v_dot_h = np.sqrt(1.0 - nv * nv) * sin_h * cos_phi + nv * cos_h
-    n_dot_l = 2.0 * v_dot_h * cos_h - nv
-    ok = (n_dot_l > 0.0) & (v_dot_h > 0.0)
+    vx, vz = np.sqrt(1.0 - nv * nv), nv  # v = (vx, 0, vz)
+    # Stretch the view into the hemisphere configuration, sample the projected area.
+    hx, hz = alpha * vx, vz
+    norm = np.sqrt(hx * hx + hz * hz)
+    hx, hz = hx / norm, hz / norm  # Vh = (hx, 0, hz); T1 = (0, 1, 0), T2 = Vh x T1
+    r, phi = np.sqrt(u1), 2.0 * math.pi * u2
+    t1, t2 = r * np.cos(phi), r * np.sin(phi)
+    s = 0.5 * (1.0 + hz)
+    t2 = (1.0 - s) * np.sqrt(np.maximum(0.0, 1.0 - t1 * t1)) + s * t2
+    tz = np.sqrt(np.maximum(0.0, 1.0 - t1 * t1 - t2 * t2))
+    # Nh = t1 * T1 + t2 * T2 + tz * Vh, with T2 = (-hz, 0, hx).
+    nx, ny, nz = -t2 * hz + tz * hx, t1 + 0.0 * hx, t2 * hx + tz * hz
+    mx, my, mz = alpha * nx, alpha * ny, np.maximum(nz, 0.0)
+    mlen = np.sqrt(mx * mx + my * my + mz * mz)
+    mx, mz = mx / mlen, mz / mlen
+    v_dot_h = np.clip(vx * mx + vz * mz, 0.0, 1.0)
+    n_dot_l = 2.0 * v_dot_h * mz - nv
+    ok = n_dot_l > 0.0
     nl = np.where(ok, n_dot_l, 0.0)
-    vh = np.maximum(v_dot_h, 0.0)
-    # f / pdf with pdf_l = D (n.h) / (4 v.h) and f = D V (n.l): 4 V (n.l) (v.h) / (n.h).
-    g = np.where(ok, 4.0 * smith_ggx_correlated(nv, nl, a2) * nl * vh / cos_h, 0.0)
-    fc = (1.0 - vh) ** 5
-    return np.stack([((1.0 - fc) * g).mean(axis=1), (fc * g).mean(axis=1)], axis=-1)
+    g2 = 4.0 * smith_ggx_correlated(nv, nl, a2) * nl * nv
+    g1 = 2.0 * nv / (nv + np.sqrt(a2 + (1.0 - a2) * nv * nv))
+    w = np.where(ok, g2 / g1, 0.0)
+    fc = (1.0 - v_dot_h) ** 5
+    return np.stack([((1.0 - fc) * w).mean(axis=1), (fc * w).mean(axis=1)], axis=-1)
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=8)
 def dfg_lut(size: int, count: int = DFG_SAMPLES) -> np.ndarray:
     """(size, size, 2) float32 table, [row j = roughness, column i = NdotV]."""
     x = (np.arange(size) + 0.5) / size
-    grazing = x < GRAZING_NDOTV
-    rows = []
-    for r in x:
-        row = np.empty((size, 2))
-        row[grazing] = _dfg_row(float(r), x[grazing], max(count, GRAZING_SAMPLES))
-        row[~grazing] = _dfg_row(float(r), x[~grazing], count)
-        rows.append(row)
-    out = np.stack(rows).astype(np.float32)
+    out = np.stack([_dfg_row(float(r), x, count) for r in x]).astype(np.float32)
     out.setflags(write=False)
     return out

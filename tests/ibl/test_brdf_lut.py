@@ -103,7 +103,7 @@ def test_png_and_ktx2_against_quadrature(server: LiveServer) -> None:  # noqa: F
         for i in range(0, size, 3):  # columns: NdotV
             a, b = dfg_quadrature((i + 0.5) / size, (j + 0.5) / size)
             worst = max(worst, abs(table[j, i, 0] - a), abs(table[j, i, 1] - b))
-    assert worst < 4e-3, worst
+    assert worst < 2e-3, worst
     # Known limits: smooth and head-on reflects everything (A + B = 1 at F0 = 1).
     assert table[1, -1, 0] + table[1, -1, 1] == pytest.approx(1.0, abs=0.01)
 
@@ -111,8 +111,9 @@ def test_png_and_ktx2_against_quadrature(server: LiveServer) -> None:  # noqa: F
 def test_bad_parameters_are_named(server: LiveServer) -> None:  # noqa: F811
     with server.client() as http:
         big = http.get("/brdf-lut", params={"size": 4096})
+        odd = http.get("/brdf-lut", params={"size": 48})
         fmt = http.get("/brdf-lut", params={"format": "exr"})
-    for response, field in ((big, "size"), (fmt, "format")):
+    for response, field in ((big, "size"), (odd, "size"), (fmt, "format")):
         assert response.status_code == 422
         assert response.headers["content-type"] == "application/problem+json"
         assert field in response.text
