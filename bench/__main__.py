@@ -11,6 +11,7 @@ SECTIONS = [
     ("Batches: throughput and interactive latency under a batch", "bench.batch_bench"),
     ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
+    ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
 ]
 
 

@@ -28,6 +28,7 @@ MEDIA_TYPES = {
     "ktx2": "image/ktx2",
     "dds": "image/vnd-ms.dds",
     "zip": "application/zip",
+    "json": "application/json",
 }
 
 
@@ -368,8 +369,10 @@ class RenderRequest(Strict):
         "'none': 90 degrees.",
         examples=["fov"],
     )
-    format: Literal["png", "ktx2", "dds"] = Field(
-        "png", description="Output container.", examples=["png"]
+    format: Literal["png", "ktx2", "dds", "sh"] = Field(
+        "png",
+        description="Output container; 'sh': JSON of 9 spherical-harmonic coefficients.",
+        examples=["png"],
     )
     layout: Layout = Field(
         "cross-horizontal",
@@ -388,6 +391,12 @@ class RenderRequest(Strict):
     )
     supercompression: Literal["none", "zstd"] = Field(
         "none", description="KTX2 only: per-level zstd.", examples=["none"]
+    )
+    filter: Literal["none", "ggx", "lambertian"] = Field(
+        "none",
+        description="'none': radiance; 'ggx': KTX2 chain, level L prefiltered at roughness "
+        "L/(levels-1); 'lambertian': irradiance map (1/pi) * integral of L max(0, n.w) dw.",
+        examples=["none"],
     )
     samples: Annotated[Literal[1, 4, 8], BeforeValidator(_reject_non_numbers)] = Field(
         1, description="Anti-aliasing samples per texel.", examples=[1]
@@ -427,6 +436,8 @@ class RenderRequest(Strict):
     def extension(self) -> str:
         if self.format in ("ktx2", "dds"):
             return self.format
+        if self.format == "sh":
+            return "json"
         return "zip" if self.layout == "faces" else "png"
 
     @property

@@ -51,6 +51,7 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
     if req.far <= req.near:
         errors.append(_err(("far",), "must be greater than near", req.far))
     errors.extend(_format_errors(req))
+    errors.extend(_ibl_errors(req, limits))
     scene = req.scene
     if len(scene.objects) > limits.max_objects:
         errors.append(
@@ -88,8 +89,27 @@ def _format_errors(req: RenderRequest) -> list[InitErrorDetails]:
         for name in names:
             if getattr(req, name) != defaults[name].default:
                 errors.append(_err((name,), f"applies to format {where} only", getattr(req, name)))
-    if req.pixel != "rgba8" and req.format == "png":
+    if req.pixel != "rgba8" and req.format in ("png", "sh"):
         errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2' or 'dds'", req.pixel))
+    return errors
+
+
+def _ibl_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetails]:
+    """Filters and spherical harmonics (renderer/ibl)."""
+    errors = []
+    if req.format == "sh":
+        if req.size > limits.max_sh_size:
+            errors.append(
+                _err(("size",), f"must be at most {limits.max_sh_size} with format 'sh'", req.size)
+            )
+        if req.filter != "none":
+            errors.append(
+                _err(("filter",), "must be 'none' with format 'sh' (SH is of radiance)", req.filter)
+            )
+    if req.filter == "ggx" and req.format != "ktx2":
+        errors.append(
+            _err(("filter",), "'ggx' needs format 'ktx2' (it is a mip chain)", req.filter)
+        )
     return errors
 
 

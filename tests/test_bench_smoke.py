@@ -39,3 +39,11 @@ def test_dds_table_has_both_pixels_per_size() -> None:
     table = engines_bench.run(quick=True, sizes=(8,)).splitlines()
     assert [row.split()[:2] for row in table[1:]] == [["8", "rgba8"], ["8", "rgba16f"]]
     assert all(float(c) >= 0 for row in table[1:] for c in row.split()[2:])
+
+
+def test_ibl_tables_run() -> None:
+    from bench import ibl_bench
+
+    lines = ibl_bench.cost_table((16,), repeat=1)
+    assert len(lines) == 2 and len(lines[1].split()) == 9
+    assert any("worst error" in line for line in ibl_bench.error_table(16, repeat=1))

@@ -115,7 +115,7 @@ Key = Annotated[
     ),
 ]
 Extension = Annotated[
-    Literal["png", "ktx2", "dds", "zip"],
+    Literal["png", "ktx2", "dds", "zip", "json"],
     Path(description="File extension of the stored result.", examples=["png"]),
 ]
 RangeHeader = Annotated[
