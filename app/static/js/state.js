@@ -1,0 +1,15 @@
+// What the page's modules share: one object, read by the test hooks too.
+export const state = {
+  examples: [],
+  rendering: null, // { controller }
+  lastInfo: null,
+  lastDoc: null, // the request of the last successful render
+  lastError: null,
+  viewer: null, // the Viewer, once WebGL2 came up
+  viewerBusy: false,
+  viewerError: null,
+  viewerKey: null,
+  split: { on: false, size: 8, busy: false, key: null },
+  mainProbe: null,
+  renders: 0, // finished render attempts (ok, refused or failed)
+};
