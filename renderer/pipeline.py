@@ -4,12 +4,37 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 
 from .cache_key import cache_key
-from .render.face_render import render_levels
-from .request import RenderRequest
+from .request import GltfRef, RenderRequest
+
+if TYPE_CHECKING:
+    from .render.face_render import CubeRenderer
+    from .gltf.model import ImportedScene
+    from .render.gltf_scene import GpuScene
+
+
+class SceneSource(Protocol):
+    """Where the bytes of stored glTF files come from (the scene store, or the CLI's file)."""
+
+    def read(self, scene_id: str) -> bytes:
+        """The file's bytes; KeyError when there is no scene with this id."""
+        ...
+
+
+class SceneNotFound(KeyError):
+    """A request names a glTF scene its SceneSource does not have."""
+
+    def __init__(self, scene_id: str) -> None:
+        super().__init__(scene_id)
+        self.scene_id = scene_id
+        self.message = "no scene with this id: upload it with POST /scenes"
+
+    def __str__(self) -> str:
+        return f"scene.gltf: {self.message}"
 
 
 @dataclass(frozen=True)
@@ -18,8 +43,10 @@ class RenderResult:
     key: str
     media_type: str
     extension: str
-    render_ms: float  # GL work and readback, every level
+    render_ms: float  # GL work and readback, every level (and a cold scene's import + upload)
     encode_ms: float  # layout and container
+    scene_cache: Literal["hit", "miss"] | None = None  # the glTF scene was already uploaded
+    upload_ms: float = 0.0  # import + upload of the glTF scene when it was a miss
 
 
 def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
@@ -37,10 +64,54 @@ def encode_levels(req: RenderRequest, levels: list[np.ndarray]) -> bytes:
     return encode_png(arrange(levels[0], req.layout, req.seam))
 
 
-def render_request(req: RenderRequest) -> RenderResult:
-    """Render and encode a validated request."""
+def _renderer() -> CubeRenderer:
+    from .render.face_render import get_renderer  # GL only once there is work
+
+    return get_renderer()
+
+
+def set_scene_cache_bytes(nbytes: int) -> None:
+    """Bound this process's cache of uploaded glTF scenes (workers call it at start)."""
+    cache = _renderer().scenes
+    cache.max_bytes = nbytes
+    cache.trim()
+
+
+def cached_scenes() -> list[tuple[str, int | None]]:
+    """(id, scene index) of the glTF scenes this process holds on the GPU, oldest first."""
+    return [key for key in _renderer().scenes.keys() if isinstance(key, tuple)]
+
+
+def load_scene(
+    renderer: CubeRenderer, ref: GltfRef, scenes: SceneSource | None
+) -> tuple[GpuScene, bool]:
+    """The uploaded scene `ref` names, from the renderer's LRU or imported from `scenes`."""
+    from .gltf import import_gltf
+    from .limits import default_limits
+
+    def load() -> ImportedScene:
+        if scenes is None:
+            raise SceneNotFound(ref.id)
+        try:
+            data = scenes.read(ref.id)
+        except KeyError:
+            raise SceneNotFound(ref.id) from None
+        return import_gltf(data, scene=ref.scene, limits=default_limits())
+
+    return renderer.scenes.get((ref.id, ref.scene), load)
+
+
+def render_request(req: RenderRequest, scenes: SceneSource | None = None) -> RenderResult:
+    """Render and encode a validated request; `scenes` supplies a `scene.gltf` file."""
     t0 = time.perf_counter()
-    levels = render_levels(req)
+    renderer = _renderer()
+    gpu, upload_ms = None, 0.0
+    cached: Literal["hit", "miss"] | None = None
+    if req.scene.gltf is not None:
+        gpu, hit = load_scene(renderer, req.scene.gltf, scenes)
+        cached = "hit" if hit else "miss"
+        upload_ms = 0.0 if hit else gpu.upload_ms
+    levels = renderer.render(req, gltf=gpu)
     t1 = time.perf_counter()
     data = encode_levels(req, levels)
     t2 = time.perf_counter()
@@ -51,4 +122,6 @@ def render_request(req: RenderRequest) -> RenderResult:
         extension=req.extension,
         render_ms=(t1 - t0) * 1e3,
         encode_ms=(t2 - t1) * 1e3,
+        scene_cache=cached,
+        upload_ms=upload_ms,
     )

@@ -10,7 +10,7 @@ from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .limits import RenderLimits, default_limits
-from .request import Box, Mesh, Plane, RenderRequest, Sphere
+from .request import Box, Mesh, Plane, RenderRequest, Sphere, SpotLight
 
 
 def triangle_count(obj: Sphere | Box | Plane | Mesh) -> int:
@@ -67,6 +67,15 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
         errors.append(
             _err(("scene", "lights"), f"at most {limits.max_lights} lights", len(scene.lights))
         )
+    for i, light in enumerate(scene.lights):
+        if isinstance(light, SpotLight) and light.inner_cone_angle >= light.outer_cone_angle:
+            errors.append(
+                _err(
+                    ("scene", "lights", i, "inner_cone_angle"),
+                    "must be less than outer_cone_angle",
+                    light.inner_cone_angle,
+                )
+            )
     total = 0
     for i, obj in enumerate(scene.objects):
         total += triangle_count(obj)
@@ -136,7 +145,18 @@ def validate_request(data: Any, limits: RenderLimits | None = None) -> RenderReq
     return req
 
 
-_TAGS = {"sphere", "box", "plane", "mesh", "color", "gradient", "direction", "directional", "point"}
+_TAGS = {
+    "sphere",
+    "box",
+    "plane",
+    "mesh",
+    "color",
+    "gradient",
+    "direction",
+    "directional",
+    "point",
+    "spot",
+}
 
 
 def field_path(loc: tuple[str | int, ...]) -> str:

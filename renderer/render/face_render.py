@@ -23,15 +23,20 @@ import numpy as np
 
 from ..conventions import FACE_BASIS, half_tangent, level_sizes
 from ..encode.srgb import linear_to_srgb8
-from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest
+from ..request import ColorBackground, GradientBackground, RenderRequest
+from . import lights as light_uniforms
 from . import shaders
 from .geometry import SceneGeometry, build_geometry
 from .gl_context import get_context
+from .gltf_draw import GltfDraw
+from .gltf_scene import GpuScene, SceneCache
 from .seams import average_edges
 
 MAX_SUPERSAMPLE = 16
 MAX_TARGET_BYTES = 1 << 30  # colour + depth of one render target
 MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
+DEFAULT_SCENE_CACHE_BYTES = 1 << 30  # uploaded glTF scenes kept between renders
+MAX_GLTF_PROGRAMS = 64  # material variants x light counts kept between renders
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 VERTEX_FORMAT = ("3f 3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_emissive", "in_rm")
@@ -109,11 +114,6 @@ def _set(prog: moderngl.Program, name: str, value: Any) -> None:
         _uniform(prog, name).value = value
 
 
-def _write(prog: moderngl.Program, name: str, values: list) -> None:
-    if values and name in prog:
-        _uniform(prog, name).write(np.asarray(values, dtype="f4").tobytes())
-
-
 @contextmanager
 def _srgb_writes(ctx: moderngl.Context, on: bool) -> Iterator[None]:
     if on:
@@ -144,6 +144,14 @@ class _SceneDraw:
         if self.count > self.one_sided:
             rest = self.count - self.one_sided
             self.vao.render(moderngl.TRIANGLES, vertices=rest, first=self.one_sided)
+
+
+@dataclass(frozen=True)
+class _Drawables:
+    """What one render draws: the request's own objects and the glTF scene."""
+
+    objects: _SceneDraw | None
+    gltf: GltfDraw | None = None
 
 
 class _Scope:
@@ -213,7 +221,11 @@ class CubeRenderer:
     """Owns compiled programs and a bounded set of reusable render targets; a render's
     scene buffers are released after it."""
 
-    def __init__(self, ctx: moderngl.Context | None = None) -> None:
+    def __init__(
+        self,
+        ctx: moderngl.Context | None = None,
+        scene_cache_bytes: int = DEFAULT_SCENE_CACHE_BYTES,
+    ) -> None:
         self.ctx = ctx or get_context()
         self.max_samples = int(self.ctx.info["GL_MAX_SAMPLES"])
         self.max_dim = min(
@@ -221,6 +233,9 @@ class CubeRenderer:
             int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
         )
         self.programs = _Cache(capacity=16)
+        # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
+        self.gltf_programs = _Cache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
+        self.scenes = SceneCache(self.ctx, scene_cache_bytes)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = _Cache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.post_prog = self.ctx.program(
@@ -232,6 +247,8 @@ class CubeRenderer:
         self._mark = 0.0
 
     def release(self) -> None:
+        self.scenes.clear()
+        self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
         self.post_vao.release()
@@ -239,8 +256,14 @@ class CubeRenderer:
 
     # -- public -------------------------------------------------------------------------
 
-    def render(self, req: RenderRequest, geometry: SceneGeometry | None = None) -> list[np.ndarray]:
-        """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f."""
+    def render(
+        self,
+        req: RenderRequest,
+        geometry: SceneGeometry | None = None,
+        gltf: GpuScene | None = None,
+    ) -> list[np.ndarray]:
+        """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f.
+        `gltf` is an uploaded scene (`self.scenes`) the request's own objects add to."""
         geometry = (
             geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
         )
@@ -249,8 +272,16 @@ class CubeRenderer:
         self._mark = time.perf_counter()
         try:
             with _Scope() as scope:
-                scene_prog = self._scene_program(req)
-                scene = self._upload(geometry, scene_prog, scope)
+                use_file_lights = gltf is not None and req.scene.gltf is not None
+                lights = light_uniforms.scene_lights(
+                    req.scene.lights,
+                    gltf.imported.lights if gltf is not None and use_file_lights else (),
+                )
+                scene_prog = self._scene_program(req, lights)
+                scene = _Drawables(
+                    self._upload(geometry, scene_prog, scope),
+                    self._gltf_draw(req, gltf, lights, scope) if gltf is not None else None,
+                )
                 levels = []
                 for p in plan_passes(req, self.max_samples):
                     # The 1x1 level of a seam-free map is the mean of all faces: average
@@ -263,6 +294,20 @@ class CubeRenderer:
                 return levels
         finally:
             self.targets.trim()
+            self.gltf_programs.trim()
+            self.scenes.trim()
+
+    def _gltf_draw(
+        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: _Scope
+    ) -> GltfDraw:
+        def program(fs: str, vs: str) -> moderngl.Program:
+            make = lambda: (self.ctx.program(vertex_shader=vs, fragment_shader=fs),)  # noqa: E731
+            return self.gltf_programs.get((vs, fs), make, nbytes=1)[0]
+
+        scene = req.scene
+        return GltfDraw(
+            self.ctx, gpu, program, scope, req.position, scene.ambient, req.exposure, lights
+        )
 
     # -- programs -----------------------------------------------------------------------
 
@@ -278,30 +323,12 @@ class CubeRenderer:
 
         return self.programs.get((vs, fs), make)
 
-    def _scene_program(self, req: RenderRequest) -> moderngl.Program:
-        scene = req.scene
-        directional = [light for light in scene.lights if isinstance(light, DirectionalLight)]
-        points = [light for light in scene.lights if not isinstance(light, DirectionalLight)]
-        prog = self._program(shaders.scene_fs(len(directional), len(points)), shaders.SCENE_VS)
+    def _scene_program(self, req: RenderRequest, lights: list[Any]) -> moderngl.Program:
+        prog = self._program(shaders.scene_fs(*light_uniforms.counts(lights)), shaders.SCENE_VS)
         _set(prog, "u_eye", tuple(req.position))
-        _set(prog, "u_ambient", tuple(scene.ambient))
+        _set(prog, "u_ambient", tuple(req.scene.ambient))
         _set(prog, "u_exposure", req.exposure)
-        _write(prog, "u_dir_to_light", [[-c for c in light.direction] for light in directional])
-        _write(
-            prog,
-            "u_dir_radiance",
-            [[c * light.intensity for c in light.color] for light in directional],
-        )
-        _write(
-            prog,
-            "u_point_pos",
-            [[*light.position, 1.0 / light.range**2 if light.range else 0.0] for light in points],
-        )
-        _write(
-            prog,
-            "u_point_radiance",
-            [[c * light.intensity for c in light.color] for light in points],
-        )
+        light_uniforms.write_uniforms(prog, lights)
         return prog
 
     def _sky_program(self, req: RenderRequest, p: Pass) -> tuple[Any, ...] | None:
@@ -375,7 +402,7 @@ class CubeRenderer:
         return self.targets.get((shape, srgb, samples, depth), make, nbytes)[-1]
 
     def _render_pass(
-        self, req: RenderRequest, p: Pass, scene: _SceneDraw | None, srgb_out: bool
+        self, req: RenderRequest, p: Pass, scene: _Drawables, srgb_out: bool
     ) -> np.ndarray:
         m = p.render_size
         direct = p.k == 1 and p.msaa == 1
@@ -391,7 +418,7 @@ class CubeRenderer:
         self,
         req: RenderRequest,
         p: Pass,
-        scene: _SceneDraw | None,
+        scene: _Drawables,
         srgb_out: bool,
         faces: tuple[int, ...],
     ) -> np.ndarray:
@@ -428,7 +455,7 @@ class CubeRenderer:
         self,
         req: RenderRequest,
         p: Pass,
-        scene: _SceneDraw | None,
+        scene: _Drawables,
         fbo: moderngl.Framebuffer,
         faces: tuple[int, ...],
     ) -> None:
@@ -446,25 +473,30 @@ class CubeRenderer:
         ctx.enable(moderngl.DEPTH_TEST)
         sky_entry = self._sky_program(req, p)
         sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
-        scene_prog = scene.vao.program if scene is not None else None
+        objects, gltf = scene.objects, scene.gltf
         eye = np.asarray(req.position, dtype=np.float64)
         for slot, face in enumerate(faces):
             x, y = 0, slot * m
             ctx.viewport = (x, y, m, m)
             ctx.scissor = (x, y, m, m)
-            if scene is not None and scene_prog is not None:
-                ctx.depth_func = "<"
-                _uniform(scene_prog, "u_viewproj").write(
-                    column_major(view_proj(face, eye, p.tan, req.near, req.far))
-                )
-                scene.draw(ctx)
+            fwd, right, down = FACE_BASIS[face]
+            vp = column_major(view_proj(face, eye, p.tan, req.near, req.far))
+            ctx.depth_func = "<"
+            if objects is not None:
+                _uniform(objects.vao.program, "u_viewproj").write(vp)
+                objects.draw(ctx)
+            if gltf is not None:
+                gltf.set_view(vp)
+                gltf.draw_opaque(eye)
             if sky is not None and sky_vao is not None:
-                fwd, right, down = FACE_BASIS[face]
                 _set(sky, "u_origin", (float(x), float(y)))
                 for name, axis in (("u_fwd", fwd), ("u_right", right), ("u_down", down)):
                     _set(sky, name, tuple(axis))
                 ctx.depth_func = "<="
                 sky_vao.render(moderngl.TRIANGLES, vertices=3)
+            if gltf is not None and gltf.has_blend:  # over the sky, back to front
+                ctx.depth_func = "<"
+                gltf.draw_blend(eye, fwd, fbo)
         ctx.scissor = None
 
     def _read(self, fbo: moderngl.Framebuffer, n: int, count: int, srgb: bool) -> np.ndarray:

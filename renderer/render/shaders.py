@@ -37,6 +37,24 @@ void main() {
 }
 """
 
+# gv: the view half of the height-correlated Smith term, the same for every light.
+# D * Vis is one division; pow(x, 5) is multiplications (llvmpipe expands pow to exp2/log2).
+BRDF_GLSL = """
+vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3 diffuse) {
+    float NdotL = max(dot(N, L), 0.0);
+    vec3 H = normalize(L + V);
+    float NdotH = max(dot(N, H), 0.0);
+    float VdotH = max(dot(V, H), 0.0);
+    float dd = NdotH * NdotH * (a2 - 1.0) + 1.0;
+    float gl = NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2);
+    float d_vis = (0.5 / PI) * a2 / max(dd * dd * (NdotL * gv + gl), 1e-12);
+    float x = 1.0 - VdotH;
+    float x2 = x * x;
+    vec3 F = f0 + (1.0 - f0) * (x2 * x2 * x);
+    return ((1.0 - F) * diffuse + F * d_vis) * NdotL;
+}
+"""
+
 _SCENE_FS_HEAD = """
 #version 330
 const float PI = 3.14159265358979;
@@ -50,23 +68,7 @@ flat in vec3 v_color;
 flat in vec3 v_emissive;
 flat in vec2 v_rm;
 out vec4 f_color;
-
-// gv: the view half of the height-correlated Smith term, the same for every light.
-// D * Vis is one division; pow(x, 5) is multiplications (llvmpipe expands pow to exp2/log2).
-vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3 diffuse) {{
-    float NdotL = max(dot(N, L), 0.0);
-    vec3 H = normalize(L + V);
-    float NdotH = max(dot(N, H), 0.0);
-    float VdotH = max(dot(V, H), 0.0);
-    float dd = NdotH * NdotH * (a2 - 1.0) + 1.0;
-    float gl = NdotV * sqrt(NdotL * NdotL * (1.0 - a2) + a2);
-    float d_vis = (0.5 / PI) * a2 / max(dd * dd * (NdotL * gv + gl), 1e-12);
-    float x = 1.0 - VdotH;
-    float x2 = x * x;
-    vec3 F = f0 + (1.0 - f0) * (x2 * x2 * x);
-    return ((1.0 - F) * diffuse + F * d_vis) * NdotL;
-}}
-
+{brdf}
 void main() {{
     vec3 V = normalize(u_eye - v_pos);
     vec3 N = normalize(v_normal);
@@ -84,6 +86,7 @@ void main() {{
 }}
 """
 
+# The light loops read N, V, NdotV, gv, a2, f0, diffuse and v_pos, and add to lo.
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
         lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i];
@@ -100,8 +103,24 @@ _POINT = """
     }}
 """
 
+# KHR_lights_punctual's cone: t = saturate(cos(angle) * scale + offset), squared, with
+# scale = 1 / max(cos(inner) - cos(outer), 0.001) and offset = -cos(outer) * scale.
+_SPOT = """
+    for (int i = 0; i < {n}; ++i) {{
+        vec3 toL = u_spot_pos[i].xyz - v_pos;
+        float d2 = max(dot(toL, toL), 1e-8);
+        float r = d2 * u_spot_pos[i].w;
+        float w = clamp(1.0 - r * r, 0.0, 1.0);
+        vec3 L = toL * inversesqrt(d2);
+        float t = clamp(-dot(u_spot_dir[i].xyz, L) * u_spot_dir[i].w + u_spot_cone[i], 0.0, 1.0);
+        vec3 E = u_spot_radiance[i] * (w * w * t * t / d2);
+        lo += brdf(N, V, L, NdotV, gv, a2, f0, diffuse) * E;
+    }}
+"""
 
-def scene_fs(n_directional: int, n_point: int) -> str:
+
+def light_code(n_directional: int, n_point: int, n_spot: int = 0) -> tuple[str, str]:
+    """(uniform declarations, body) of the light loops for these counts."""
     uniforms, body = [], []
     if n_directional:
         uniforms += [
@@ -115,7 +134,20 @@ def scene_fs(n_directional: int, n_point: int) -> str:
             f"uniform vec3 u_point_radiance[{n_point}];",
         ]
         body.append(_POINT.format(n=n_point))
-    return _SCENE_FS_HEAD.format(uniforms="\n".join(uniforms), body="".join(body))
+    if n_spot:
+        uniforms += [
+            f"uniform vec4 u_spot_pos[{n_spot}];",  # w = 1 / range^2
+            f"uniform vec4 u_spot_dir[{n_spot}];",  # travel direction, w = cone scale
+            f"uniform float u_spot_cone[{n_spot}];",  # cone offset
+            f"uniform vec3 u_spot_radiance[{n_spot}];",
+        ]
+        body.append(_SPOT.format(n=n_spot))
+    return "\n".join(uniforms), "".join(body)
+
+
+def scene_fs(n_directional: int, n_point: int, n_spot: int = 0) -> str:
+    uniforms, body = light_code(n_directional, n_point, n_spot)
+    return _SCENE_FS_HEAD.format(uniforms=uniforms, body=body, brdf=BRDF_GLSL)
 
 
 # Full-screen triangle at the far plane, drawn after the geometry with depth test LEQUAL.

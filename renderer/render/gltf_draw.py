@@ -1,0 +1,126 @@
+"""Drawing an uploaded glTF scene into one face: opaque and masked materials near to far
+(single-sided ones with back faces culled, front = CCW), then, after the sky, blended items
+back to front along the face's view axis with depth writes off."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, cast
+
+import moderngl
+import numpy as np
+
+from ..gltf.model import MaterialData
+from . import lights as light_uniforms
+from .gl_samplers import GLSampler
+from .gltf_scene import DrawRange, GpuScene
+from .gltf_shaders import GLTF_VS, SLOTS, UNITS, VERTEX_FORMAT, Variant, gltf_fs, material_textures
+
+
+def _set(prog: moderngl.Program, name: str, value: Any) -> None:
+    if name in prog:  # the GLSL compiler drops uniforms a program does not use
+        cast(moderngl.Uniform, prog[name]).value = value
+
+
+def _write(prog: moderngl.Program, name: str, data: bytes) -> None:
+    if name in prog:
+        cast(moderngl.Uniform, prog[name]).write(data)
+
+
+class GltfDraw:
+    """One render's programs and vertex arrays for a scene; they are released with the
+    render (`scope`), the scene's buffers and textures stay in the cache."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        gpu: GpuScene,
+        program: Callable[[str, str], moderngl.Program],
+        scope: Any,
+        eye: Sequence[float],
+        ambient: Sequence[float],
+        exposure: float,
+        lights: Sequence[Any],
+    ) -> None:
+        self.ctx, self.gpu = ctx, gpu
+        counts = light_uniforms.counts(lights)
+        self.vaos: dict[Variant, moderngl.VertexArray] = {}
+        for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
+            prog = program(gltf_fs(v, *counts), GLTF_VS)
+            _set(prog, "u_eye", tuple(eye))
+            _set(prog, "u_ambient", tuple(ambient))
+            _set(prog, "u_exposure", exposure)
+            for slot in SLOTS:
+                _set(prog, f"u_{slot}_tex", UNITS[slot])
+            light_uniforms.write_uniforms(prog, lights)
+            self.vaos[v] = scope.add(
+                ctx.vertex_array(
+                    prog,
+                    [(gpu.vbo, *VERTEX_FORMAT)],
+                    index_buffer=gpu.ibo,
+                    index_element_size=4,
+                    skip_errors=True,
+                )
+            )
+
+    @property
+    def has_blend(self) -> bool:
+        return bool(self.gpu.blend)
+
+    def set_view(self, viewproj: bytes) -> None:
+        for vao in self.vaos.values():
+            _write(vao.program, "u_viewproj", viewproj)
+
+    def draw_opaque(self, eye: np.ndarray) -> None:
+        ranges = sorted(self.gpu.opaque, key=lambda r: r.nearness(eye))
+        self._draw(ranges)
+
+    def draw_blend(self, eye: np.ndarray, fwd: np.ndarray, fbo: moderngl.Framebuffer) -> None:
+        """Back to front by the depth of each item's centre along the face's view axis."""
+        ranges = sorted(self.gpu.blend, key=lambda r: -float(np.dot(r.centre - eye, fwd)))
+        ctx = self.ctx
+        ctx.enable(moderngl.BLEND)
+        # Alpha stays 1 in every face texel: blend colour only.
+        ctx.blend_func = (  # type: ignore[assignment]  # the stub knows only the 2-tuple
+            moderngl.SRC_ALPHA,
+            moderngl.ONE_MINUS_SRC_ALPHA,
+            moderngl.ZERO,
+            moderngl.ONE,
+        )
+        fbo.depth_mask = False
+        try:
+            self._draw(ranges)
+        finally:
+            fbo.depth_mask = True
+            ctx.disable(moderngl.BLEND)
+
+    def _draw(self, ranges: list[DrawRange]) -> None:
+        ctx = self.ctx
+        try:
+            for r in ranges:
+                m = self.gpu.materials[r.material]
+                vao = self.vaos[self.gpu.variants[r.material]]
+                self._bind_material(vao.program, m)
+                if m.double_sided:
+                    ctx.disable(moderngl.CULL_FACE)
+                else:
+                    ctx.enable(moderngl.CULL_FACE)
+                vao.render(moderngl.TRIANGLES, vertices=r.count, first=r.first)
+        finally:  # the context outlives this render: leave no culling or sampler behind
+            ctx.disable(moderngl.CULL_FACE)
+            for unit in UNITS.values():
+                GLSampler.unbind(unit)
+
+    def _bind_material(self, prog: moderngl.Program, m: MaterialData) -> None:
+        _set(prog, "u_base_factor", tuple(m.base_color))
+        _set(prog, "u_rm_factor", (m.roughness, m.metallic))
+        _set(prog, "u_emissive_factor", tuple(m.emissive))
+        _set(prog, "u_normal_scale", m.normal_scale)
+        _set(prog, "u_occlusion_strength", m.occlusion_strength)
+        _set(prog, "u_alpha_cutoff", m.alpha_cutoff)
+        for slot, ref in material_textures(m).items():
+            unit = UNITS[slot]
+            self.gpu.textures[(ref.image, slot in ("base", "emissive"))].use(unit)
+            self.gpu.samplers[ref.sampler].use(unit)
+            xf = np.asarray(ref.transform, dtype=np.float64).reshape(3, 3)
+            _write(prog, f"u_{slot}_xf", np.ascontiguousarray(xf.T, dtype="f4").tobytes())

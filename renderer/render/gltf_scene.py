@@ -1,0 +1,200 @@
+"""An ImportedScene on the GPU: one vertex and index buffer, its textures and samplers, and
+the draw ranges, made once and kept in a byte-bounded LRU (`SceneCache`) between renders.
+
+Opaque and masked items are merged per material (one draw each, single-sided ones with
+back faces culled); blended items keep a range each, to be sorted back to front per face.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass
+
+import moderngl
+import numpy as np
+
+from ..gltf.model import DrawItem, ImportedScene, MaterialData
+from .gl_samplers import GLSampler
+from .gltf_shaders import FLOATS_PER_VERTEX, Variant, material_textures, variant
+
+GL_SRGB8_ALPHA8 = 0x8C43
+GL_RGBA8 = 0x8058
+
+
+@dataclass(frozen=True)
+class DrawRange:
+    first: int  # first index
+    count: int  # indices
+    material: int
+    lo: np.ndarray  # world bounds of what the range draws
+    hi: np.ndarray
+
+    @property
+    def centre(self) -> np.ndarray:
+        return 0.5 * (self.lo + self.hi)
+
+    def nearness(self, eye: np.ndarray) -> float:
+        """Distance from the eye to the bounding box (0 inside it)."""
+        return float(np.linalg.norm(np.maximum(np.maximum(self.lo - eye, eye - self.hi), 0.0)))
+
+
+@dataclass
+class GpuScene:
+    vbo: moderngl.Buffer
+    ibo: moderngl.Buffer
+    materials: list[MaterialData]
+    variants: list[Variant]
+    opaque: list[DrawRange]  # OPAQUE and MASK, one per material
+    blend: list[DrawRange]  # BLEND, one per item
+    textures: dict[tuple[int, bool], moderngl.Texture]  # (image, sRGB)
+    samplers: dict[object, GLSampler]
+    imported: ImportedScene
+    nbytes: int
+    upload_ms: float = 0.0
+
+    def release(self) -> None:
+        for tex in self.textures.values():
+            tex.release()
+        for sampler in self.samplers.values():
+            sampler.release()
+        self.vbo.release()
+        self.ibo.release()
+        self.textures.clear()
+        self.samplers.clear()
+
+
+def _vertices(item: DrawItem) -> np.ndarray:
+    n = len(item.positions)
+    block = np.zeros((n, FLOATS_PER_VERTEX), dtype=np.float32)
+    block[:, 0:3] = item.positions
+    block[:, 3:6] = item.normals
+    if item.tangents is not None:
+        block[:, 6:10] = item.tangents
+    if item.uv0 is not None:
+        block[:, 10:12] = item.uv0
+    if item.uv1 is not None:
+        block[:, 12:14] = item.uv1
+    block[:, 14:18] = item.colors if item.colors is not None else 1.0
+    return block
+
+
+def _bounds(items: list[DrawItem]) -> tuple[np.ndarray, np.ndarray]:
+    los = [it.positions.min(axis=0) for it in items if len(it.positions)]
+    his = [it.positions.max(axis=0) for it in items if len(it.positions)]
+    if not los:
+        return np.zeros(3), np.zeros(3)
+    return np.min(los, axis=0).astype(np.float64), np.max(his, axis=0).astype(np.float64)
+
+
+def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
+    t0 = time.perf_counter()
+    items = [it for it in scene.items if it.triangle_count]
+    mats = scene.materials
+    solid = [it for it in items if mats[it.material].alpha_mode != "BLEND"]
+    blended = [it for it in items if mats[it.material].alpha_mode == "BLEND"]
+    by_material: dict[int, list[DrawItem]] = {}
+    for it in solid:
+        by_material.setdefault(it.material, []).append(it)
+    groups = [*by_material.values(), *([it] for it in blended)]
+    verts, idx, ranges = [], [], []
+    base = first = 0
+    for group in groups:
+        start = first
+        for it in group:
+            verts.append(_vertices(it))
+            idx.append(it.indices.astype(np.uint32) + np.uint32(base))
+            base += len(it.positions)
+            first += len(it.indices)
+        lo, hi = _bounds(group)
+        ranges.append(DrawRange(start, first - start, group[0].material, lo, hi))
+    vertex_data = np.concatenate(verts) if verts else np.zeros((1, FLOATS_PER_VERTEX), "f4")
+    index_data = np.concatenate(idx) if idx else np.zeros(3, np.uint32)
+    vbo = ctx.buffer(vertex_data.tobytes())
+    ibo = ctx.buffer(index_data.astype(np.uint32).tobytes())
+    gpu = GpuScene(
+        vbo,
+        ibo,
+        mats,
+        [variant(m) for m in mats],
+        ranges[: len(by_material)],
+        ranges[len(by_material) :],
+        {},
+        {},
+        scene,
+        vertex_data.nbytes + index_data.nbytes,
+    )
+    try:
+        _upload_textures(ctx, gpu)
+    except Exception:
+        gpu.release()
+        raise
+    ctx.finish()
+    gpu.upload_ms = (time.perf_counter() - t0) * 1e3
+    return gpu
+
+
+def _upload_textures(ctx: moderngl.Context, gpu: GpuScene) -> None:
+    """Each image once per colour space it is used in (sRGB for baseColor and emissive),
+    with mipmaps when any sampler that reads it asks for them; one sampler per kind."""
+    wants: dict[tuple[int, bool], bool] = {}
+    for m in gpu.materials:
+        for slot, ref in material_textures(m).items():
+            key = (ref.image, slot in ("base", "emissive"))
+            wants[key] = wants.get(key, False) or ref.sampler.mipmaps
+            if ref.sampler not in gpu.samplers:
+                gpu.samplers[ref.sampler] = GLSampler(ref.sampler)
+    for (image, srgb), mipmaps in wants.items():
+        rgba = np.ascontiguousarray(gpu.imported.images[image], dtype=np.uint8)
+        h, w = rgba.shape[:2]
+        tex = ctx.texture(
+            (w, h), 4, rgba.tobytes(), internal_format=GL_SRGB8_ALPHA8 if srgb else GL_RGBA8
+        )
+        gpu.textures[(image, srgb)] = tex
+        if mipmaps:
+            tex.build_mipmaps()
+        gpu.nbytes += rgba.nbytes * (4 if mipmaps else 3) // 3
+
+
+class SceneCache:
+    """LRU of uploaded scenes keyed by (scene id, scene index), bounded in bytes; GL
+    objects are released on eviction. The scene being drawn is never evicted by its own
+    insertion, so a scene bigger than the budget still renders (and goes afterwards)."""
+
+    def __init__(self, ctx: moderngl.Context, max_bytes: int) -> None:
+        self.ctx, self.max_bytes = ctx, max_bytes
+        self.items: OrderedDict[Hashable, GpuScene] = OrderedDict()
+        self.hits = self.misses = 0
+
+    @property
+    def nbytes(self) -> int:
+        return sum(s.nbytes for s in self.items.values())
+
+    def keys(self) -> list[Hashable]:
+        return list(self.items)
+
+    def get(self, key: Hashable, load: Callable[[], ImportedScene]) -> tuple[GpuScene, bool]:
+        """(the uploaded scene, whether it was already there)."""
+        if key in self.items:
+            self.items.move_to_end(key)
+            self.hits += 1
+            return self.items[key], True
+        self.misses += 1
+        t0 = time.perf_counter()
+        imported = load()
+        load_ms = (time.perf_counter() - t0) * 1e3
+        gpu = upload(self.ctx, imported)
+        gpu.upload_ms += load_ms
+        self.items[key] = gpu
+        self.trim(keep=1)
+        return gpu, False
+
+    def trim(self, keep: int = 0) -> None:
+        while len(self.items) > keep and self.nbytes > self.max_bytes:
+            _, old = self.items.popitem(last=False)
+            old.release()
+
+    def clear(self) -> None:
+        while self.items:
+            self.items.popitem(last=False)[1].release()

@@ -1,0 +1,192 @@
+"""GLSL of the glTF metallic-roughness program, specialised per material and light count.
+
+It shares the BRDF and the light loops with the request shader (shaders.py), and for a
+material without textures computes exactly what that shader does, so a scene written as
+request objects and as glTF renders the same bytes. Material features are `#define`s:
+on llvmpipe a branch or a texture fetch costs per fragment, so unused ones are compiled out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..gltf.model import MaterialData, TextureRef
+from .shaders import BRDF_GLSL, light_code
+
+VERTEX_FORMAT = (
+    "3f 3f 4f 2f 2f 4f",
+    "in_pos",
+    "in_normal",
+    "in_tangent",
+    "in_uv0",
+    "in_uv1",
+    "in_color",
+)
+FLOATS_PER_VERTEX = 18
+
+# Texture units, one per texture slot of a material.
+SLOTS = ("base", "mr", "normal", "occlusion", "emissive")
+UNITS = {slot: unit for unit, slot in enumerate(SLOTS)}
+
+GLTF_VS = """
+#version 330
+uniform mat4 u_viewproj;
+in vec3 in_pos;
+in vec3 in_normal;
+in vec4 in_tangent;
+in vec2 in_uv0;
+in vec2 in_uv1;
+in vec4 in_color;
+out vec3 v_pos;
+out vec3 v_normal;
+out vec4 v_tangent;
+out vec2 v_uv0;
+out vec2 v_uv1;
+out vec4 v_color;
+void main() {
+    v_pos = in_pos;
+    v_normal = in_normal;
+    v_tangent = in_tangent;
+    v_uv0 = in_uv0;
+    v_uv1 = in_uv1;
+    v_color = in_color;
+    gl_Position = u_viewproj * vec4(in_pos, 1.0);
+}
+"""
+
+_FS = """
+#version 330
+{defines}
+const float PI = 3.14159265358979;
+uniform float u_exposure;
+uniform vec3 u_eye;
+uniform vec3 u_ambient;
+uniform vec4 u_base_factor;
+uniform vec2 u_rm_factor;        // roughness, metallic
+uniform vec3 u_emissive_factor;  // times KHR_materials_emissive_strength
+uniform float u_normal_scale;
+uniform float u_occlusion_strength;
+uniform float u_alpha_cutoff;
+uniform sampler2D u_base_tex;
+uniform sampler2D u_mr_tex;
+uniform sampler2D u_normal_tex;
+uniform sampler2D u_occlusion_tex;
+uniform sampler2D u_emissive_tex;
+uniform mat3 u_base_xf;          // KHR_texture_transform of each slot, on (u, v, 1)
+uniform mat3 u_mr_xf;
+uniform mat3 u_normal_xf;
+uniform mat3 u_occlusion_xf;
+uniform mat3 u_emissive_xf;
+{uniforms}
+in vec3 v_pos;
+in vec3 v_normal;
+in vec4 v_tangent;
+in vec2 v_uv0;
+in vec2 v_uv1;
+in vec4 v_color;
+out vec4 f_color;
+{brdf}
+void main() {{
+    vec4 base = u_base_factor * v_color;
+#ifdef BASE_TEX
+    base *= texture(u_base_tex, (u_base_xf * vec3(BASE_UV, 1.0)).xy);
+#endif
+#ifdef MASK
+    if (base.a < u_alpha_cutoff) discard;
+#endif
+#ifdef BLEND
+    float alpha = base.a;
+#else
+    float alpha = 1.0;
+#endif
+#ifdef UNLIT
+    f_color = vec4(u_exposure * base.rgb, alpha);
+#else
+    vec3 V = normalize(u_eye - v_pos);
+    vec3 N = normalize(v_normal);
+#ifdef NORMAL_TEX
+    vec3 t = v_tangent.xyz - N * dot(N, v_tangent.xyz);
+    if (dot(t, t) > 1e-12) {{  // a degenerate tangent frame keeps the vertex normal
+        t = normalize(t);
+        vec3 b = cross(N, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+        vec3 tn = texture(u_normal_tex, (u_normal_xf * vec3(NORMAL_UV, 1.0)).xy).rgb * 2.0 - 1.0;
+        tn.xy *= u_normal_scale;
+        N = normalize(mat3(t, b, N) * tn);
+    }}
+#endif
+#ifdef DOUBLE_SIDED
+    N = gl_FrontFacing ? N : -N;  // the back of a double-sided surface faces the other way
+#endif
+    vec2 rm = u_rm_factor;
+#ifdef MR_TEX
+    rm *= texture(u_mr_tex, (u_mr_xf * vec3(MR_UV, 1.0)).xy).gb;
+#endif
+    float metal = rm.y;
+    float a = max(rm.x * rm.x, 1e-3);
+    float a2 = a * a;
+    vec3 f0 = mix(vec3(0.04), base.rgb, metal);
+    vec3 diffuse = base.rgb * (1.0 - metal) / PI;
+    float NdotV = max(dot(N, V), 1e-4);
+    float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
+    vec3 lo = u_ambient * base.rgb;
+#ifdef OCCLUSION_TEX
+    float ao = texture(u_occlusion_tex, (u_occlusion_xf * vec3(OCCLUSION_UV, 1.0)).xy).r;
+    lo *= 1.0 + u_occlusion_strength * (ao - 1.0);  // darkens the ambient term only
+#endif
+{body}
+    vec3 emissive = u_emissive_factor;
+#ifdef EMISSIVE_TEX
+    emissive *= texture(u_emissive_tex, (u_emissive_xf * vec3(EMISSIVE_UV, 1.0)).xy).rgb;
+#endif
+    f_color = vec4(u_exposure * (lo + emissive), alpha);
+#endif
+}}
+"""
+
+
+@dataclass(frozen=True)
+class Variant:
+    """What a material compiles in: its texture slots with their UV sets, and its modes."""
+
+    textures: tuple[tuple[str, int], ...]  # (slot, texcoord)
+    alpha_mode: str
+    double_sided: bool
+    unlit: bool
+
+
+def material_textures(m: MaterialData) -> dict[str, TextureRef]:
+    refs = {
+        "base": m.base_color_texture,
+        "mr": m.metallic_roughness_texture,
+        "normal": m.normal_texture,
+        "occlusion": m.occlusion_texture,
+        "emissive": m.emissive_texture,
+    }
+    if m.unlit:  # KHR_materials_unlit: only the base colour counts
+        refs = {"base": m.base_color_texture}
+    return {slot: ref for slot, ref in refs.items() if ref is not None}
+
+
+def variant(m: MaterialData) -> Variant:
+    return Variant(
+        tuple((slot, ref.texcoord) for slot, ref in material_textures(m).items()),
+        m.alpha_mode,
+        m.double_sided,
+        m.unlit,
+    )
+
+
+def gltf_fs(v: Variant, n_directional: int, n_point: int, n_spot: int) -> str:
+    defines = [
+        f"#define {slot.upper()}_TEX\n#define {slot.upper()}_UV v_uv{tc}" for slot, tc in v.textures
+    ]
+    if v.alpha_mode in ("MASK", "BLEND"):
+        defines.append(f"#define {v.alpha_mode}")
+    if v.double_sided:
+        defines.append("#define DOUBLE_SIDED")
+    if v.unlit:
+        defines.append("#define UNLIT")
+        uniforms, body = "", ""
+    else:
+        uniforms, body = light_code(n_directional, n_point, n_spot)
+    return _FS.format(defines="\n".join(defines), uniforms=uniforms, body=body, brdf=BRDF_GLSL)
