@@ -84,9 +84,24 @@ def _openapi(args: argparse.Namespace) -> int:
 def _render(args: argparse.Namespace) -> int:
     if not args.server:
         return run_render(args)
-    from .client import CubeprobeClient
+    from .client import CubeprobeClient, CubeprobeError
 
-    return run_render(args, remote=CubeprobeClient(args.server).render)
+    client = CubeprobeClient(args.server)
+
+    def remote(data: dict[str, Any], files: dict[str, Any]) -> bytes:
+        for found in files.values():  # each glTF file the request names, unless stored
+            client.upload_scene(found.data, found.media_type)
+        return client.render(data)
+
+    try:
+        return run_render(args, remote=remote)
+    except CubeprobeError as exc:
+        for e in (exc.problem or {}).get("errors") or []:
+            print(f"invalid request: {e['field']}: {e['message']}", file=sys.stderr)
+        print(f"cubeprobe render: {exc}", file=sys.stderr)
+        return EXIT_INVALID if exc.status == 422 else 1
+    finally:
+        client.close()
 
 
 def build_parser() -> argparse.ArgumentParser:

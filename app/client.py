@@ -92,6 +92,38 @@ class CubeprobeClient:
         path = url_or_key if url_or_key.startswith("/") else f"/cubemap/{url_or_key}.{extension}"
         return self._send("GET", path).content
 
+    # -- scenes (POST /scenes and friends) -------------------------------------------------
+    def has_scene(self, scene_id: str) -> bool:
+        """Whether the server stores this scene (HEAD /scenes/{id})."""
+        response = self._http.head(f"/scenes/{scene_id}")
+        if response.status_code == 404:
+            return False
+        if response.is_error:
+            self._raise(response)
+        return True
+
+    def upload_scene(
+        self, data: bytes, media_type: str | None = None, skip_if_stored: bool = True
+    ) -> dict[str, Any]:
+        """Upload a GLB or self-contained glTF (media type from its first bytes when not
+        given); returns the summary ({id, url, triangles, ...}). With `skip_if_stored`,
+        `HEAD /scenes/{id}` first and no upload when the server already has the bytes."""
+        import hashlib
+
+        scene_id = hashlib.sha256(data).hexdigest()
+        if skip_if_stored and self.has_scene(scene_id):
+            return dict(self._send("GET", f"/scenes/{scene_id}").json())
+        media = media_type or ("model/gltf-binary" if data[:4] == b"glTF" else "model/gltf+json")
+        headers = {"Content-Type": media}
+        return dict(self._send("POST", "/scenes", content=data, headers=headers).json())
+
+    def scene(self, scene_id: str) -> dict[str, Any]:
+        """A stored scene's summary."""
+        return dict(self._send("GET", f"/scenes/{scene_id}").json())
+
+    def delete_scene(self, scene_id: str) -> None:
+        self._send("DELETE", f"/scenes/{scene_id}")
+
     # -- batches (POST /batches and friends) ---------------------------------------------
     def submit_batch(self, batch: Mapping[str, Any] | str | bytes) -> dict[str, Any]:
         """Submit a batch body ({scene, defaults, probes | grid}); returns {id, total,

@@ -11,6 +11,7 @@ from renderer.limits import RenderLimits
 from .auth import ApiKeys
 from .metrics import Metrics
 from .render_service import RenderService
+from .scenes.service import SceneService
 from .settings import ServiceSettings
 
 
@@ -21,6 +22,7 @@ class AppContext:
     service: RenderService
     metrics: Metrics
     api_keys: ApiKeys
+    scenes: SceneService
 
 
 def context(request: Request) -> AppContext:

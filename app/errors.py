@@ -20,6 +20,7 @@ from pydantic import ValidationError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.requests import ClientDisconnect
 
+from renderer.gltf.model import GltfError
 from renderer.validate import field_path
 
 from .auth import Unauthorized
@@ -27,6 +28,8 @@ from .batches.errors import BatchesUnavailable, BatchNotFound
 from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
+from .scenes.service import SceneInUse, SceneNotFound
+from .scenes.upload import SceneTooLarge, SceneTypeMismatch, UnsupportedSceneType
 from .workers import (
     QueueFull,
     RendererUnavailable,
@@ -67,12 +70,20 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               "POST the request again"),
     ErrorRule(BatchNotFound, 404, "batch-not-found", "No such batch",
               "no batch with this id on this server"),
+    ErrorRule(SceneNotFound, 404, "scene-not-found", "No such scene",
+              "no scene with this id: upload it with POST /scenes"),
+    ErrorRule(SceneInUse, 409, "scene-in-use", "Scene in use"),
     ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
+    ErrorRule(SceneTooLarge, 413, "scene-too-large", "Scene file too large"),
     ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
+    ErrorRule(UnsupportedSceneType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
     ErrorRule(ValidationError, 422, "invalid-request", "Invalid request"),
     ErrorRule(RequestValidationError, 422, "invalid-parameter", "Invalid parameter"),
     ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
+    # A glTF file the importer refuses: `errors` names its JSON path (accessors[4]).
+    ErrorRule(GltfError, 422, "invalid-scene", "Invalid glTF scene"),
+    ErrorRule(SceneTypeMismatch, 422, "invalid-scene", "Invalid glTF scene"),
     ErrorRule(RenderFailed, 500, "render-failed", "Render failed",
               "the renderer failed on this request"),
     ErrorRule(QueueFull, 503, "queue-full", "Render queue full",
@@ -110,6 +121,8 @@ def _field_errors(exc: BaseException) -> list[dict[str, str]]:
     elif isinstance(exc, RequestValidationError):
         raw = list(exc.errors())
         locs = [tuple(e["loc"])[1:] or tuple(e["loc"]) for e in raw]  # drop 'path'/'query'
+    elif isinstance(exc, GltfError):
+        return [{"field": exc.path, "message": exc.message}]
     else:
         return []
     return [

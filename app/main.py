@@ -29,7 +29,10 @@ from .fast_reads import FastReads
 from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
-from .routes import cubemap, docs, health, metrics, preview
+from .routes import cubemap, docs, health, metrics, preview, scenes
+from .scenes.inspect import SceneInspector
+from .scenes.service import SceneService
+from .scenes.store import SceneStore
 from .security_headers import SecurityHeaders
 from .settings import ServiceSettings
 from .store import ResultStore, build_store
@@ -68,6 +71,15 @@ def create_app(
     + disk tiers under data_dir) when given."""
     settings = settings or ServiceSettings()
     metrics_ = Metrics()
+    scene_service = SceneService(
+        SceneStore(settings.data_dir / "scenes", settings.scene_store_bytes),
+        SceneInspector(
+            settings.render_limits(),
+            settings.scene_validate_processes,
+            settings.scene_validate_timeout_s,
+        ),
+        settings.max_scene_bytes,
+    )
     if executor is None:
         executor = ProcessPool(
             workers=settings.workers,
@@ -78,7 +90,11 @@ def create_app(
             retry_after_s=settings.retry_after_s,
             start_timeout_s=settings.worker_start_timeout_s,
             start_method=settings.worker_start_method,
-            options=WorkerOptions(test_render_delay_s=settings.test_render_delay_s),
+            options=WorkerOptions(
+                test_render_delay_s=settings.test_render_delay_s,
+                scene_source=scene_service.source(),
+                scene_cache_bytes=settings.worker_scene_cache_bytes,
+            ),
             on_render=metrics_.observe_render,
         )
     store = store or build_store(
@@ -90,11 +106,13 @@ def create_app(
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         await store.open()
+        await scene_service.open()
         await executor.start()
         try:
             yield
         finally:
             await executor.stop()
+            scene_service.close()
 
     app = CubeprobeAPI(
         title="cubeprobe",
@@ -111,7 +129,9 @@ def create_app(
         service=service,
         metrics=metrics_,
         api_keys=ApiKeys(settings.api_keys, settings.protect_reads),
+        scenes=scene_service,
     )
+    app.state.scenes = scene_service
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(
@@ -122,8 +142,8 @@ def create_app(
             expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
             max_age=600,
         )
-    for module in (cubemap, health, metrics, preview, docs):
+    for module in (cubemap, scenes, health, metrics, preview, docs):
         app.include_router(module.router)
-    install_batches(app, settings, service)  # routes, runner, lifespan: app/batches/
+    install_batches(app, settings, service, scene_service)  # routes, runner, lifespan: app/batches/
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app

@@ -23,6 +23,7 @@ _REF = "#/components/schemas/{model}"
 
 TAGS = [
     {"name": "cubemap", "description": "Render probes and fetch stored results."},
+    {"name": "scenes", "description": "Upload glTF 2.0 scenes that requests name by id."},
     {"name": "operations", "description": "Liveness, readiness and metrics."},
 ]
 
@@ -30,8 +31,9 @@ _STATUS_TEXT = {
     400: "Malformed JSON.",
     401: "Missing or wrong API key (only when the server has API keys).",
     404: "No stored result for this key.",
-    413: "Request body larger than CUBEPROBE_MAX_BODY_BYTES.",
-    415: "Body not sent as application/json.",
+    409: "The scene is used by an unfinished batch.",
+    413: "Request body larger than CUBEPROBE_MAX_BODY_BYTES (uploads: _MAX_SCENE_BYTES).",
+    415: "Body not sent as application/json (uploads: model/gltf-binary or +json).",
     416: "Range outside the file.",
     422: "Invalid request; `detail` and `errors` name the offending fields.",
     500: "The renderer failed on this request.",

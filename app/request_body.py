@@ -63,6 +63,12 @@ async def read_body(request: Request, limit: int) -> bytes:
     return b"".join(chunks)
 
 
+async def drain(request: Request, seen: int) -> None:
+    """Read and drop the rest of a refused body (up to _DRAIN_BYTES), so the client gets
+    to read the answer instead of seeing its upload reset."""
+    await _drain(request, seen)
+
+
 async def _drain(request: Request, seen: int) -> None:
     try:
         async for chunk in request.stream():

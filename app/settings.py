@@ -88,6 +88,26 @@ class ServiceSettings(RenderLimits):
     disk_cache_bytes: int = Field(
         4096 * MiB, ge=0, description="Bytes of results kept on disk (LRU); 0 disables."
     )
+    max_scene_bytes: int = Field(
+        512 * MiB, ge=1024, description="Largest glTF upload (POST /scenes); larger get 413."
+    )
+    scene_store_bytes: int = Field(
+        8192 * MiB,
+        ge=1,
+        description="Bytes of uploaded scenes kept under data_dir/scenes (LRU; scenes of "
+        "unfinished batches are kept).",
+    )
+    worker_scene_cache_bytes: int = Field(
+        1024 * MiB,
+        ge=0,
+        description="Bytes of imported scenes each worker keeps on its GPU (LRU); 0: none.",
+    )
+    scene_validate_timeout_s: float = Field(
+        300.0, gt=0, description="Longest the validation of one upload may take (422 beyond)."
+    )
+    scene_validate_processes: int = Field(
+        1, ge=1, le=64, description="Processes that validate uploads (each holds one file)."
+    )
     api_keys: Annotated[list[SecretStr], NoDecode] = Field(
         default_factory=list,
         description="Bearer keys for POST and batch routes (comma-separated); empty: open.",

@@ -12,6 +12,14 @@ from typing import Any
 from pydantic import ValidationError
 
 from .request import RenderRequest
+from .scenefile import (
+    MemorySceneSource,
+    SceneFile,
+    SceneFileError,
+    is_scene_path,
+    load_scene_file,
+    resolve_scene_paths,
+)
 from .validate import error_lines, validate_request
 
 EXIT_INVALID = 2
@@ -36,10 +44,16 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p = sub.add_parser(
         "render",
         help="render one cube-map probe to a file",
-        description="Render a probe. SCENE.json holds a scene or a whole request; "
-        "'-' reads standard input.",
+        description="Render a probe. SCENE is a .glb or .gltf file, or JSON holding a scene or "
+        "a whole request (whose scene.gltf may be a path relative to it); '-' reads standard "
+        "input.",
     )
-    p.add_argument("scene", nargs="?", metavar="SCENE.json", help="scene or request JSON, or '-'")
+    p.add_argument(
+        "scene",
+        nargs="?",
+        metavar="SCENE",
+        help="a .glb/.gltf file, scene or request JSON, or '-'",
+    )
     p.add_argument("--demo", action="store_true", help="render the built-in demo scene")
     p.add_argument(
         "-o",
@@ -77,25 +91,38 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     return p
 
 
-def _load(args: argparse.Namespace) -> dict[str, Any]:
+SceneFiles = dict[str, SceneFile]
+# The app's HTTP client: request data and the scene files it names -> the rendered bytes.
+Remote = Callable[[dict[str, Any], SceneFiles], bytes]
+
+
+def _load(args: argparse.Namespace) -> tuple[dict[str, Any], SceneFiles]:
     if args.demo:
         from .demo import demo_request
 
-        data: dict[str, Any] = demo_request()
-    elif args.scene is None:
-        raise SystemExit("cubeprobe render: give SCENE.json, '-' or --demo")
-    else:
-        text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
-        data = json.loads(text)
-        if not isinstance(data, dict):
-            raise ValueError("the file must hold a JSON object")
-        if "scene" not in data:  # a bare scene
-            data = {"scene": data}
-    return data
+        return demo_request(), {}
+    if args.scene is None:
+        raise SystemExit("cubeprobe render: give SCENE, '-' or --demo")
+    if args.scene != "-" and is_scene_path(args.scene):
+        found = load_scene_file(Path(args.scene))
+        return {"scene": {"gltf": found.scene_id}}, {found.scene_id: found}
+    text = sys.stdin.read() if args.scene == "-" else Path(args.scene).read_text()
+    data = json.loads(text)
+    if not isinstance(data, dict):
+        raise ValueError("the file must hold a JSON object")
+    if "scene" not in data:  # a bare scene
+        data = {"scene": data}
+    base = Path.cwd() if args.scene == "-" else Path(args.scene).resolve().parent
+    return data, resolve_scene_paths(data, base)
 
 
 def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
-    data = _load(args)
+    return build_request(args)[0]
+
+
+def build_request(args: argparse.Namespace) -> tuple[dict[str, Any], SceneFiles]:
+    """The request data (file, then flags) and the glTF files it names, by id."""
+    data, files = _load(args)
     for name in _FIELD_OPTIONS:
         value = getattr(args, name)
         if value is not None:
@@ -117,35 +144,57 @@ def build_request_data(args: argparse.Namespace) -> dict[str, Any]:
         data["format"] = by_suffix
     elif args.format is None and suffix == ".zip" and "format" not in data:
         data.setdefault("layout", "faces")
-    return data
+    return data, files
 
 
-def run_render(
-    args: argparse.Namespace, remote: Callable[[dict[str, Any]], bytes] | None = None
-) -> int:
-    """Render locally, or hand the request data to `remote` (the app's HTTP client: this
-    package stays free of HTTP)."""
+def run_render(args: argparse.Namespace, remote: Remote | None = None) -> int:
+    """Render locally, or hand the request data and its scene files to `remote` (the app's
+    HTTP client: this package stays free of HTTP)."""
     try:
-        data = build_request_data(args)
+        data, files = build_request(args)
         req = validate_request(data)
     except ValidationError as exc:
         for line in error_lines(exc):
             print(f"invalid request: {line}", file=sys.stderr)
         return EXIT_INVALID
+    except SceneFileError as exc:
+        print(f"invalid scene file: {exc}", file=sys.stderr)
+        return EXIT_INVALID
     except (OSError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
         print(f"cannot read the request: {exc}", file=sys.stderr)
         return EXIT_INVALID
     if remote is not None:
-        body = remote(data)
+        body = remote(data, files)
     else:
-        from .pipeline import render_request
-
-        body = render_request(req).data
+        rendered = _render_local(req, files)
+        if rendered is None:
+            return EXIT_INVALID
+        body = rendered
     if args.output == "-":
         sys.stdout.buffer.write(body)
     else:
         Path(args.output).write_bytes(body)
     return 0
+
+
+def _render_local(req: RenderRequest, files: SceneFiles) -> bytes | None:
+    """The rendered bytes, or None after printing why the scene file was refused."""
+    from .gltf.model import GltfError
+    from .pipeline import render_request
+
+    if req.scene.gltf is None:
+        return render_request(req).data
+    if req.scene.gltf.id not in files:
+        print(
+            "invalid request: scene.gltf: an id needs --server; locally, give the file's path",
+            file=sys.stderr,
+        )
+        return None
+    try:
+        return render_request(req, MemorySceneSource(files)).data
+    except GltfError as exc:
+        print(f"invalid scene file: {exc.path}: {exc.message}", file=sys.stderr)
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:

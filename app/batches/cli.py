@@ -24,8 +24,9 @@ def add_batch_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser
         "batch",
         help="render a batch of probes (one scene, many positions) into a directory",
         description="Render a batch: BATCH.json is a POST /batches body (scene, defaults, "
-        "probes or grid); '-' reads standard input. OUTDIR receives one file per probe and "
-        "manifest.json.",
+        "probes or grid; scene.gltf may be a .glb/.gltf path relative to BATCH.json, uploaded "
+        "first with --server); '-' reads standard input. OUTDIR receives one file per probe "
+        "and manifest.json.",
     )
     p.add_argument("batch", nargs="?", metavar="BATCH.json", help="batch JSON, or '-'")
     p.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output directory")
@@ -86,9 +87,11 @@ def _print_invalid(problem: dict[str, Any] | None, fallback: str) -> None:
         print(f"invalid batch: {e['field']}: {e['message']}", file=sys.stderr)
 
 
-def _run_local(args: argparse.Namespace, data: Any) -> int:
+def _run_local(args: argparse.Namespace, data: Any, files: dict[str, Any]) -> int:
     from pydantic import ValidationError
 
+    from renderer.gltf.model import GltfError
+    from renderer.scenefile import MemorySceneSource
     from renderer.validate import error_lines
 
     from .errors import BatchOutputTooLarge
@@ -96,12 +99,17 @@ def _run_local(args: argparse.Namespace, data: Any) -> int:
 
     try:
         with _progress_bar(args.quiet) as on_progress:
-            result = run_local(data, Path(args.output), on_progress)
+            result = run_local(
+                data, Path(args.output), on_progress, scenes=MemorySceneSource(files)
+            )
+    except GltfError as exc:
+        print(f"invalid scene file: {exc.path}: {exc.message}", file=sys.stderr)
+        return EXIT_INVALID
     except ValidationError as exc:
         for line in error_lines(exc):
             print(f"invalid batch: {line}", file=sys.stderr)
         return EXIT_INVALID
-    except BatchOutputTooLarge as exc:
+    except (BatchOutputTooLarge, ValueError) as exc:  # ValueError: scene.gltf without a file
         print(f"invalid batch: {exc}", file=sys.stderr)
         return EXIT_INVALID
     except KeyboardInterrupt:
@@ -112,13 +120,13 @@ def _run_local(args: argparse.Namespace, data: Any) -> int:
     return EXIT_OK if result.status == "done" else EXIT_INCOMPLETE
 
 
-def _run_server(args: argparse.Namespace, data: Any) -> int:
+def _run_server(args: argparse.Namespace, data: Any, files: dict[str, Any]) -> int:
     import httpx
 
     from ..client import CubeprobeError
 
     try:
-        return _follow(args, data)
+        return _follow(args, data, files)
     except CubeprobeError as exc:
         print(f"cubeprobe batch: {exc}", file=sys.stderr)
     except httpx.TransportError as exc:
@@ -126,7 +134,7 @@ def _run_server(args: argparse.Namespace, data: Any) -> int:
     return EXIT_INCOMPLETE
 
 
-def _follow(args: argparse.Namespace, data: Any) -> int:
+def _follow(args: argparse.Namespace, data: Any, files: dict[str, Any]) -> int:
     from ..client import CubeprobeClient, CubeprobeError
     from .outdir import unpack
 
@@ -135,6 +143,8 @@ def _follow(args: argparse.Namespace, data: Any) -> int:
         batch_id = args.resume
         if batch_id is None:
             try:
+                for found in files.values():  # the scene file, unless the server has it
+                    client.upload_scene(found.data, found.media_type)
                 created = client.submit_batch(data)
             except CubeprobeError as exc:
                 if exc.status == 422:
@@ -174,15 +184,24 @@ def run_batch(args: argparse.Namespace) -> int:
         print("cubeprobe batch: give --server URL or --local", file=sys.stderr)
         return EXIT_INVALID
     data = None
+    files: dict[str, Any] = {}
     if args.resume is None:
         if args.batch is None:
             print("cubeprobe batch: give BATCH.json (or --resume ID)", file=sys.stderr)
             return EXIT_INVALID
+        from renderer.scenefile import SceneFileError, resolve_scene_paths
+
         try:
             data = _load(args.batch)
+            if isinstance(data, dict):
+                base = Path.cwd() if args.batch == "-" else Path(args.batch).resolve().parent
+                files = resolve_scene_paths(data, base)
+        except SceneFileError as exc:
+            print(f"invalid scene file: {exc}", file=sys.stderr)
+            return EXIT_INVALID
         except (OSError, ValueError) as exc:  # json.JSONDecodeError is a ValueError
             print(f"cannot read the batch: {exc}", file=sys.stderr)
             return EXIT_INVALID
     if args.local:
-        return _run_local(args, data)
-    return _run_server(args, data)
+        return _run_local(args, data, files)
+    return _run_server(args, data, files)

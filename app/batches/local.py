@@ -34,9 +34,12 @@ def run_local(
     on_progress: Callable[[BatchProgress], None] | None = None,
     limits: RenderLimits | None = None,
     settings: BatchSettings | None = None,
+    scenes: Any = None,
 ) -> LocalResult:
     """Validate (ValidationError / BatchOutputTooLarge as the server), render every item in
-    index order, write each file as it is done and manifest.json last."""
+    index order, write each file as it is done and manifest.json last. `scenes` is the
+    SceneSource for a scene.gltf (renderer.scenefile.MemorySceneSource); a file it refuses
+    is a GltfError before anything is written."""
     from renderer.pipeline import render_request  # GL only once there is work
 
     settings = settings or BatchSettings()
@@ -57,10 +60,21 @@ def run_local(
                 )
             )
 
+    from renderer.gltf.model import GltfError
+
+    ref = batch.scene_model.gltf
+    if ref is not None and (scenes is None or ref.id not in getattr(scenes, "files", {})):
+        raise ValueError("scene.gltf: give the file's path (an id needs --server)")
+
+    def render(req: Any) -> Any:
+        return render_request(req, scenes) if ref is not None else render_request(req)
+
     report("progress", None)
     for item in batch.items:
         try:
-            result = render_request(batch.request(item))
+            result = render(batch.request(item))
+        except GltfError:
+            raise  # the scene file is refused: every item would fail the same way
         except Exception as exc:  # one bad item must not lose the others
             error = f"render-failed: {type(exc).__name__}: {exc}"
             missing.append(

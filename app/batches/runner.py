@@ -28,6 +28,7 @@ from renderer.validate import error_lines, validate_request
 
 from ..errors import rule_for
 from ..render_service import RenderService
+from ..scenes.store import SceneStore
 from ..workers import ExecutorError, Priority, QueueFull, RendererUnavailable, WorkerCrashed
 from . import views
 from .db import BatchDB, BatchRow
@@ -50,8 +51,9 @@ class BatchRunner(Protocol):
         """Stop taking items; items in flight stay 'running' and resume on the next start."""
         ...
 
-    def submit(self, batch_id: str) -> None:
-        """Start (or resume) a batch already stored in the database."""
+    def submit(self, batch_id: str, scene_id: str | None = None) -> None:
+        """Start (or resume) a batch already stored in the database; `scene_id`, the glTF
+        scene it uses, is kept from eviction until the batch ends."""
         ...
 
     async def cancel(self, batch_id: str) -> BatchRow | None:
@@ -80,8 +82,11 @@ class LocalRunner:
         in_flight: int,
         attempts: int = 3,
         retry_delay_s: float = 1.0,
+        scenes: SceneStore | None = None,
     ) -> None:
         self.db = db
+        self.scenes = scenes
+        self._pinned: dict[str, str] = {}  # batch id -> scene id pinned while it runs
         self.service = service
         self.hub = hub
         self.limits = limits
@@ -109,9 +114,10 @@ class LocalRunner:
             task.cancel()
         await asyncio.gather(*tasks, return_exceptions=True)
 
-    def submit(self, batch_id: str) -> None:
+    def submit(self, batch_id: str, scene_id: str | None = None) -> None:
         if batch_id in self._tasks:
             return
+        self._pin(batch_id, scene_id)
         task = asyncio.create_task(self._run(batch_id), name=f"cubeprobe-batch-{batch_id}")
         self._tasks[batch_id] = task
         task.add_done_callback(lambda t: self._done(batch_id, t))
@@ -127,7 +133,15 @@ class LocalRunner:
         return row
 
     # -- one batch -----------------------------------------------------------------------
+    def _pin(self, batch_id: str, scene_id: str | None) -> None:
+        if self.scenes is not None and scene_id is not None and batch_id not in self._pinned:
+            self.scenes.pin(scene_id)
+            self._pinned[batch_id] = scene_id
+
     def _done(self, batch_id: str, task: asyncio.Task[None]) -> None:
+        scene_id = self._pinned.pop(batch_id, None)
+        if scene_id is not None and self.scenes is not None:
+            self.scenes.unpin(scene_id)
         self._tasks.pop(batch_id, None)
         self._cancelled.discard(batch_id)
         if not task.cancelled() and task.exception() is not None:
@@ -152,6 +166,8 @@ class LocalRunner:
         work = await self.db.work(batch_id)
         # Both walk the whole scene (a mesh may be megabytes): off the event loop.
         scene, keys = await asyncio.to_thread(_scene_and_keys, work.scene)
+        if scene.gltf is not None:
+            self._pin(batch_id, scene.gltf.id)  # a resumed batch: pinned once its scene is read
         rendering: set[asyncio.Task[None]] = set()
         unrecorded: set[int] = set()  # items whose result _record could not write
         for index, fields in work.items:

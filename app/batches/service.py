@@ -12,6 +12,7 @@ from typing import Any
 from renderer.limits import RenderLimits
 
 from ..render_service import RenderService
+from ..scenes.service import SceneService
 from .archive import archive_stream
 from .db import BatchDB, BatchRow, ItemRow
 from .errors import BatchesUnavailable, BatchNotFound
@@ -39,6 +40,7 @@ class BatchService:
         settings: BatchSettings,
         limits: RenderLimits,
         max_item_output_bytes: int,
+        scenes: SceneService | None = None,
     ) -> None:
         self.db = db
         self.runner = runner
@@ -47,6 +49,7 @@ class BatchService:
         self.settings = settings
         self.limits = limits
         self.max_item_output_bytes = max_item_output_bytes
+        self.scenes = scenes
         self.available = False  # until start() opened the database
 
     async def start(self) -> None:
@@ -89,9 +92,24 @@ class BatchService:
             and len(probes) <= _INLINE_ITEMS
         )
         expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
+        ref = expanded.scene_model.gltf
+        if self.scenes is None and ref is not None:
+            raise ValueError("this server has no scene store")
+        if self.scenes is None or ref is None:
+            return await self._store(expanded)
+        # Checked and pinned before it is stored: from here the scene cannot be evicted
+        # until the runner has taken its own pin (and the batch has ended).
+        await self.scenes.check_scene(expanded.scene_model, self.limits)
+        self.scenes.store.pin(ref.id)
+        try:
+            return await self._store(expanded, ref.id)
+        finally:
+            self.scenes.store.unpin(ref.id)
+
+    async def _store(self, expanded: Any, scene_id: str | None = None) -> BatchRow:
         batch_id = secrets.token_hex(16)
         row = await self.db.create(batch_id, expanded.scene, expanded.items)
-        self.runner.submit(batch_id)
+        self.runner.submit(batch_id, scene_id)
         return row
 
     async def get(self, batch_id: str) -> BatchRow:

@@ -18,6 +18,7 @@ from pydantic import ValidationError
 
 from ..render_service import RenderService
 from ..routes import batches as routes
+from ..scenes.service import SceneService
 from ..settings import ServiceSettings, setting_errors
 from .db import BatchDB
 from .hub import ProgressHub
@@ -32,6 +33,7 @@ def install(
     app: FastAPI,
     settings: ServiceSettings,
     service: RenderService,
+    scenes: SceneService | None = None,
     batch_settings: BatchSettings | None = None,
 ) -> BatchService:
     batch_settings = batch_settings or _settings()
@@ -45,6 +47,7 @@ def install(
         in_flight=batch_settings.in_flight(settings.workers),
         attempts=batch_settings.batch_item_attempts,
         retry_delay_s=batch_settings.batch_retry_delay_s,
+        scenes=scenes.store if scenes is not None else None,
     )
     batches = BatchService(
         db,
@@ -54,6 +57,7 @@ def install(
         batch_settings,
         settings.render_limits(),
         max_item_output_bytes=settings.max_output_bytes,
+        scenes=scenes,
     )
     app.state.batches = batches
     app.include_router(routes.router)

@@ -87,6 +87,7 @@ _POST_RESPONSES: dict[int | str, dict[str, Any]] = {
 async def create_cubemap(request: Request, if_none_match: IfNoneMatch = None) -> Response:
     ctx = context(request)
     req, key = await read_render_request(request, ctx.settings.max_body_bytes, ctx.limits)
+    await ctx.scenes.check_scene(req.scene, ctx.limits)  # scene.gltf: stored, within limits
     note(request, key=key)
     check_output_size(req, ctx.settings.max_output_bytes)
     as_json = wants_json(request.headers.get("accept"), req.media_type)

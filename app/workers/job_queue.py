@@ -1,6 +1,9 @@
 """Bounded two-level queue in front of the workers: interactive first, batch gets a fair share.
 
 Worker slots are threads that block on `take`, so this is a threading structure, not asyncio.
+Scene affinity: a job naming a glTF scene is left, by any other idle slot, to an idle slot
+whose worker already holds that scene (its renderer keeps imported scenes hot); when no idle
+slot holds it, any slot takes it.
 """
 
 from __future__ import annotations
@@ -10,10 +13,17 @@ import time
 from collections import deque
 from concurrent.futures import Future
 from dataclasses import dataclass, field
+from typing import Protocol
 
 from renderer.request import RenderRequest
 
 from .base import Priority, QueueFull, RenderOutput
+
+
+class SceneHolder(Protocol):
+    def holds(self, scene_id: str) -> bool:
+        """Whether this slot's worker has rendered the scene recently (so holds it)."""
+        ...
 
 
 @dataclass
@@ -22,6 +32,11 @@ class Job:
     priority: Priority
     future: Future[RenderOutput] = field(default_factory=Future)
     enqueued_at: float = field(default_factory=time.monotonic)
+
+    @property
+    def scene(self) -> str | None:
+        ref = self.req.scene.gltf
+        return None if ref is None else ref.id
 
 
 class JobQueue:
@@ -36,7 +51,9 @@ class JobQueue:
         self._cond = threading.Condition()
         self._since_batch = 0
         self._closed = False
+        self._idle: list[SceneHolder] = []  # slots waiting in take(), for scene affinity
         self.rejected = 0
+        self.affinity_hits = 0  # jobs taken by a slot that held their scene
 
     def put(self, job: Job) -> None:
         with self._cond:
@@ -44,7 +61,7 @@ class JobQueue:
                 self.rejected += 1
                 raise QueueFull(self._retry_after_s)
             self._queues[job.priority].append(job)
-            self._cond.notify()
+            self._cond.notify_all()  # the slot holding its scene must get to see it
 
     def requeue(self, job: Job) -> bool:
         """Put a job that was taken but not started back at the front; False once closed."""
@@ -52,7 +69,7 @@ class JobQueue:
             if self._closed:
                 return False
             self._queues[job.priority].appendleft(job)
-            self._cond.notify()
+            self._cond.notify_all()
             return True
 
     def promote(self, req: RenderRequest) -> bool:
@@ -65,32 +82,54 @@ class JobQueue:
                     batch.remove(job)
                     job.priority = Priority.INTERACTIVE
                     self._queues[Priority.INTERACTIVE].append(job)
-                    self._cond.notify()
+                    self._cond.notify_all()
                     return True
             return False
 
-    def take(self, timeout: float) -> Job | None:
-        """The next job, or None after `timeout` seconds or once closed."""
+    def take(self, timeout: float, holder: SceneHolder | None = None) -> Job | None:
+        """The next job for this slot, or None after `timeout` seconds or once closed."""
         deadline = time.monotonic() + timeout
         with self._cond:
-            while not self._closed:
-                job = self._pop()
-                if job is not None:
-                    return job
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return None
-                self._cond.wait(left)
-            return None
+            if holder is not None:
+                self._idle.append(holder)
+            try:
+                while not self._closed:
+                    job = self._pop(holder)
+                    if job is not None:
+                        return job
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return None
+                    self._cond.wait(left)
+                return None
+            finally:
+                if holder is not None:
+                    self._idle.remove(holder)
+                    if any(self._queues.values()):
+                        # A job this slot was holding back for itself is now anyone's.
+                        self._cond.notify_all()
 
-    def _pop(self) -> Job | None:
+    def _kept_for_another(self, job: Job, holder: SceneHolder | None) -> bool:
+        scene = job.scene
+        if scene is None or (holder is not None and holder.holds(scene)):
+            return False
+        return any(other is not holder and other.holds(scene) for other in self._idle)
+
+    def _pop(self, holder: SceneHolder | None) -> Job | None:
         interactive, batch = self._queues[Priority.INTERACTIVE], self._queues[Priority.BATCH]
-        if batch and (not interactive or self._since_batch >= self._batch_every):
-            self._since_batch = 0
-            return batch.popleft()
-        if interactive:
-            self._since_batch += 1 if batch else 0
-            return interactive.popleft()
+        batch_turn = bool(batch) and (not interactive or self._since_batch >= self._batch_every)
+        for queue in (batch, interactive) if batch_turn else (interactive, batch):
+            for job in queue:
+                if self._kept_for_another(job, holder):
+                    continue
+                queue.remove(job)
+                if queue is batch:
+                    self._since_batch = 0
+                elif batch:
+                    self._since_batch += 1
+                if job.scene is not None and holder is not None and holder.holds(job.scene):
+                    self.affinity_hits += 1
+                return job
         return None
 
     def depth(self, priority: Priority) -> int:

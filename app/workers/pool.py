@@ -48,6 +48,7 @@ _IDLE_POLL_S = 0.5  # how often an idle slot checks that its worker is still ali
 # not answer 500 forever, but bad requests alone must not churn healthy workers.
 FAILURES_BEFORE_REPLACING = 3
 _MAX_BACKOFF_S = 30.0
+RECENT_SCENES = 16  # scene ids remembered per worker for affinity
 
 
 class _WorkerStartError(Exception):
@@ -68,11 +69,21 @@ class _Slot:
         self.renders = 0
         self.failures_in_row = 0
         self.error: str | None = None
+        # Scene ids this worker rendered lately, newest last: its renderer's LRU likely
+        # still holds them. A tuple, replaced whole, so other slots read it without a lock.
+        self.recent_scenes: tuple[str, ...] = ()
         self.thread = threading.Thread(target=self._run, name=f"cubeprobe-slot-{index}")
         self.thread.daemon = True
 
     def info(self) -> WorkerInfo:
         return WorkerInfo(self.index, self.state, self.pid, self.renderer, self.renders, self.error)
+
+    def holds(self, scene_id: str) -> bool:
+        return scene_id in self.recent_scenes
+
+    def _rendered_scene(self, scene_id: str) -> None:
+        kept = [s for s in self.recent_scenes if s != scene_id][-(RECENT_SCENES - 1) :]
+        self.recent_scenes = (*kept, scene_id)
 
     # -- the slot thread -------------------------------------------------------------
     def _run(self) -> None:
@@ -107,7 +118,7 @@ class _Slot:
                         job.future.set_exception(RendererUnavailable(str(exc)))
                     backoff = min(backoff * 2, _MAX_BACKOFF_S)
                     continue
-            job = pool.queue.take(timeout=_IDLE_POLL_S)
+            job = pool.queue.take(timeout=_IDLE_POLL_S, holder=self)
             if job is None:
                 if self.proc is not None and self._worker_gone():
                     self._discard_worker(None if pool.stopping else "crashed")
@@ -224,6 +235,8 @@ class _Slot:
             data = conn.recv_bytes()
             self.renders += 1
             self.failures_in_row = 0
+            if job.scene is not None:
+                self._rendered_scene(job.scene)
             job.future.set_result(RenderOutput(data, msg[1], msg[2], self.pid or 0))
         except (EOFError, OSError) as exc:
             outcome = "crashed"
@@ -256,6 +269,7 @@ class _Slot:
         if conn is not None:
             conn.close()
         self.state, self.renderer, self.failures_in_row = "starting", None, 0
+        self.recent_scenes = ()  # a new process starts with an empty scene cache
 
 
 class ProcessPool:
@@ -344,4 +358,5 @@ class ProcessPool:
         with self._lock:
             counts = dict(self._counts)
         counts["rejected"] = self.queue.rejected
+        counts["scene_affinity_hits"] = self.queue.affinity_hits
         return counts

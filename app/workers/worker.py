@@ -13,12 +13,23 @@ import signal
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from typing import Any
 
 
 @dataclass(frozen=True)
 class WorkerOptions:
     test_render_delay_s: float = 0.0
     test_broken_after: int = 0  # tests: every render after this many fails (0: never)
+    scene_source: Any = None  # a picklable renderer.pipeline.SceneSource (the scene store)
+    scene_cache_bytes: int = 0  # the renderer's LRU of imported scenes, per worker
+
+
+def _configure_scene_cache(nbytes: int) -> None:
+    from renderer import pipeline
+
+    setter = getattr(pipeline, "set_scene_cache_bytes", None)
+    if setter is not None:
+        setter(nbytes)
 
 
 def worker_main(conn: Connection, options: WorkerOptions) -> None:
@@ -32,6 +43,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
         from renderer.request import RenderRequest
 
         renderer = renderer_string()
+        _configure_scene_cache(options.scene_cache_bytes)
         render_request(RenderRequest(size=2))  # compile shaders now, not on the first request
     except Exception as exc:  # GLUnavailable, a missing driver, a broken install
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
@@ -51,7 +63,10 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             served += 1
             if options.test_broken_after and served > options.test_broken_after:
                 raise RuntimeError("this worker is broken (test_broken_after)")
-            result = render_request(req)
+            if req.scene.gltf is not None:
+                result = render_request(req, options.scene_source)
+            else:
+                result = render_request(req)
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue

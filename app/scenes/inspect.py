@@ -1,0 +1,97 @@
+"""Validate an uploaded file with `renderer.gltf.inspect_gltf` in a child process.
+
+A process, not a thread: the import is Python and numpy work that holds the GIL for as long
+as a big file takes, and a hostile file that exhausts memory or crashes a decoder must kill
+a child, not the service. The child reads the file from its path (no copy through a pipe).
+A child that dies or overruns its deadline is replaced, and the upload gets a 422: the file
+is what broke it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import multiprocessing
+import threading
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Any
+
+from renderer.gltf.model import GltfError
+from renderer.limits import RenderLimits
+
+log = logging.getLogger("cubeprobe.scenes")
+
+
+def inspect_file(path: str, limits: RenderLimits) -> tuple[str, Any, Any]:
+    """In the child: ("ok", SceneInfo fields, None) or ("error", json path, message).
+    Plain tuples cross the pipe: GltfError's constructor does not survive pickling."""
+    from dataclasses import asdict
+
+    from renderer.gltf import inspect_gltf  # type: ignore[attr-defined]
+
+    data = Path(path).read_bytes()
+    try:
+        info = inspect_gltf(data, limits=limits)
+    except GltfError as exc:
+        return "error", exc.path, exc.message
+    except MemoryError:
+        return "error", "body", "the file needs more memory to read than is allowed"
+    return "ok", asdict(info), None
+
+
+class SceneInspector:
+    """A small process pool; `inspect(path)` answers SceneInfo fields or raises GltfError."""
+
+    def __init__(self, limits: RenderLimits, processes: int, timeout_s: float) -> None:
+        self.limits = limits
+        self.processes = processes
+        self.timeout_s = timeout_s
+        self._pool: ProcessPoolExecutor | None = None
+        self._lock = threading.Lock()
+
+    def _executor(self) -> ProcessPoolExecutor:
+        with self._lock:
+            if self._pool is None:
+                self._pool = ProcessPoolExecutor(
+                    max_workers=self.processes, mp_context=multiprocessing.get_context("spawn")
+                )
+            return self._pool
+
+    def _discard(self, pool: ProcessPoolExecutor) -> None:
+        with self._lock:
+            if self._pool is pool:
+                self._pool = None
+        # Kill the children: a stuck validation would otherwise run on.
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.kill()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+    async def inspect(self, path: Path) -> dict[str, Any]:
+        pool = self._executor()
+        future = asyncio.get_running_loop().run_in_executor(
+            pool, inspect_file, str(path), self.limits
+        )
+        try:
+            status, first, second = await asyncio.wait_for(future, self.timeout_s)
+        except TimeoutError:
+            self._discard(pool)
+            raise GltfError(
+                "body", f"validating the file took longer than {self.timeout_s:g} s"
+            ) from None
+        except BrokenProcessPool:
+            self._discard(pool)
+            log.warning("the scene validator died on an upload; replaced")
+            raise GltfError(
+                "body", "the file could not be validated (its reader ran out of memory or crashed)"
+            ) from None
+        if status == "error":
+            raise GltfError(str(first), str(second))
+        return dict(first)
+
+    def close(self) -> None:
+        with self._lock:
+            pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)

@@ -1,0 +1,133 @@
+"""SceneService: what the scene routes and the render routes call. Upload -> validate (in a
+process) -> store; and the checks a request naming `scene.gltf` must pass before rendering."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from typing import Any
+
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+from starlette.requests import Request
+
+from renderer.limits import RenderLimits
+from renderer.request import Scene
+from renderer.validate import triangle_count
+
+from .inspect import SceneInspector
+from .source import StoreSceneSource
+from .store import SceneStore
+from .summary import summary
+from .upload import receive_upload
+
+log = logging.getLogger("cubeprobe.scenes")
+
+UNKNOWN_ID = "no scene with this id: upload it with POST /scenes"
+
+
+class SceneNotFound(Exception):
+    """GET/HEAD/DELETE of an id that is not stored."""
+
+
+class SceneInUse(Exception):
+    def __init__(self) -> None:
+        super().__init__("an unfinished batch uses this scene; delete it when the batch ends")
+
+
+class SceneService:
+    def __init__(self, store: SceneStore, inspector: SceneInspector, max_scene_bytes: int):
+        self.store = store
+        self.inspector = inspector
+        self.max_scene_bytes = max_scene_bytes
+
+    async def open(self) -> None:
+        await asyncio.to_thread(self.store.open_sync)
+
+    def close(self) -> None:
+        self.inspector.close()
+
+    def source(self) -> StoreSceneSource:
+        return StoreSceneSource(self.store.root)
+
+    async def upload(self, request: Request) -> tuple[dict[str, Any], bool]:
+        """(summary, created): stream, hash, validate, store; GltfError for a bad file."""
+        upload = await receive_upload(request, self.store.tmp_path(), self.max_scene_bytes)
+        try:
+            stored = await self.info_or_none(upload.scene_id)
+            if stored is not None:  # the same bytes again: nothing to validate
+                return stored, False
+            fields = await self.inspector.inspect(upload.path)
+            info = summary(upload.scene_id, upload.size, upload.media_type, fields)
+            created = await asyncio.to_thread(self.store.put, upload.scene_id, upload.path, info)
+            if created:
+                log.info("stored scene %s (%d bytes)", upload.scene_id[:16], upload.size)
+            return info, created
+        finally:
+            upload.path.unlink(missing_ok=True)  # moved into the store, or not wanted
+
+    async def info_or_none(self, scene_id: str) -> dict[str, Any] | None:
+        if not self.store.has(scene_id):
+            return None
+        return await asyncio.to_thread(self.store.info, scene_id)
+
+    async def info(self, scene_id: str) -> dict[str, Any]:
+        found = await self.info_or_none(scene_id)
+        if found is None:
+            raise SceneNotFound(scene_id)
+        return found
+
+    async def delete(self, scene_id: str) -> None:
+        if self.store.pinned(scene_id):
+            raise SceneInUse()
+        if not await asyncio.to_thread(self.store.delete, scene_id):
+            raise SceneNotFound(scene_id)
+
+    async def check_scene(
+        self, scene: Scene, limits: RenderLimits, loc: tuple[str | int, ...] = ("scene",)
+    ) -> None:
+        """A ValidationError located at `scene.gltf...` when the file is not stored, its
+        `scene` index does not exist, or its triangles and the request's pass the limit."""
+        if scene.gltf is None:
+            return
+        info = await self.info_or_none(scene.gltf.id)
+        errors = scene_errors(scene, info, limits, loc)
+        if errors:
+            raise ValidationError.from_exception_data("RenderRequest", errors)
+
+
+def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
+    return InitErrorDetails(type=PydanticCustomError("value_error", msg), loc=loc, input=value)
+
+
+def scene_errors(
+    scene: Scene, info: dict[str, Any] | None, limits: RenderLimits, loc: tuple[str | int, ...]
+) -> list[InitErrorDetails]:
+    ref = scene.gltf
+    if ref is None:
+        return []
+    if info is None:
+        return [_err((*loc, "gltf"), UNKNOWN_ID, ref.id)]
+    count = int(info.get("scenes", 1))
+    per_scene: list[int] = list(info.get("scene_triangles") or [])
+    if ref.scene is not None and ref.scene >= max(count, 1):
+        return [
+            _err(
+                (*loc, "gltf", "scene"),
+                f"the file has {count} scene(s): use 0..{max(count, 1) - 1} or null",
+                ref.scene,
+            )
+        ]
+    index = ref.scene if ref.scene is not None else int(info.get("default_scene", 0))
+    file_triangles = per_scene[index] if index < len(per_scene) else int(info["triangles"])
+    total = file_triangles + sum(triangle_count(obj) for obj in scene.objects)
+    if total > limits.max_triangles:
+        return [
+            _err(
+                (*loc, "gltf"),
+                f"{total} triangles in all ({file_triangles} in the file), at most "
+                f"{limits.max_triangles}",
+                total,
+            )
+        ]
+    return []
