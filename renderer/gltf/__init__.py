@@ -6,6 +6,7 @@ The interface, kept small on purpose:
 Both raise `GltfError(path, message)` naming the JSON path of what they refuse.
 """
 
+from .importer import import_gltf, inspect_gltf
 from .model import (
     DrawItem,
     GltfError,
@@ -26,4 +27,6 @@ __all__ = [
     "Sampler",
     "SceneInfo",
     "TextureRef",
+    "import_gltf",
+    "inspect_gltf",
 ]

@@ -1,0 +1,62 @@
+"""What the importer does with each extension: decode it, approximate it (with a warning),
+or refuse a file that requires one it cannot honour."""
+
+from __future__ import annotations
+
+from .jsonpath import Obj, array
+from .model import GltfError
+
+SUPPORTED = frozenset(
+    {
+        "KHR_draco_mesh_compression",
+        "EXT_meshopt_compression",
+        "KHR_mesh_quantization",
+        "KHR_texture_transform",
+        "KHR_materials_unlit",
+        "KHR_materials_emissive_strength",
+        "KHR_lights_punctual",
+        "EXT_texture_webp",
+        "KHR_texture_basisu",  # only with a PNG/JPEG fallback source (checked per texture)
+    }
+)
+APPROXIMATED = {
+    "KHR_materials_clearcoat": "clearcoat is ignored: the base layer is drawn alone",
+    "KHR_materials_sheen": "sheen is ignored",
+    "KHR_materials_transmission": "transmission is ignored: the surface is drawn opaque "
+    "(or with its alpha mode)",
+    "KHR_materials_volume": "volume (thickness, attenuation) is ignored",
+    "KHR_materials_ior": "ior is ignored: F0 stays 0.04",
+    "KHR_materials_specular": "specular strength and colour are ignored",
+    "KHR_materials_iridescence": "iridescence is ignored",
+    "KHR_materials_anisotropy": "anisotropy is ignored: the lobe is isotropic",
+    "KHR_materials_dispersion": "dispersion is ignored",
+    "KHR_materials_diffuse_transmission": "diffuse transmission is ignored",
+    "KHR_materials_variants": "material variants are ignored: the default materials are used",
+    "KHR_materials_pbrSpecularGlossiness": "specular-glossiness is ignored: the "
+    "metallic-roughness fallback is used",
+    "KHR_animation_pointer": "animations are ignored: the static pose is drawn",
+    "KHR_xmp_json_ld": "metadata is ignored",
+    "EXT_mesh_gpu_instancing": "GPU instancing is ignored: each mesh is drawn once per node",
+}
+
+
+def check(doc: Obj) -> list[str]:
+    """Refuses unknown required extensions; the warnings for ones only used."""
+    used = array(doc, "extensionsUsed", "")
+    required = array(doc, "extensionsRequired", "")
+    for i, name in enumerate(required):
+        if not isinstance(name, str):
+            raise GltfError(f"extensionsRequired[{i}]", "must be a string")
+        if name not in SUPPORTED:
+            raise GltfError(
+                f"extensionsRequired[{i}]", f"the file requires {name}, which is not supported"
+            )
+    warnings = []
+    for i, name in enumerate(used):
+        if not isinstance(name, str):
+            raise GltfError(f"extensionsUsed[{i}]", "must be a string")
+        if name in SUPPORTED:
+            continue
+        what = APPROXIMATED.get(name, "it is ignored")
+        warnings.append(f"extension {name}: {what}")
+    return warnings

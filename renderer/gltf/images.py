@@ -1,0 +1,54 @@
+"""Images: PNG, JPEG and WebP via Pillow, size-checked from the header before decoding."""
+
+from __future__ import annotations
+
+import io
+import warnings
+
+import numpy as np
+from PIL import Image
+
+from .accessors import Accessors
+from .jsonpath import item, string
+from .model import GltfError
+
+FORMATS = {"image/png": "PNG", "image/jpeg": "JPEG", "image/webp": "WEBP"}
+
+
+def image_bytes(acc: Accessors, index: int) -> tuple[bytes, str]:
+    where = f"images[{index}]"
+    img = item(acc.doc, "images", index, where)
+    if "bufferView" in img:
+        if "uri" in img:
+            raise GltfError(where, "has both uri and bufferView")
+        data, _ = acc.view(img["bufferView"], f"{where}.bufferView")
+        string(img, "mimeType", where)  # required with a bufferView
+    elif "uri" in img:
+        data = acc.c.read_uri(string(img, "uri", where), f"{where}.uri")
+    else:
+        raise GltfError(where, "has neither uri nor bufferView")
+    return data, where
+
+
+def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
+    """(H, W, 4) uint8 RGBA, top row first. The format is sniffed from the bytes (files often
+    mislabel mimeType) but must be one glTF allows."""
+    data, where = image_bytes(acc, index)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(io.BytesIO(data), formats=list(FORMATS.values()))
+            w, h = im.size  # from the header: nothing is decoded yet
+            if w * h > max_pixels:
+                raise GltfError(
+                    where, f"{w}x{h} texels exceed the limit of {max_pixels} (MAX_TEXTURE_PIXELS)"
+                )
+            if w < 1 or h < 1:
+                raise GltfError(where, "has no texels")
+            im.load()
+            rgba = np.asarray(im.convert("RGBA"), dtype=np.uint8)
+    except GltfError:
+        raise
+    except Exception as exc:  # Pillow raises many types for corrupt or unsupported data
+        raise GltfError(where, f"is not a decodable PNG, JPEG or WebP image ({exc})") from None
+    return np.ascontiguousarray(rgba)

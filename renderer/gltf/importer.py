@@ -1,0 +1,236 @@
+"""`import_gltf` and `inspect_gltf`: the file in, one scene (or the whole file's summary) out."""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Callable
+from typing import TypeVar
+
+import numpy as np
+
+from ..limits import RenderLimits, default_limits
+from . import extensions, lights
+from .accessors import Accessors
+from .bake import bake
+from .container import Container, open_container
+from .jsonpath import Obj, array, as_index, numbers, obj
+from .materials import Materials
+from .model import DrawItem, GltfError, ImportedScene, LightData, MaterialData, SceneInfo
+from .nodes import Placed, place, scene_index
+from .primitives import TRIANGLES, Geometry, load, mode_of, triangle_count
+
+T = TypeVar("T")
+
+
+class Reader:
+    """One file, opened and checked once; scenes are built from shared, cached reads."""
+
+    def __init__(self, container: Container, limits: RenderLimits) -> None:
+        self.c = container
+        self.doc = container.doc
+        self.limits = limits
+        self.warnings = container.warnings
+        self.warnings.extend(extensions.check(self.doc))
+        self.acc = Accessors(container, max_elements=3 * limits.max_triangles + 3)
+        self.materials = Materials(self.acc, limits.max_texture_pixels, self.warnings)
+        self.n_materials = len(array(self.doc, "materials", ""))
+        self.n_meshes = len(array(self.doc, "meshes", ""))
+        self._geometry: dict[tuple[int, int, tuple[float, ...]], Geometry] = {}
+
+    def warn(self, text: str) -> None:
+        if text not in self.warnings:
+            self.warnings.append(text)
+
+    def _mesh(self, node: Obj, n: int) -> tuple[int, Obj] | None:
+        if "mesh" not in node:
+            return None
+        m = as_index(node["mesh"], self.n_meshes, f"nodes[{n}].mesh", "meshes")
+        return m, obj(self.doc["meshes"][m], f"meshes[{m}]")
+
+    def count(self, placed: list[Placed], s: int) -> int:
+        """Triangles the scene draws, from accessor counts only, checked against the limit."""
+        total = 0
+        for p in placed:
+            found = self._mesh(obj(self.doc["nodes"][p.node], f"nodes[{p.node}]"), p.node)
+            if found is None:
+                continue
+            m, mesh = found
+            prims = array(mesh, "primitives", f"meshes[{m}]")
+            if not prims:
+                raise GltfError(f"meshes[{m}].primitives", "must not be empty")
+            for k, prim in enumerate(prims):
+                where = f"meshes[{m}].primitives[{k}]"
+                total += triangle_count(self.acc, obj(prim, where), where)
+            if total > self.limits.max_triangles:
+                raise GltfError(
+                    f"scenes[{s}]",
+                    f"more than {self.limits.max_triangles} triangles (MAX_TRIANGLES)",
+                )
+        return total
+
+    def scene(self, scene: int | None) -> ImportedScene:
+        s = scene_index(self.doc, scene)
+        placed = place(self.doc, s)
+        self.count(placed, s)
+        items: list[DrawItem] = []
+        found_lights: list[LightData] = []
+        used: set[int] = set()
+        for p in placed:
+            node = obj(self.doc["nodes"][p.node], f"nodes[{p.node}]")
+            light = lights.node_light(self.doc, node, p.node, p.world)
+            if light is not None:
+                found_lights.append(light)
+            if "camera" in node:
+                self.warn("cameras are ignored: probes are placed by the request")
+            found = self._mesh(node, p.node)
+            if found is not None:
+                items.extend(self._instance(p, node, *found, used))
+        if len(found_lights) > self.limits.max_lights:
+            raise GltfError(f"scenes[{s}]", f"more than {self.limits.max_lights} lights")
+        mats = [
+            self.materials.material(i) if i in used else MaterialData()  # never drawn
+            for i in range(self.n_materials)
+        ]
+        mats.append(MaterialData())  # the default material, for primitives without one
+        lo, hi = _bounds(items)
+        return ImportedScene(
+            items=items,
+            materials=mats,
+            images=list(self.materials.images),
+            lights=found_lights,
+            bounds_min=lo,
+            bounds_max=hi,
+            warnings=list(self.warnings),
+        )
+
+    def _instance(self, p: Placed, node: Obj, m: int, mesh: Obj, used: set[int]) -> list[DrawItem]:
+        where_node = f"nodes[{p.node}]"
+        world = p.world
+        if "skin" in node:
+            # Bind pose: every joint matrix is the identity, so the vertices are taken as
+            # they are, and the spec has the skinned mesh's own node transform ignored.
+            as_index(node["skin"], len(array(self.doc, "skins", "")), f"{where_node}.skin", "skins")
+            world = np.eye(4)
+            self.warn("skins are drawn in the bind pose (no animation)")
+        prims = array(mesh, "primitives", f"meshes[{m}]")
+        weights = self._weights(node, mesh, m, p.node, prims)
+        out = []
+        for k, raw in enumerate(prims):
+            where = f"meshes[{m}].primitives[{k}]"
+            prim = obj(raw, where)
+            if mode_of(prim, where) < TRIANGLES:
+                self.warn(f"{where}: points and lines are skipped")
+                continue
+            if "material" in prim:
+                mat = as_index(prim["material"], self.n_materials, f"{where}.material", "materials")
+                used.add(mat)
+                material = self.materials.material(mat)
+            else:
+                mat, material = self.n_materials, MaterialData()
+            key = (m, k, weights)
+            if key not in self._geometry:
+                self._geometry[key] = load(self.acc, prim, where, list(weights))
+            geom = self._geometry[key]
+            tangent_uv = None
+            if material.normal_texture is not None and geom.tangents is None:
+                tangent_uv = material.normal_texture.texcoord
+            item = bake(geom, world, mat, p.node, tangent_uv)
+            if item is not None and item.triangle_count:
+                out.append(item)
+        return out
+
+    def _weights(
+        self, node: Obj, mesh: Obj, m: int, n: int, prims: list[object]
+    ) -> tuple[float, ...]:
+        n_targets = max(
+            (
+                len(t)
+                for p in prims
+                if isinstance(p, dict) and isinstance(t := p.get("targets"), list)
+            ),
+            default=0,
+        )
+        if n_targets == 0:
+            return ()
+        default = (0.0,) * n_targets
+        if "weights" in node:
+            w = numbers(node, "weights", f"nodes[{n}]", default)
+        else:
+            w = numbers(mesh, "weights", f"meshes[{m}]", default)
+        self.warn("morph targets are drawn with their default weights (no animation)")
+        return w
+
+
+def _bounds(items: list[DrawItem]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    if not items:
+        return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    lo = np.min([it.positions.min(axis=0) for it in items], axis=0)
+    hi = np.max([it.positions.max(axis=0) for it in items], axis=0)
+    return (float(lo[0]), float(lo[1]), float(lo[2])), (float(hi[0]), float(hi[1]), float(hi[2]))
+
+
+def _guarded(work: Callable[[], T]) -> T:
+    """Only GltfError leaves the importer, whatever the input: anything else a check missed
+    (a numpy or decoder error on a hostile file) is wrapped, never passed on."""
+    try:
+        return work()
+    except GltfError:
+        raise
+    except (
+        ValueError,
+        TypeError,
+        KeyError,
+        IndexError,
+        AttributeError,
+        OverflowError,
+        ZeroDivisionError,
+        struct.error,
+        RecursionError,
+        MemoryError,
+    ) as exc:
+        raise GltfError("file", f"cannot be read ({type(exc).__name__}: {exc})") from None
+
+
+def import_gltf(
+    data: bytes,
+    *,
+    scene: int | None = None,
+    limits: RenderLimits | None = None,
+    resolve: Callable[[str], bytes] | None = None,
+) -> ImportedScene:
+    """One scene of a GLB or glTF file (its `scene`, else 0) ready to draw."""
+    lim = limits or default_limits()
+    return _guarded(lambda: Reader(open_container(bytes(data), resolve), lim).scene(scene))
+
+
+def inspect_gltf(data: bytes, *, limits: RenderLimits | None = None) -> SceneInfo:
+    """Validates the whole file (every scene, every image) and summarises it."""
+    lim = limits or default_limits()
+    return _guarded(lambda: _inspect(bytes(data), lim))
+
+
+def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
+    reader = Reader(open_container(data), limits)
+    doc = reader.doc
+    n_scenes = len(array(doc, "scenes", ""))
+    default = scene_index(doc, None)
+    main = reader.scene(default)
+    for s in range(n_scenes):
+        if s != default:
+            reader.scene(s)
+    for i in range(reader.n_materials):
+        reader.materials.material(i)
+    for i in range(len(array(doc, "images", ""))):
+        reader.materials.image(i)
+    return SceneInfo(
+        triangles=main.triangle_count,
+        nodes=len(array(doc, "nodes", "")),
+        meshes=reader.n_meshes,
+        materials=reader.n_materials,
+        textures=len(array(doc, "textures", "")),
+        lights=len(lights.file_lights(doc)),
+        bounds_min=main.bounds_min,
+        bounds_max=main.bounds_max,
+        extensions_used=[str(e) for e in array(doc, "extensionsUsed", "")],
+        warnings=list(reader.warnings),
+    )

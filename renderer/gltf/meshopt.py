@@ -1,0 +1,96 @@
+"""EXT_meshopt_compression bufferViews.
+
+Decoded with the PyPI `meshoptimizer` package (a binding of the reference C++ decoder,
+zeux/meshoptimizer); tests check it against BoxMeshopt's known cube. If decoding fails,
+the view's own (fallback) buffer is used where it holds data; otherwise the file is refused
+with a GltfError naming the extension.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .jsonpath import Obj, integer, obj, string
+from .model import GltfError
+
+if TYPE_CHECKING:
+    from .accessors import Accessors
+
+EXT = "EXT_meshopt_compression"
+MODES = ("ATTRIBUTES", "TRIANGLES", "INDICES")
+FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
+
+
+def decode_view(acc: Accessors, bv: Obj, where: str, length: int) -> bytes:
+    path = f"{where}.extensions.{EXT}"
+    ext = obj(bv["extensions"][EXT], path)
+    count = integer(ext, "count", path, lo=1)
+    stride = integer(ext, "byteStride", path, lo=1)
+    mode = string(ext, "mode", path)
+    filt = string(ext, "filter", path, default="NONE")
+    if mode not in MODES:
+        raise GltfError(f"{path}.mode", f"unknown mode {mode!r}")
+    if filt not in FILTERS:
+        raise GltfError(f"{path}.filter", f"unknown filter {filt!r}")
+    if count > acc.max_elements or count * stride != length:
+        raise GltfError(path, f"count {count} x byteStride {stride} must equal byteLength {length}")
+    src = acc.slice(ext, path, integer(ext, "byteLength", path, lo=1))
+    try:
+        return _decode(src, count, stride, mode, filt)
+    except GltfError:
+        raise
+    except Exception as exc:  # the decoder's own errors: corrupt or unsupported stream
+        reason = str(exc)
+    if acc.c.buffers[_buffer_index(bv)] is not None:
+        acc.c.warnings.append(f"{where}: {EXT} did not decode ({reason}); used the fallback")
+        return acc.slice(bv, where, length)
+    raise GltfError(path, f"{EXT} data does not decode and there is no fallback ({reason})")
+
+
+def _buffer_index(bv: Obj) -> int:
+    b = bv.get("buffer")
+    return b if isinstance(b, int) and not isinstance(b, bool) else -1
+
+
+def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
+    # The C decoder is called through the package's own ctypes handle with a destination we
+    # size ourselves: its Python wrappers size some destinations by count, not bytes.
+    import ctypes
+
+    import meshoptimizer
+    from meshoptimizer._loader import lib
+
+    if mode == "ATTRIBUTES" and (stride % 4 or stride > 256):
+        raise ValueError("ATTRIBUTES needs a byteStride that is a multiple of 4, at most 256")
+    if mode != "ATTRIBUTES" and stride not in (2, 4):
+        raise ValueError(f"{mode} needs byteStride 2 or 4")
+    out = np.zeros(count * stride, np.uint8)
+    source = np.frombuffer(src, np.uint8)
+    func = {
+        "ATTRIBUTES": lib.meshopt_decodeVertexBuffer,
+        "TRIANGLES": lib.meshopt_decodeIndexBuffer,
+        "INDICES": lib.meshopt_decodeIndexSequence,
+    }[mode]
+    rc = func(
+        out.ctypes.data_as(ctypes.c_void_p),
+        count,
+        stride,
+        source.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)),
+        len(source),
+    )
+    if rc != 0:
+        raise ValueError(f"decoder error {rc}")
+    if filt != "NONE":
+        if mode != "ATTRIBUTES":
+            raise ValueError(f"filter {filt} applies only to ATTRIBUTES")
+        apply = {
+            "OCTAHEDRAL": meshoptimizer.decode_filter_oct,
+            "QUATERNION": meshoptimizer.decode_filter_quat,
+            "EXPONENTIAL": meshoptimizer.decode_filter_exp,
+        }[filt]
+        out = np.ascontiguousarray(apply(out, count, stride)).view(np.uint8).ravel()
+    if out.nbytes != count * stride:
+        raise ValueError(f"decoded {out.nbytes} bytes, expected {count * stride}")
+    return out.tobytes()
