@@ -215,9 +215,10 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     n_scenes = len(array(doc, "scenes", ""))
     default = scene_index(doc, None)
     main = reader.scene(default)
-    for s in range(n_scenes):
-        if s != default:
-            reader.scene(s)
+    per_scene = [
+        main.triangle_count if s == default else reader.scene(s).triangle_count
+        for s in range(n_scenes)
+    ]
     for i in range(reader.n_materials):
         reader.materials.material(i)
     for i in range(len(array(doc, "images", ""))):
@@ -233,4 +234,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
         bounds_max=main.bounds_max,
         extensions_used=[str(e) for e in array(doc, "extensionsUsed", "")],
         warnings=list(reader.warnings),
+        scenes=n_scenes,
+        default_scene=default,
+        scene_triangles=per_scene,
     )

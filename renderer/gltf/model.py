@@ -169,3 +169,6 @@ class SceneInfo:
     bounds_max: tuple[float, float, float]
     extensions_used: list[str]
     warnings: list[str]
+    scenes: int = 1  # how many scenes the file has
+    default_scene: int = 0  # the file's `scene`, else 0
+    scene_triangles: list[int] = field(default_factory=list)  # triangles of each scene
