@@ -47,3 +47,17 @@ export async function fetchStored(url, signal) {
   if (!r.ok) throw new Error(`GET ${url}: HTTP ${r.status}`);
   return r;
 }
+
+// POST /scenes: { ok: true, created, info } or { ok: false, status, problem }.
+export async function postScene(body, type, signal) {
+  const r = await fetch('/scenes', {
+    method: 'POST',
+    headers: headers({ 'Content-Type': type, Accept: 'application/json' }),
+    body,
+    signal,
+  });
+  if (r.status === 200 || r.status === 201) {
+    return { ok: true, created: r.status === 201, info: await r.json() };
+  }
+  return { ok: false, status: r.status, problem: await readProblem(r) };
+}

@@ -69,6 +69,7 @@ export function installHooks(form) {
       renders: state.renders,
       info: state.lastInfo,
       error: state.lastError,
+      upload: { ...state.upload },
       problems: form.editor.problems.map(({ kind, path, message }) => ({ kind, path, message })),
     }),
   };

@@ -7,6 +7,7 @@ import { stringify } from './jsonpos.js';
 import { cancelRender, render, setStatus } from './render.js';
 import { ordered } from './requestdoc.js';
 import { state } from './state.js';
+import { UploadPanel } from './upload.js';
 import { $, $$ } from './util.js';
 import { bindViewerControls } from './viewpanel.js';
 import { setViewerStatus } from './viewstatus.js';
@@ -66,6 +67,7 @@ async function start() {
     }
   };
   form.bind();
+  new UploadPanel(form).bind();
   $('#api-key').value = sessionStorage.getItem('cubeprobe.apiKey') ?? '';
   $('#api-key').addEventListener('change', (e) => sessionStorage.setItem('cubeprobe.apiKey', e.target.value));
   // Enter in a field must not submit (and reload) the page.

@@ -11,5 +11,6 @@ export const state = {
   viewerKey: null,
   split: { on: false, size: 8, busy: false, key: null },
   mainProbe: null,
+  upload: { busy: false, done: 0, info: null, error: null }, // the glTF panel
   renders: 0, // finished render attempts (ok, refused or failed)
 };
