@@ -112,6 +112,8 @@ async def upload_scene(request: Request) -> JSONResponse:
     "/scenes/{scene_id}",
     operation_id="getScene",
     summary="What the upload of a stored scene answered",
+    description="The JSON POST /scenes answered for this id; 404 when it is not stored "
+    "(never uploaded, deleted, or evicted from the scene store).",
     responses={
         200: {"description": "The summary.", "content": _SUMMARY},
         **problem_responses(401, 404, 422),
@@ -127,6 +129,7 @@ async def get_scene(request: Request, scene_id: SceneId) -> JSONResponse:
     "/scenes/{scene_id}",
     operation_id="headScene",
     summary="Whether a scene is stored (200) or not (404)",
+    description="As GET, without the body: the CLI asks this before uploading a file.",
     responses=problem_responses(401, 404, 422),
     response_class=Response,
     dependencies=[Depends(require_read_key)],
@@ -157,6 +160,8 @@ def _file(request: Request, scene_id: str, info: dict[str, Any]) -> FileResponse
     "/scenes/{scene_id}/file",
     operation_id="getSceneFile",
     summary="The stored file, as uploaded",
+    description="The bytes POST /scenes received, with their media type (model/gltf-binary "
+    "or model/gltf+json), a strong ETag (the id) and byte-range support.",
     responses={
         200: {"description": "The bytes.", "content": binary_responses(MEDIA_TYPES)},
         **problem_responses(401, 404, 416, 422),
@@ -175,6 +180,7 @@ async def get_scene_file(request: Request, scene_id: SceneId) -> Response:
     "/scenes/{scene_id}/file",
     operation_id="headSceneFile",
     summary="Headers of the stored file",
+    description="As GET /scenes/{id}/file, without the body.",
     responses=problem_responses(401, 404, 422),
     response_class=Response,
     dependencies=[Depends(require_read_key)],
