@@ -118,6 +118,7 @@ class Accessors:
                 raise GltfError(f"{where}.count", f"{count} exceeds the limit {self.max_elements}")
             out = np.zeros((count, width), dtype)
         if "sparse" in acc:
+            out = out.copy()  # the bufferView's bytes are read-only and shared
             self._apply_sparse(out, obj(acc["sparse"], f"{where}.sparse"), f"{where}.sparse")
         return out
 

@@ -1,0 +1,422 @@
+"""Conversions checked against values computed by hand (the builder writes the files)."""
+
+from __future__ import annotations
+
+import io
+import math
+import struct
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from renderer.gltf import import_gltf, inspect_gltf
+from tests.gltf.builder import (
+    LINES,
+    MIRROR,
+    NEAREST,
+    POINTS,
+    TRIANGLE_FAN,
+    TRIANGLE_STRIP,
+    GltfBuilder,
+    quad_arrays,
+)
+
+UP = np.array([[0, 0, 1]] * 5, np.float32)
+FIVE = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0, 2, 0]], np.float32)
+
+
+def one_mesh(prim_kwargs: dict, node_kwargs: dict | None = None, b: GltfBuilder | None = None):
+    b = b or GltfBuilder()
+    mesh = b.add_mesh([b.primitive(**prim_kwargs)])
+    b.add_node(mesh=mesh, **(node_kwargs or {}))
+    return b
+
+
+def test_strip_and_fan_follow_the_spec_vertex_order() -> None:
+    strip = import_gltf(one_mesh({"positions": FIVE, "normals": UP, "mode": TRIANGLE_STRIP}).glb())
+    # p_i = (v_i, v_{i+(1+i%2)}, v_{i+(2-i%2)})
+    assert strip.items[0].indices.tolist() == [0, 1, 2, 1, 3, 2, 2, 3, 4]
+    fan = import_gltf(one_mesh({"positions": FIVE, "normals": UP, "mode": TRIANGLE_FAN}).glb())
+    # p_i = (v_{i+1}, v_{i+2}, v_0)
+    assert fan.items[0].indices.tolist() == [1, 2, 0, 2, 3, 0, 3, 4, 0]
+    indexed = import_gltf(
+        one_mesh(
+            {
+                "positions": FIVE,
+                "normals": UP,
+                "indices": np.array([4, 3, 2, 1]),
+                "mode": TRIANGLE_STRIP,
+                "index_dtype": np.uint8,
+            }
+        ).glb()
+    )
+    assert indexed.items[0].indices.tolist() == [4, 3, 2, 3, 1, 2]
+
+
+def test_points_and_lines_are_skipped_with_a_warning() -> None:
+    b = GltfBuilder()
+    pos, _, idx = quad_arrays()
+    mesh = b.add_mesh(
+        [b.primitive(pos, mode=POINTS), b.primitive(pos, mode=LINES), b.primitive(pos, idx)]
+    )
+    b.add_node(mesh=mesh)
+    scene = import_gltf(b.glb())
+    assert scene.triangle_count == 2 and len(scene.items) == 1
+    assert any("points and lines" in w for w in scene.warnings)
+
+
+def test_trs_is_translate_rotate_scale_and_parents_apply_last() -> None:
+    tri = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
+    b = GltfBuilder()
+    mesh = b.add_mesh([b.primitive(tri, normals=np.tile([0, 0, 1], (3, 1)))])
+    s = math.sqrt(0.5)
+    child = b.add_node(mesh=mesh, translation=(1, 2, 3), rotation=(0, 0, s, s), scale=(2, 2, 2))
+    b.add_node(children=[child], translation=(10, 0, 0))
+    scene = import_gltf(b.glb())
+    # (1,0,0): scale -> (2,0,0), rotate 90 deg about Z -> (0,2,0), + (1,2,3), + parent (10,0,0)
+    assert scene.items[0].positions[0] == pytest.approx((11, 4, 3), abs=1e-6)
+    # (0,1,0) -> (0,2,0) -> (-2,0,0) -> (-1,2,3) -> (9,2,3)
+    assert scene.items[0].positions[1] == pytest.approx((9, 2, 3), abs=1e-6)
+    assert scene.items[0].positions[2] == pytest.approx((11, 2, 5), abs=1e-6)
+
+
+def test_matrix_node_equals_its_trs_and_is_read_column_major() -> None:
+    tri = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
+    m = np.array([[0, -2, 0, 1], [2, 0, 0, 2], [0, 0, 2, 3], [0, 0, 0, 1]], float)
+    b = GltfBuilder()
+    mesh = b.add_mesh([b.primitive(tri, normals=np.tile([0, 0, 1], (3, 1)))])
+    b.add_node(mesh=mesh, matrix=m)
+    doc_matrix = b.doc["nodes"][0]["matrix"]
+    assert doc_matrix[12:15] == [1, 2, 3]  # translation is the last column, stored last
+    scene = import_gltf(b.glb())
+    assert scene.items[0].positions[0] == pytest.approx((1, 4, 3), abs=1e-6)
+
+
+def test_mirrored_node_reverses_winding_and_keeps_normals_outward() -> None:
+    pos, uv, idx = quad_arrays()
+    b = one_mesh({"positions": pos, "indices": idx}, {"scale": (-1, 1, 1)})
+    item = import_gltf(b.glb()).items[0]
+    tri = item.positions[item.indices.reshape(-1, 3)]
+    face = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    assert np.all(face[:, 2] > 0)  # still counter-clockwise seen from +Z
+    assert np.allclose(item.normals, [0, 0, 1])
+    with_normals = one_mesh(
+        {"positions": pos, "indices": idx, "normals": np.tile([0, 0, 1], (4, 1))},
+        {"scale": (-1, 1, 1)},
+    )
+    item = import_gltf(with_normals.glb()).items[0]
+    assert item.indices.tolist() == [0, 2, 1, 0, 3, 2]
+    assert np.allclose(item.normals, [0, 0, 1])
+
+
+def test_flat_normals_when_normal_is_missing() -> None:
+    tri = np.array([[0, 0, 0], [1, 0, 0], [0, 0, -1]], np.float32)  # CCW seen from +Y
+    item = import_gltf(one_mesh({"positions": tri}).glb()).items[0]
+    assert np.allclose(item.normals, [0, 1, 0])
+
+
+def test_normal_matrix_for_non_uniform_scale() -> None:
+    # A 45-degree slope scaled 2x along X: the normal follows the inverse transpose.
+    tri = np.array([[0, 0, 0], [1, 1, 0], [0, 0, -1]], np.float32)
+    n = np.tile([-1, 1, 0], (3, 1)) / math.sqrt(2)
+    item = import_gltf(
+        one_mesh({"positions": tri, "normals": n}, {"scale": (2, 1, 1)}).glb()
+    ).items[0]
+    assert item.normals[0] == pytest.approx(np.array([-0.5, 1, 0]) / math.sqrt(1.25), abs=1e-6)
+
+
+def test_instancing_bakes_one_item_per_node() -> None:
+    pos, _, idx = quad_arrays()
+    b = GltfBuilder()
+    mesh = b.add_mesh([b.primitive(pos, idx)])
+    b.add_node(mesh=mesh, translation=(-5, 0, 0))
+    b.add_node(mesh=mesh, translation=(5, 0, 0))
+    scene = import_gltf(b.glb())
+    assert [it.positions[:, 0].mean() for it in scene.items] == pytest.approx([-5, 5])
+    assert scene.bounds_min == pytest.approx((-5.5, -0.5, 0)) and scene.bounds_max[0] == 5.5
+
+
+def test_sparse_accessor_substitutes_values() -> None:
+    b = GltfBuilder()
+    base = b.add_accessor(np.zeros((4, 3), np.float32))
+    b.doc["accessors"][base]["sparse"] = {
+        "count": 2,
+        "indices": {
+            "bufferView": b.add_buffer_view(np.array([1, 3], np.uint16).tobytes()),
+            "componentType": 5123,
+        },
+        "values": {
+            "bufferView": b.add_buffer_view(np.array([[1, 0, 0], [0, 1, 0]], np.float32).tobytes())
+        },
+    }
+    # A sparse accessor without a bufferView starts from zeros.
+    empty = {
+        "componentType": 5126,
+        "count": 4,
+        "type": "VEC3",
+        "sparse": dict(b.doc["accessors"][base]["sparse"]),
+    }
+    b.doc["accessors"].append(empty)
+    mesh = b.add_mesh(
+        [
+            {"attributes": {"POSITION": base}},
+            {"attributes": {"POSITION": len(b.doc["accessors"]) - 1}},
+        ]
+    )
+    b.doc["meshes"][mesh]["primitives"][0]["indices"] = b.add_accessor(
+        np.array([0, 1, 3], np.uint32)
+    )
+    b.doc["meshes"][mesh]["primitives"][1]["indices"] = b.add_accessor(
+        np.array([0, 1, 3], np.uint32)
+    )
+    b.add_node(mesh=mesh)
+    scene = import_gltf(b.glb())
+    for item in scene.items:
+        assert item.positions.tolist() == [[0, 0, 0], [1, 0, 0], [0, 1, 0]]  # unwelded
+
+
+def test_normalized_integers_and_quantized_positions() -> None:
+    b = GltfBuilder()
+    b.use_extension("KHR_mesh_quantization", required=True)
+    pos = b.add_accessor(np.array([[0, 0, 0], [100, 0, 0], [0, 100, 0]], np.int16))
+    uv = b.add_accessor(np.array([[0, 0], [255, 0], [0, 255]], np.uint8), normalized=True)
+    nrm = b.add_accessor(np.array([[0, 0, 127]] * 3, np.int8), normalized=True)
+    col = b.add_accessor(
+        np.array([[65535, 0, 32768, 65535], [0, 0, 0, 0], [1, 2, 3, 4]], np.uint16), normalized=True
+    )
+    tex1 = b.add_accessor(np.array([[-128, 127], [-127, 0], [0, 64]], np.int8), normalized=True)
+    mesh = b.add_mesh(
+        [
+            {
+                "attributes": {
+                    "POSITION": pos,
+                    "TEXCOORD_0": uv,
+                    "NORMAL": nrm,
+                    "COLOR_0": col,
+                    "TEXCOORD_1": tex1,
+                }
+            }
+        ]
+    )
+    b.add_node(mesh=mesh, scale=(0.01, 0.01, 0.01))
+    item = import_gltf(b.glb()).items[0]
+    assert item.positions[1] == pytest.approx((1, 0, 0))
+    assert item.uv0[1] == pytest.approx((1, 0))
+    assert np.allclose(item.normals, [0, 0, 1])
+    assert item.colors[0] == pytest.approx((1, 0, 32768 / 65535, 1))
+    # signed: max(c / 127, -1)
+    assert np.allclose(item.uv1, [[-1, 1], [-1, 0], [0, 64 / 127]])
+
+
+def test_color_0_vec3_gets_alpha_one() -> None:
+    pos, _, idx = quad_arrays()
+    c = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], np.uint8) * 255
+    item = import_gltf(
+        one_mesh(
+            {
+                "positions": pos,
+                "indices": idx,
+                "colors": c,
+                "colors_normalized": True,
+                "normals": np.tile([0, 0, 1], (4, 1)),
+            }
+        ).glb()
+    ).items[0]
+    assert item.colors.tolist() == [[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1], [1, 1, 1, 1]]
+
+
+def three_js_uv_transform(tx, ty, sx, sy, rotation, cx=0.0, cy=0.0) -> np.ndarray:
+    """three.js Matrix3.setUvTransform, written out (its GLTFLoader keeps centre 0)."""
+    c, s = math.cos(rotation), math.sin(rotation)
+    return np.array(
+        [
+            [sx * c, sx * s, -sx * (c * cx + s * cy) + cx + tx],
+            [-sy * s, sy * c, -sy * (-s * cx + c * cy) + cy + ty],
+            [0, 0, 1],
+        ]
+    )
+
+
+def test_texture_transform_matrix_is_three_js_and_texcoord_overrides() -> None:
+    b = GltfBuilder()
+    tex = b.add_texture(b.add_image(np.zeros((2, 2, 4), np.uint8)))
+    t = {"offset": [0.25, -0.5], "rotation": 0.7, "scale": [2.0, 3.0], "texCoord": 1}
+    mat = b.add_material(base_color_texture=b.tex(tex, texcoord=0, transform=t))
+    pos, uv, idx = quad_arrays()
+    one_mesh({"positions": pos, "indices": idx, "uv0": uv, "uv1": uv, "material": mat}, b=b)
+    ref = import_gltf(b.glb()).materials[mat].base_color_texture
+    assert np.allclose(ref.transform, three_js_uv_transform(0.25, -0.5, 2.0, 3.0, 0.7), atol=1e-6)
+    assert ref.texcoord == 1
+    # The rotation turns the image counter-clockwise as seen (v points down in glTF UVs):
+    # u' = M (u, v, 1) with a quarter turn sends (1, 0) to (0, -1).
+    q = three_js_uv_transform(0, 0, 1, 1, math.pi / 2)
+    assert q @ [1, 0, 1] == pytest.approx([0, -1, 1])
+
+
+def test_materials_factors_samplers_and_default() -> None:
+    b = GltfBuilder()
+    img = b.add_image(np.full((3, 5, 4), 200, np.uint8))
+    tex = b.add_texture(img, b.add_sampler(mag=NEAREST, min=NEAREST, wrap_s=MIRROR))
+    mat = b.add_material(
+        base_color=(0.5, 0.25, 1.0, 0.5),
+        metallic=0.2,
+        roughness=0.7,
+        emissive=(1.0, 0.5, 0.0),
+        emissive_strength=4.0,
+        emissive_texture=b.tex(tex),
+        normal_texture=b.tex(tex, scale=0.5),
+        occlusion_texture=b.tex(tex, strength=0.3),
+        alpha_mode="MASK",
+        alpha_cutoff=0.3,
+        double_sided=True,
+        unlit=True,
+    )
+    pos, uv, idx = quad_arrays()
+    normals = np.tile([0, 0, 1], (4, 1))
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, normals=normals, material=mat)]))
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx)]))
+    scene = import_gltf(b.glb())
+    m = scene.materials[scene.items[0].material]
+    assert m.base_color == (0.5, 0.25, 1.0, 0.5) and (m.metallic, m.roughness) == (0.2, 0.7)
+    assert m.emissive == (4.0, 2.0, 0.0)
+    assert (m.normal_scale, m.occlusion_strength, m.alpha_mode, m.alpha_cutoff) == (
+        0.5,
+        0.3,
+        "MASK",
+        0.3,
+    )
+    assert m.double_sided and m.unlit
+    s = m.emissive_texture.sampler
+    assert (s.mag_filter, s.min_filter, s.wrap_s, s.wrap_t, s.mipmaps) == (
+        NEAREST,
+        NEAREST,
+        MIRROR,
+        10497,
+        False,
+    )
+    assert scene.images[m.emissive_texture.image].shape == (3, 5, 4)
+    # The primitive without a material gets the default one, appended last.
+    default = scene.materials[scene.items[1].material]
+    assert scene.items[1].material == len(scene.materials) - 1
+    assert (default.base_color, default.metallic, default.roughness) == ((1, 1, 1, 1), 1, 1)
+    # A normal map without TANGENT: tangents are derived (u runs along +X, v down -Y).
+    t = scene.items[0].tangents
+    assert np.allclose(t, [[1, 0, 0, 1]] * 4, atol=1e-6)
+
+
+def test_derived_tangent_handedness_follows_mirrored_uvs() -> None:
+    b = GltfBuilder()
+    tex = b.add_texture(b.add_image(np.zeros((2, 2, 4), np.uint8)))
+    mat = b.add_material(normal_texture=b.tex(tex))
+    pos, uv, idx = quad_arrays()
+    flipped = uv.copy()
+    flipped[:, 1] = 1 - flipped[:, 1]  # v up: the bitangent flips
+    normals = np.tile([0, 0, 1], (4, 1))
+    one_mesh(
+        {"positions": pos, "indices": idx, "uv0": flipped, "normals": normals, "material": mat}, b=b
+    )
+    t = import_gltf(b.glb()).items[0].tangents
+    assert np.allclose(t, [[1, 0, 0, -1]] * 4, atol=1e-6)
+
+
+def test_image_formats_decode_to_rgba() -> None:
+    rgb = np.zeros((4, 6, 3), np.uint8)
+    rgb[:, :3] = (255, 0, 0)
+    b = GltfBuilder()
+    for fmt, mime in (("PNG", "image/png"), ("JPEG", "image/jpeg"), ("WEBP", "image/webp")):
+        out = io.BytesIO()
+        Image.fromarray(rgb).save(out, format=fmt, **({"lossless": True} if fmt == "WEBP" else {}))
+        b.add_texture(b.add_image(out.getvalue(), mime))
+    mats = [b.add_material(base_color_texture=b.tex(t)) for t in range(3)]
+    b.doc["textures"][2] = {"extensions": {"EXT_texture_webp": {"source": 2}}}
+    b.use_extension("EXT_texture_webp", required=True)
+    pos, uv, idx = quad_arrays()
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=m) for m in mats]))
+    scene = import_gltf(b.glb())
+    assert len(scene.images) == 3
+    for img in scene.images:
+        assert img.shape == (4, 6, 4) and img.dtype == np.uint8
+        assert np.all(img[..., 3] == 255)
+        assert abs(int(img[0, 0, 0]) - 255) < 24 and int(img[0, 5, 0]) < 24  # JPEG is lossy
+    assert np.array_equal(scene.images[0][..., :3], rgb)
+
+
+def test_lights_are_placed_by_their_nodes() -> None:
+    b = GltfBuilder()
+    s = math.sqrt(0.5)
+    spot_node = b.add_node(translation=(1, 2, 3), rotation=(-s, 0, 0, s))  # -Z turned to -Y
+    sun_node = b.add_node(rotation=(0, s, 0, s))  # -Z turned to -X
+    b.add_light(
+        "spot",
+        node=spot_node,
+        color=(1, 0.5, 0.25),
+        intensity=7.0,
+        range=9.0,
+        inner_cone_angle=0.1,
+        outer_cone_angle=0.6,
+    )
+    b.add_light("directional", node=sun_node, intensity=3.0)
+    b.add_node(children=[], translation=(0, 0, 0))
+    scene = import_gltf(b.glb())
+    spot, sun = scene.lights
+    assert spot.type == "spot" and spot.position == pytest.approx((1, 2, 3))
+    assert spot.direction == pytest.approx((0, -1, 0), abs=1e-9)
+    assert (spot.color, spot.intensity, spot.range) == ((1, 0.5, 0.25), 7.0, 9.0)
+    assert (spot.inner_cone_angle, spot.outer_cone_angle) == (0.1, 0.6)
+    assert sun.type == "directional" and sun.direction == pytest.approx((-1, 0, 0), abs=1e-9)
+    assert sun.range is None and sun.color == (1, 1, 1)
+
+
+def test_morph_targets_use_default_weights() -> None:
+    b = GltfBuilder()
+    pos, _, idx = quad_arrays()
+    prim = b.primitive(pos, idx, normals=np.tile([0, 0, 1], (4, 1)))
+    prim["targets"] = [
+        {"POSITION": b.add_accessor(np.tile([0, 0, 1], (4, 1)).astype(np.float32))},
+        {"POSITION": b.add_accessor(np.tile([1, 0, 0], (4, 1)).astype(np.float32))},
+    ]
+    b.add_node(mesh=b.add_mesh([prim], weights=[0.5, 0.0]))
+    node_weights = b.add_node(mesh=0)
+    b.doc["nodes"][node_weights]["weights"] = [0.0, 2.0]
+    scene = import_gltf(b.glb())
+    assert np.allclose(scene.items[0].positions[:, 2], 0.5)
+    assert np.allclose(scene.items[1].positions[:, 0], pos[:, 0] + 2)
+    assert any("morph targets" in w for w in scene.warnings)
+
+
+def test_gltf_json_with_data_uris_equals_the_glb() -> None:
+    pos, uv, idx = quad_arrays()
+    b = GltfBuilder()
+    tex = b.add_texture(b.add_image(np.full((2, 2, 4), 9, np.uint8)))
+    mat = b.add_material(base_color_texture=b.tex(tex))
+    one_mesh({"positions": pos, "indices": idx, "uv0": uv, "material": mat}, b=b)
+    a, c = import_gltf(b.glb()), import_gltf(b.gltf())
+    assert np.array_equal(a.items[0].positions, c.items[0].positions)
+    assert np.array_equal(a.images[0], c.images[0])
+
+
+def test_inspect_counts_the_whole_file() -> None:
+    b = GltfBuilder()
+    pos, _, idx = quad_arrays()
+    mesh = b.add_mesh([b.primitive(pos, idx)])
+    n0 = b.add_node(mesh=mesh)
+    n1 = b.add_node(mesh=mesh, translation=(0, 5, 0))
+    n2 = b.add_node(mesh=mesh, translation=(0, 9, 0))
+    b.add_light("point", node=n2)
+    b.add_scene([n0])
+    b.add_scene([n1, n2])
+    b.doc["scene"] = 1
+    info = inspect_gltf(b.glb())
+    assert (info.triangles, info.nodes, info.meshes, info.lights) == (4, 3, 1, 1)
+    assert (info.scenes, info.default_scene, info.scene_triangles) == (2, 1, [2, 4])
+    assert info.bounds_min == pytest.approx((-0.5, 4.5, 0))
+    assert info.extensions_used == ["KHR_lights_punctual"]
+    assert import_gltf(b.glb(), scene=0).triangle_count == 2
+
+
+def test_glb_ignores_unknown_chunks() -> None:
+    glb = one_mesh({"positions": FIVE[:3]}).glb()
+    extra = struct.pack("<II", 4, 0x12345678) + b"abcd"
+    patched = glb[:8] + struct.pack("<I", len(glb) + len(extra)) + glb[12:] + extra
+    assert import_gltf(patched).triangle_count == 1
