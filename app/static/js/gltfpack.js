@@ -1,7 +1,9 @@
 // What the page uploads for a set of dropped or picked files: a .glb as it is, or a .gltf
 // with its .bin and images made self-contained. Hand-written (no npm at run time): packing
-// only rewrites `buffers[].uri` and `images[].uri` into data: URIs, leaving every other byte
-// of the JSON's meaning alone, so extensions that point into buffers keep working.
+// only rewrites `buffers[].uri` and `images[].uri` into data: URIs, leaving the rest of the
+// JSON alone (extensions that point into buffers keep working), and writes it as the CLI's
+// renderer/scenefile.py does (pyjson.js), so both give a file the same bytes and id.
+import { dumps, get, isObj, parse, PyJsonError, set } from './pyjson.js';
 
 const GLB_MAGIC = 0x46546c67; // 'glTF', little-endian
 export const GLB_TYPE = 'model/gltf-binary';
@@ -10,7 +12,11 @@ const IMAGE_TYPES = { png: 'image/png', jpg: 'image/jpeg', jpeg: 'image/jpeg', w
 
 export class PackError extends Error {}
 
-const extension = (name) => name.slice(name.lastIndexOf('.') + 1).toLowerCase();
+const extension = (name) => {
+  const base = name.slice(name.lastIndexOf('/') + 1);
+  const dot = base.lastIndexOf('.');
+  return dot > 0 ? base.slice(dot + 1).toLowerCase() : '';
+};
 const baseName = (path) => path.slice(path.lastIndexOf('/') + 1);
 const dirName = (path) => path.slice(0, path.lastIndexOf('/') + 1);
 
@@ -36,12 +42,14 @@ async function isGlb(file) {
   return head.getUint32(0, true) === GLB_MAGIC;
 }
 
+// The base64 comes from the browser's encoder; the media type is written as given (a Blob
+// would lower-case it).
 function dataUri(blob, type) {
   return new Promise((resolve, reject) => {
     const reader = new FileReader();
-    reader.onload = () => resolve(reader.result);
+    reader.onload = () => resolve(`data:${type};base64,${reader.result.slice(reader.result.indexOf(',') + 1)}`);
     reader.onerror = () => reject(reader.error);
-    reader.readAsDataURL(new Blob([blob], { type }));
+    reader.readAsDataURL(blob);
   });
 }
 
@@ -67,11 +75,12 @@ export async function packScene(entries) {
   const text = await main.file.text();
   let json;
   try {
-    json = JSON.parse(text);
-  } catch {
+    json = parse(text);
+  } catch (err) {
+    if (!(err instanceof PyJsonError)) throw err;
     json = null; // not JSON: sent unchanged, so that the service's answer names the problem
   }
-  if (json === null || typeof json !== 'object' || Array.isArray(json)) {
+  if (!isObj(json)) {
     return { body: main.file, type: GLTF_TYPE, name: main.path, packed: [], unused: others.map((e) => e.path) };
   }
   const byPath = new Map(others.map((e) => [normalise(e.path), e]));
@@ -83,36 +92,37 @@ export async function packScene(entries) {
   const base = dirName(main.path);
   const used = new Set();
   const missing = [];
-  const resolveUri = async (owner, where, fallbackType) => {
-    const uri = owner.uri;
-    if (typeof uri !== 'string' || hasScheme(uri)) return false;
-    let relative;
-    try {
-      relative = decodeURIComponent(uri.split(/[?#]/)[0]);
-    } catch {
-      relative = uri;
-    }
-    const path = normalise(base + relative);
-    const entry = (path !== null && byPath.get(path)) || byName.get(baseName(relative));
-    if (!entry) {
-      missing.push(`${where}: ${uri}`);
-      return false;
-    }
-    used.add(entry);
-    const type = owner.mimeType || fallbackType(entry.path);
-    owner.uri = await dataUri(entry.file, type);
-    return true;
-  };
   let changed = false;
-  for (const [i, buffer] of (Array.isArray(json.buffers) ? json.buffers : []).entries()) {
-    if (buffer && typeof buffer === 'object') {
-      changed = (await resolveUri(buffer, `buffers[${i}]`, () => 'application/octet-stream')) || changed;
-    }
-  }
-  for (const [i, image] of (Array.isArray(json.images) ? json.images : []).entries()) {
-    if (image && typeof image === 'object') {
-      const type = (p) => IMAGE_TYPES[extension(p)] ?? 'application/octet-stream';
-      changed = (await resolveUri(image, `images[${i}]`, type)) || changed;
+  for (const kind of ['buffers', 'images']) {
+    const list = get(json, kind);
+    if (!Array.isArray(list)) continue;
+    for (const [i, owner] of list.entries()) {
+      const uri = isObj(owner) ? get(owner, 'uri') : undefined;
+      // data: stays; other absolute URIs are left for the service to refuse by name.
+      if (typeof uri !== 'string' || hasScheme(uri)) continue;
+      const where = `${kind}[${i}].uri`;
+      if (uri.startsWith('/')) throw new PackError(`${where}: ${uri} is not a relative file URI.`);
+      let relative;
+      try {
+        relative = decodeURIComponent(uri.split(/[?#]/)[0]);
+      } catch {
+        relative = uri;
+      }
+      const path = normalise(base + relative);
+      const entry = (path !== null && byPath.get(path)) || byName.get(baseName(relative));
+      if (!entry) {
+        missing.push(`${where}: ${uri}`);
+        continue;
+      }
+      let type = 'application/octet-stream';
+      if (kind === 'images') {
+        const given = get(owner, 'mimeType');
+        type = (typeof given === 'string' && given) || IMAGE_TYPES[extension(entry.path)];
+        if (!type) throw new PackError(`${where}: unknown image type of ${entry.path}.`);
+      }
+      used.add(entry);
+      set(owner, 'uri', await dataUri(entry.file, type));
+      changed = true;
     }
   }
   if (missing.length) {
@@ -122,7 +132,7 @@ export async function packScene(entries) {
     );
   }
   // Unchanged files go up byte for byte (their id is then the file's own SHA-256).
-  const body = changed ? new Blob([JSON.stringify(json)], { type: GLTF_TYPE }) : main.file;
+  const body = changed ? new Blob([dumps(json)], { type: GLTF_TYPE }) : main.file;
   return {
     body,
     type: GLTF_TYPE,
