@@ -272,10 +272,10 @@ class CubeRenderer:
         self._mark = time.perf_counter()
         try:
             with _Scope() as scope:
-                use_file_lights = gltf is not None and req.scene.gltf is not None
+                ref = req.scene.gltf
                 lights = light_uniforms.scene_lights(
                     req.scene.lights,
-                    gltf.imported.lights if gltf is not None and use_file_lights else (),
+                    gltf.imported.lights if gltf is not None and ref and ref.lights else (),
                 )
                 scene_prog = self._scene_program(req, lights)
                 scene = _Drawables(
