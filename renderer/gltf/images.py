@@ -36,19 +36,25 @@ def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
     data, where = image_bytes(acc, index)
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             im = Image.open(io.BytesIO(data), formats=list(FORMATS.values()))
             w, h = im.size  # from the header: nothing is decoded yet
             if w * h > max_pixels:
-                raise GltfError(
-                    where, f"{w}x{h} texels exceed the limit of {max_pixels} (MAX_TEXTURE_PIXELS)"
-                )
+                raise GltfError(where, _too_big(w, h, max_pixels))
             if w < 1 or h < 1:
                 raise GltfError(where, "has no texels")
             im.load()
             rgba = np.asarray(im.convert("RGBA"), dtype=np.uint8)
+    except Image.DecompressionBombError as exc:
+        # Pillow's own guard (above 2 x Image.MAX_IMAGE_PIXELS) fires while opening, before
+        # ours can see the size: also a refusal before any decoding.
+        raise GltfError(where, f"{exc}; the limit is {max_pixels} (MAX_TEXTURE_PIXELS)") from None
     except GltfError:
         raise
     except Exception as exc:  # Pillow raises many types for corrupt or unsupported data
         raise GltfError(where, f"is not a decodable PNG, JPEG or WebP image ({exc})") from None
     return np.ascontiguousarray(rgba)
+
+
+def _too_big(w: int, h: int, max_pixels: int) -> str:
+    return f"{w}x{h} texels exceed the limit of {max_pixels} (MAX_TEXTURE_PIXELS)"

@@ -392,9 +392,9 @@ def _is_child(doc: dict[str, Any], index: int) -> bool:
     return any(index in n.get("children", []) for n in doc.get("nodes", []))
 
 
-def glb_from_json(doc: dict[str, Any], body: bytes = b"") -> bytes:
-    """A GLB from a raw JSON dict and binary chunk (for bad-file tests)."""
-    js = json.dumps(doc).encode()
+def glb_from_json(doc: dict[str, Any] | bytes, body: bytes = b"") -> bytes:
+    """A GLB from a raw JSON dict (or JSON text) and binary chunk (for bad-file tests)."""
+    js = doc if isinstance(doc, bytes) else json.dumps(doc).encode()
     js += b" " * (-len(js) % 4)
     body += b"\0" * (-len(body) % 4)
     chunks = struct.pack("<II", len(js), 0x4E4F534A) + js
