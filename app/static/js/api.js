@@ -61,3 +61,14 @@ export async function postScene(body, type, signal) {
   }
   return { ok: false, status: r.status, problem: await readProblem(r) };
 }
+
+// GET /scenes/{id}: the summary, null when the service does not have it; throws otherwise.
+export async function getScene(id, signal) {
+  const r = await fetch(`/scenes/${encodeURIComponent(id)}`, { headers: headers(), signal });
+  if (r.status === 404) return null;
+  if (!r.ok) {
+    const problem = await readProblem(r);
+    throw new Error(`${r.status} ${problem.title ?? ''}: ${problem.detail ?? ''}`);
+  }
+  return r.json();
+}

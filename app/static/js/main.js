@@ -67,7 +67,8 @@ async function start() {
     }
   };
   form.bind();
-  new UploadPanel(form).bind();
+  const upload = new UploadPanel(form);
+  upload.bind();
   $('#api-key').value = sessionStorage.getItem('cubeprobe.apiKey') ?? '';
   $('#api-key').addEventListener('change', (e) => sessionStorage.setItem('cubeprobe.apiKey', e.target.value));
   // Enter in a field must not submit (and reload) the page.
@@ -99,6 +100,7 @@ async function start() {
     $('#example-select').value = '';
   } else pickExample(editor, 'demo');
   showServer();
+  upload.showEditorScene();
   document.body.dataset.ready = 'true';
 }
 

@@ -1,7 +1,7 @@
 // The glTF upload panel: files by picker or drag and drop, packed in the page (gltfpack.js),
 // POST /scenes, what it answered, and the id put into the editor's scene with the probe at
 // the centre of the scene's bounds.
-import { postScene } from './api.js';
+import { getScene, postScene } from './api.js';
 import { droppedEntries, PackError, packScene, pickedEntries } from './gltfpack.js';
 import { state } from './state.js';
 import { $, formatBytes, isObject } from './util.js';
@@ -55,11 +55,13 @@ function clearInfo() {
 }
 
 // A problem+json answer, plainly: its status, title and detail, then its field errors.
-function problemText(status, problem) {
-  const head = `${status} ${problem.title ?? ''}`.trim();
+// (Field errors that only repeat the detail are left out.)
+function problemText(name, status, problem) {
+  const head = `${name} was refused: ${status} ${problem.title ?? ''}`.trim();
   const lines = [problem.detail ? `${head}: ${problem.detail}` : head];
   for (const e of Array.isArray(problem.errors) ? problem.errors : []) {
-    lines.push(`${e.field ?? ''}${e.field ? ': ' : ''}${e.message ?? ''}`);
+    const line = `${e.field ?? ''}${e.field ? ': ' : ''}${e.message ?? ''}`;
+    if (line && !String(problem.detail ?? '').includes(line)) lines.push(line);
   }
   return lines.join('\n');
 }
@@ -138,7 +140,7 @@ export class UploadPanel {
       const res = await postScene(pack.body, pack.type, this.controller.signal);
       if (!res.ok) {
         state.upload.error = { status: res.status, ...res.problem };
-        setUploadStatus('error', problemText(res.status, res.problem));
+        setUploadStatus('error', problemText(pack.name, res.status, res.problem));
         return;
       }
       state.upload.info = res.info;
@@ -159,6 +161,26 @@ export class UploadPanel {
       state.upload.done++;
       $('#gltf-cancel').hidden = true;
       this.controller = null;
+    }
+  }
+
+  // On load: what the editor's scene.gltf names, if anything (a saved request survives a
+  // reload; its scene may have been evicted or deleted since).
+  async showEditorScene() {
+    const ref = this.form.currentDoc()?.scene?.gltf;
+    const id = typeof ref === 'string' ? ref : isObject(ref) ? ref.id : null;
+    if (typeof id !== 'string' || !/^[0-9a-f]{64}$/.test(id)) return;
+    try {
+      const info = await getScene(id);
+      if (!info) {
+        setUploadStatus('error', `The editor's scene.gltf names a scene this service does not have (${id.slice(0, 12)}…): upload the file again.`);
+        return;
+      }
+      state.upload.info = info;
+      showInfo(info, { name: 'stored scene', packed: [], unused: [] });
+      setUploadStatus('ok', "The editor's scene uses this stored scene (scene.gltf).");
+    } catch (err) {
+      setUploadStatus('error', `Could not read the editor's scene: ${err.message || err}`);
     }
   }
 
