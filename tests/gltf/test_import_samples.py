@@ -3,27 +3,13 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from renderer.gltf import GltfError, import_gltf, inspect_gltf
 from renderer.gltf.model import CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT
-
-# <repo>/../shared/gltf; CUBEPROBE_GLTF_SAMPLES points elsewhere (a worktree has no ../shared).
-SAMPLES = Path(
-    os.environ.get(
-        "CUBEPROBE_GLTF_SAMPLES", Path(__file__).resolve().parents[2] / ".." / "shared" / "gltf"
-    )
-)
-
-
-def sample(name: str) -> tuple[bytes, Path]:
-    folder = SAMPLES / name
-    files = sorted([*folder.glob("*.glb"), *folder.glob("*.gltf")])
-    return files[0].read_bytes(), folder
+from tests.gltf.samples import sample
 
 
 def load(name: str):
