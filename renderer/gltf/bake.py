@@ -1,7 +1,9 @@
-"""One primitive instance into world space: positions, the normal matrix, winding for
-mirrored instances, flat normals and derived tangents."""
+"""One primitive into world space: flat normals and derived tangents (once per geometry),
+then per instance positions, the normal matrix and the winding of mirrored instances."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,52 +20,61 @@ def _unit(v: np.ndarray, fallback: tuple[float, float, float]) -> np.ndarray:
     return out
 
 
-def bake(
-    g: Geometry, world: np.ndarray, material: int, node: int, tangent_uv: int | None
-) -> DrawItem | None:
-    """None for an instance scaled to nothing (it covers no area). `tangent_uv` is the UV set
-    of the material's normal map when tangents must be derived (None: no normal map)."""
+def prepare(g: Geometry, tangent_uv: int | None) -> Geometry:
+    """Local-space completion, done once per geometry however many nodes use it: flat
+    normals where NORMAL is missing (every triangle gets its own three vertices), and tangents
+    derived where a normal map needs them (`tangent_uv`: its UV set). Both move to world
+    space like the file's own normals and tangents (inverse transpose; w times sign(det)), so
+    doing this before baking gives the same directions as doing it per instance."""
+    if g.normals is None:
+        flat = g.tris.ravel()
+        tri_pos = g.positions[flat].reshape(-1, 3, 3).astype(np.float64)
+        face = np.cross(tri_pos[:, 1] - tri_pos[:, 0], tri_pos[:, 2] - tri_pos[:, 0])
+        g = Geometry(
+            positions=g.positions[flat],
+            tris=np.arange(len(flat), dtype=np.uint32).reshape(-1, 3),
+            normals=np.repeat(_unit(face, (0.0, 0.0, 1.0)), 3, axis=0).astype(np.float32),
+            tangents=None if g.tangents is None else g.tangents[flat],
+            uv0=None if g.uv0 is None else g.uv0[flat],
+            uv1=None if g.uv1 is None else g.uv1[flat],
+            colors=None if g.colors is None else g.colors[flat],
+        )
+    if g.tangents is None and tangent_uv is not None:
+        uv = g.uv0 if tangent_uv == 0 else g.uv1
+        if uv is not None:
+            assert g.normals is not None
+            g = replace(g, tangents=derive_tangents(g.positions, g.normals, uv, g.tris))
+    return g
+
+
+def bake(g: Geometry, world: np.ndarray, material: int, node: int) -> DrawItem | None:
+    """One instance of a prepared geometry in world space; None for an instance scaled to
+    nothing (it covers no area)."""
+    assert g.normals is not None, "prepare() first"
     m3 = world[:3, :3]
     det = float(np.linalg.det(m3))
     if not np.isfinite(det) or abs(det) < 1e-30:
         return None
     pos = (g.positions.astype(np.float64) @ m3.T + world[:3, 3]).astype(np.float32)
-    tris = g.tris[:, [0, 2, 1]] if det < 0 else g.tris  # mirrored: front face flips
-    uv0, uv1, colors, tangents = g.uv0, g.uv1, g.colors, g.tangents
-    if g.normals is None:
-        # Flat normals: every triangle gets its own three vertices and its face normal,
-        # computed in world space from the (already corrected) counter-clockwise winding.
-        flat = tris.ravel()
-        pos = pos[flat]
-        uv0 = None if uv0 is None else uv0[flat]
-        uv1 = None if uv1 is None else uv1[flat]
-        colors = None if colors is None else colors[flat]
-        tangents = None if tangents is None else tangents[flat]
-        tri_pos = pos.reshape(-1, 3, 3).astype(np.float64)
-        face = np.cross(tri_pos[:, 1] - tri_pos[:, 0], tri_pos[:, 2] - tri_pos[:, 0])
-        normals = np.repeat(_unit(face, (0.0, 0.0, 1.0)), 3, axis=0).astype(np.float32)
-        tris = np.arange(len(flat), dtype=np.uint32).reshape(-1, 3)
-    else:
-        normal_matrix = np.linalg.inv(m3).T
-        normals = _unit(g.normals.astype(np.float64) @ normal_matrix.T, (0.0, 0.0, 1.0))
-        normals = normals.astype(np.float32)
-    if tangents is not None:
-        xyz = _unit(tangents[:, :3].astype(np.float64) @ m3.T, (1.0, 0.0, 0.0))
-        w = np.where(tangents[:, 3] < 0, -1.0, 1.0) * (1.0 if det > 0 else -1.0)
+    tris = g.tris[:, [0, 2, 1]] if det < 0 else g.tris  # mirrored: the front face flips
+    normal_matrix = np.linalg.inv(m3).T
+    normals = _unit(g.normals.astype(np.float64) @ normal_matrix.T, (0.0, 0.0, 1.0))
+    tangents = None
+    if g.tangents is not None:
+        xyz = g.tangents[:, :3].astype(np.float64) @ m3.T
+        xyz -= normals * np.sum(normals * xyz, axis=1, keepdims=True)  # skew from scaling
+        xyz = _unit(xyz, (1.0, 0.0, 0.0))
+        w = np.where(g.tangents[:, 3] < 0, -1.0, 1.0) * (1.0 if det > 0 else -1.0)
         tangents = np.concatenate([xyz, w[:, None]], axis=1).astype(np.float32)
-    elif tangent_uv is not None:
-        uv = uv0 if tangent_uv == 0 else uv1
-        if uv is not None:
-            tangents = derive_tangents(pos, normals, uv, tris)
     return DrawItem(
         positions=np.ascontiguousarray(pos),
-        normals=np.ascontiguousarray(normals),
+        normals=np.ascontiguousarray(normals, dtype=np.float32),
         indices=np.ascontiguousarray(tris, dtype=np.uint32).ravel(),
         material=material,
         tangents=tangents,
-        uv0=None if uv0 is None else np.ascontiguousarray(uv0, np.float32),
-        uv1=None if uv1 is None else np.ascontiguousarray(uv1, np.float32),
-        colors=None if colors is None else np.ascontiguousarray(colors, np.float32),
+        uv0=None if g.uv0 is None else np.ascontiguousarray(g.uv0, np.float32),
+        uv1=None if g.uv1 is None else np.ascontiguousarray(g.uv1, np.float32),
+        colors=None if g.colors is None else np.ascontiguousarray(g.colors, np.float32),
         node=node,
     )
 
@@ -85,11 +96,9 @@ def derive_tangents(
     r = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)[:, None]
     sdir = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * r  # dP/du
     tdir = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * r  # dP/dv
-    tan = np.zeros_like(p)
-    bit = np.zeros_like(p)
-    for corner in (i0, i1, i2):
-        np.add.at(tan, corner, sdir)
-        np.add.at(bit, corner, tdir)
+    corners = tris.ravel()
+    tan = _accumulate(corners, np.repeat(sdir, 3, axis=0), len(p))
+    bit = _accumulate(corners, np.repeat(tdir, 3, axis=0), len(p))
     n = normals.astype(np.float64)
     tan -= n * np.sum(n * tan, axis=1, keepdims=True)
     # Where UVs are degenerate, any unit vector perpendicular to the normal.
@@ -100,3 +109,8 @@ def derive_tangents(
     tan = _unit(tan, (1.0, 0.0, 0.0))
     w = np.where(np.sum(np.cross(n, tan) * -bit, axis=1) < 0, -1.0, 1.0)
     return np.concatenate([tan, w[:, None]], axis=1).astype(np.float32)
+
+
+def _accumulate(index: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Sums rows of `values` into n rows by `index` (bincount: much faster than np.add.at)."""
+    return np.stack([np.bincount(index, values[:, k], minlength=n) for k in range(3)], axis=1)

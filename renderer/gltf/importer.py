@@ -11,7 +11,7 @@ import numpy as np
 from ..limits import RenderLimits, default_limits
 from . import extensions, lights
 from .accessors import Accessors
-from .bake import bake
+from .bake import bake, prepare
 from .container import Container, open_container
 from .jsonpath import Obj, array, as_index, numbers, obj
 from .materials import Materials
@@ -35,7 +35,7 @@ class Reader:
         self.materials = Materials(self.acc, limits.max_texture_pixels, self.warnings)
         self.n_materials = len(array(self.doc, "materials", ""))
         self.n_meshes = len(array(self.doc, "meshes", ""))
-        self._geometry: dict[tuple[int, int, tuple[float, ...]], Geometry] = {}
+        self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}
 
     def warn(self, text: str) -> None:
         if text not in self.warnings:
@@ -127,14 +127,18 @@ class Reader:
                 material = self.materials.material(mat)
             else:
                 mat, material = self.n_materials, MaterialData()
-            key = (m, k, weights)
-            if key not in self._geometry:
-                self._geometry[key] = load(self.acc, prim, where, list(weights))
-            geom = self._geometry[key]
             tangent_uv = None
-            if material.normal_texture is not None and geom.tangents is None:
+            if material.normal_texture is not None:
                 tangent_uv = material.normal_texture.texcoord
-            item = bake(geom, world, mat, p.node, tangent_uv)
+            key = (m, k, weights, tangent_uv)
+            if key not in self._geometry:
+                raw_key = (m, k, weights, None)
+                if raw_key not in self._geometry:
+                    self._geometry[raw_key] = prepare(
+                        load(self.acc, prim, where, list(weights)), None
+                    )
+                self._geometry[key] = prepare(self._geometry[raw_key], tangent_uv)
+            item = bake(self._geometry[key], world, mat, p.node)
             if item is not None and item.triangle_count:
                 out.append(item)
         return out
