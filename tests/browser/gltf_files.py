@@ -1,29 +1,13 @@
-"""The glTF files the page tests use (real samples from <repo>/../shared/gltf) and how they
+"""The glTF files the page tests use (real samples, from tests/gltf/samples.py) and how they
 are handed to the page as File objects."""
 
 from __future__ import annotations
 
 import base64
-import subprocess
 from pathlib import Path
 
+from tests.gltf.samples import SAMPLES
 
-def _samples() -> Path:
-    """<repo>/../shared/gltf; in a git worktree, beside the main checkout instead."""
-    root = Path(__file__).resolve().parents[2]
-    here = root / ".." / "shared" / "gltf"
-    if here.is_dir():
-        return here
-    common = subprocess.run(
-        ["git", "rev-parse", "--path-format=absolute", "--git-common-dir"],
-        cwd=root,
-        capture_output=True,
-        text=True,
-    ).stdout.strip()
-    return Path(common).parent / ".." / "shared" / "gltf" if common else here
-
-
-SAMPLES = _samples()
 ORIENTATION = SAMPLES / "OrientationTest" / "OrientationTest.glb"
 TEXCOORD = SAMPLES / "TextureCoordinateTest"
 TEXCOORD_FILES = [
