@@ -35,6 +35,7 @@ from .workers import (
     RendererUnavailable,
     RenderFailed,
     RenderTimeout,
+    SceneRefused,
     WorkerCrashed,
 )
 
@@ -84,6 +85,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     # A glTF file the importer refuses: `errors` names its JSON path (accessors[4]).
     ErrorRule(GltfError, 422, "invalid-scene", "Invalid glTF scene"),
     ErrorRule(SceneTypeMismatch, 422, "invalid-scene", "Invalid glTF scene"),
+    # Found by the worker: the scene was deleted or evicted after the request was checked.
+    ErrorRule(SceneRefused, 422, "invalid-request", "Invalid request"),
     ErrorRule(RenderFailed, 500, "render-failed", "Render failed",
               "the renderer failed on this request"),
     ErrorRule(QueueFull, 503, "queue-full", "Render queue full",
@@ -123,6 +126,8 @@ def _field_errors(exc: BaseException) -> list[dict[str, str]]:
         locs = [tuple(e["loc"])[1:] or tuple(e["loc"]) for e in raw]  # drop 'path'/'query'
     elif isinstance(exc, GltfError):
         return [{"field": exc.path, "message": exc.message}]
+    elif isinstance(exc, SceneRefused):
+        return [{"field": exc.field, "message": exc.message}]
     else:
         return []
     return [

@@ -29,7 +29,7 @@ def inspect_file(path: str, limits: RenderLimits) -> tuple[str, Any, Any]:
     Plain tuples cross the pipe: GltfError's constructor does not survive pickling."""
     from dataclasses import asdict
 
-    from renderer.gltf import inspect_gltf  # type: ignore[attr-defined]
+    from renderer.gltf import inspect_gltf
 
     data = Path(path).read_bytes()
     try:

@@ -10,6 +10,7 @@ from .base import (
     RenderFailed,
     RenderOutput,
     RenderTimeout,
+    SceneRefused,
     WorkerCrashed,
     WorkerInfo,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "RenderOutput",
     "RenderTimeout",
     "RendererUnavailable",
+    "SceneRefused",
     "WorkerCrashed",
     "WorkerInfo",
 ]

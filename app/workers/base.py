@@ -78,6 +78,16 @@ class RenderFailed(ExecutorError):
     """The renderer raised an exception for this request (the worker lives on)."""
 
 
+class SceneRefused(ExecutorError):
+    """The request's glTF scene could not be used at render time (deleted since the request
+    was checked, or refused by the importer): bad input, not a server failure."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"{field}: {message}")
+        self.field = field
+        self.message = message
+
+
 class Executor(Protocol):
     async def start(self) -> None: ...
 

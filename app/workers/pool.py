@@ -31,6 +31,7 @@ from .base import (
     RenderFailed,
     RenderOutput,
     RenderTimeout,
+    SceneRefused,
     WorkerCrashed,
     WorkerInfo,
 )
@@ -228,6 +229,9 @@ class _Slot:
                 self._discard_worker("deadline")
                 raise RenderTimeout(f"no result within {pool.deadline_s:g} s")
             msg = conn.recv()
+            if msg[0] == "refused":  # the request's scene, not the worker, is at fault
+                outcome = "error"
+                raise SceneRefused(msg[1], msg[2])
             if msg[0] == "error":
                 outcome = "error"
                 self.failures_in_row += 1

@@ -3,7 +3,8 @@
 Protocol (parent -> worker): a RenderRequest, or None to exit.
 (worker -> parent): ("ready", renderer, pid) or ("failed", message) once at start; then per
 request ("ok", render_ms, encode_ms) followed by the bytes via send_bytes (no pickle copy of
-a large result), or ("error", message).
+a large result), ("refused", field, message) when the request's glTF scene cannot be used
+(gone from the store, or refused by the importer), or ("error", message).
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
-        from renderer.pipeline import render_request
+        from renderer.gltf.model import GltfError
+        from renderer.pipeline import SceneNotFound, render_request
         from renderer.render.gl_context import renderer_string
         from renderer.request import RenderRequest
 
@@ -67,6 +69,12 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
                 result = render_request(req, options.scene_source)
             else:
                 result = render_request(req)
+        except SceneNotFound as exc:
+            conn.send(("refused", "scene.gltf", exc.message))
+            continue
+        except GltfError as exc:
+            conn.send(("refused", f"scene.gltf: {exc.path}", exc.message))
+            continue
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue

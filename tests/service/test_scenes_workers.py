@@ -9,9 +9,10 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from app.scenes.source import StoreSceneSource
-from app.workers import ProcessPool
+from app.workers import ProcessPool, SceneRefused
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
 from tests.gltf.builder import GltfBuilder, quad_arrays
@@ -89,6 +90,37 @@ def test_the_next_probe_of_a_scene_goes_to_the_worker_that_holds_it(tmp_path: Pa
             # A plain request (no scene) may go to either worker: affinity holds nothing back.
             plain = await pool.render(RenderRequest(size=4))
             assert plain.data.startswith(b"\x89PNG")
+        finally:
+            await pool.stop()
+
+    asyncio.run(go())
+
+
+def test_a_scene_gone_from_the_store_is_refused_as_bad_input_not_a_failure(
+    tmp_path: Path,
+) -> None:
+    """The check before rendering and the render are not atomic: a scene deleted in between
+    must be a 422 (SceneRefused), never a 500, and must not count against the worker."""
+    pool = ProcessPool(
+        workers=1,
+        queue_size=4,
+        batch_queue_size=4,
+        deadline_s=60,
+        recycle_after=1000,
+        retry_after_s=1,
+        options=WorkerOptions(scene_source=StoreSceneSource(tmp_path / "scenes")),
+    )
+    gone = RenderRequest.model_validate({"size": 4, "scene": {"gltf": "ab" * 32}})
+
+    async def go() -> None:
+        await pool.start()
+        try:
+            for _ in range(4):  # more than FAILURES_BEFORE_REPLACING: the worker stays
+                with pytest.raises(SceneRefused) as refused:
+                    await pool.render(gone)
+                assert refused.value.field == "scene.gltf"
+            assert pool.stats().get("restart_failing", 0) == 0
+            assert (await pool.render(RenderRequest(size=4))).data.startswith(b"\x89PNG")
         finally:
             await pool.stop()
 
