@@ -160,3 +160,29 @@ def test_a_reload_shows_the_editors_stored_scene(preview: PreviewPage) -> None:
     page.wait_for_function("() => document.querySelector('#gltf-status').dataset.kind === 'error'")
     assert "does not have" in page.inner_text("#gltf-status")
     assert preview.log.errors == []
+
+
+def test_the_scene_goes_into_the_editors_request(preview: PreviewPage) -> None:
+    """withScene: the id replaces the file, the long form keeps its lights choice, the
+    editor's objects go unless kept, an empty scene's bounds leave the position alone."""
+    got = preview.page.evaluate(
+        """async () => {
+          const { withScene } = await import('/static/js/upload.js');
+          const info = { id: 'b'.repeat(64), bounds: { min: [0, 1, -4], max: [2, 3, 4] } };
+          const gltf = { id: 'a'.repeat(64), scene: 2, lights: false };
+          const doc = { size: 8, position: [9, 9, 9],
+            scene: { ambient: [1, 1, 1], objects: [{ type: 'sphere' }], gltf } };
+          const empty = { ...info, bounds: { min: [1, 1, 1], max: [-1, -1, -1] } };
+          return [withScene(doc, info, false), withScene(doc, info, true),
+                  withScene({ size: 8 }, empty, false), doc];
+        }"""
+    )
+    dropped, kept, bare, original = got
+    assert dropped == {
+        "size": 8,
+        "position": [1, 2, 0],
+        "scene": {"ambient": [1, 1, 1], "gltf": {"id": "b" * 64, "lights": False}},
+    }
+    assert kept["scene"]["objects"] == [{"type": "sphere"}]
+    assert bare == {"size": 8, "scene": {"gltf": "b" * 64}}
+    assert original["scene"]["gltf"]["id"] == "a" * 64  # the editor's object is not changed

@@ -79,7 +79,11 @@ export function withScene(doc, info, keepObjects) {
   const d = structuredClone(doc);
   const scene = isObject(d.scene) ? d.scene : {};
   if (!keepObjects) delete scene.objects;
-  scene.gltf = info.id;
+  // The long form keeps its `lights` choice; its scene index belonged to the previous file.
+  if (isObject(scene.gltf)) {
+    scene.gltf = { ...scene.gltf, id: info.id };
+    delete scene.gltf.scene;
+  } else scene.gltf = info.id;
   d.scene = scene;
   const centre = centreOf(info.bounds);
   if (centre) d.position = centre;
@@ -115,7 +119,7 @@ export class UploadPanel {
     // A file dropped beside the zone must not replace the page (and lose the edits).
     for (const type of ['dragover', 'drop']) {
       window.addEventListener(type, (e) => {
-        if (!zone.contains(e.target)) e.preventDefault();
+        if (e.dataTransfer?.types.includes('Files') && !zone.contains(e.target)) e.preventDefault();
       });
     }
     $('#gltf-cancel').addEventListener('click', () => this.controller?.abort());
@@ -130,6 +134,7 @@ export class UploadPanel {
     if (state.upload.busy) return;
     state.upload.busy = true;
     state.upload.error = null;
+    $('#gltf-files').disabled = true;
     clearInfo();
     $('#gltf-cancel').hidden = false;
     this.controller = new AbortController();
@@ -159,6 +164,7 @@ export class UploadPanel {
     } finally {
       state.upload.busy = false;
       state.upload.done++;
+      $('#gltf-files').disabled = false;
       $('#gltf-cancel').hidden = true;
       this.controller = null;
     }
