@@ -19,6 +19,7 @@ from tests.gltf.builder import (
     TRIANGLE_FAN,
     TRIANGLE_STRIP,
     GltfBuilder,
+    glb_from_json,
     quad_arrays,
 )
 
@@ -420,3 +421,134 @@ def test_glb_ignores_unknown_chunks() -> None:
     extra = struct.pack("<II", 4, 0x12345678) + b"abcd"
     patched = glb[:8] + struct.pack("<I", len(glb) + len(extra)) + glb[12:] + extra
     assert import_gltf(patched).triangle_count == 1
+
+
+def grid(n: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """An n x n vertex grid in z = 0 facing +Z with UVs: positions, uv, indices."""
+    ys, xs = np.mgrid[0:n, 0:n]
+    pos = np.stack([xs.ravel(), ys.ravel(), np.zeros(n * n)], axis=1).astype(np.float32) / (n - 1)
+    uv = pos[:, :2].copy()
+    q = (ys[:-1, :-1] * n + xs[:-1, :-1]).ravel()
+    idx = np.stack([q, q + 1, q + n + 1, q, q + n + 1, q + n], axis=1).ravel().astype(np.uint32)
+    return pos, uv, idx
+
+
+def test_meshopt_round_trip_through_the_reference_encoder() -> None:
+    import meshoptimizer
+
+    pos, uv, idx = grid()
+    normals = np.tile(np.float32([0, 0, 1]), (len(pos), 1))
+    vertices = np.concatenate([pos, uv, normals], axis=1)  # 32 bytes a vertex
+    b = GltfBuilder()
+    b.use_extension("EXT_meshopt_compression", required=True)
+    encoded_v = meshoptimizer.encode_vertex_buffer(vertices, len(vertices), 32)
+    encoded_i = meshoptimizer.encode_index_buffer(idx, len(idx), len(pos))
+    v_src = b.add_buffer_view(encoded_v)
+    i_src = b.add_buffer_view(encoded_i)
+    srcs = b.doc["bufferViews"]
+    b.doc["bufferViews"] = []
+    # Views into the fallback buffer (1), which holds no data: only the decoder can serve them.
+    for src, length, stride, mode, count in (
+        (srcs[v_src], vertices.nbytes, 32, "ATTRIBUTES", len(vertices)),
+        (srcs[i_src], idx.nbytes, 4, "TRIANGLES", len(idx)),
+    ):
+        b.doc["bufferViews"].append(
+            {
+                "buffer": 1,
+                "byteOffset": 0,
+                "byteLength": length,
+                **({"byteStride": stride} if mode == "ATTRIBUTES" else {}),
+                "extensions": {
+                    "EXT_meshopt_compression": {
+                        "buffer": 0,
+                        "byteOffset": src["byteOffset"],
+                        "byteLength": src["byteLength"],
+                        "byteStride": stride,
+                        "mode": mode,
+                        "count": count,
+                    }
+                },
+            }
+        )
+    b.doc["accessors"] = [
+        {"bufferView": 0, "componentType": 5126, "count": len(pos), "type": "VEC3"},
+        {
+            "bufferView": 0,
+            "byteOffset": 12,
+            "componentType": 5126,
+            "count": len(pos),
+            "type": "VEC2",
+        },
+        {"bufferView": 1, "componentType": 5125, "count": len(idx), "type": "SCALAR"},
+        {
+            "bufferView": 0,
+            "byteOffset": 20,
+            "componentType": 5126,
+            "count": len(pos),
+            "type": "VEC3",
+        },
+    ]
+    attrs = {"POSITION": 0, "TEXCOORD_0": 1, "NORMAL": 3}
+    b.add_node(mesh=b.add_mesh([{"attributes": attrs, "indices": 2}]))
+    doc = b._finish()
+    doc["buffers"] = [
+        {"byteLength": len(b.bin)},
+        {
+            "byteLength": vertices.nbytes,
+            "extensions": {"EXT_meshopt_compression": {"fallback": True}},
+        },
+    ]
+    item = import_gltf(glb_from_json(doc, bytes(b.bin))).items[0]
+    assert np.array_equal(item.positions, pos) and np.array_equal(item.uv0, uv)
+    assert np.array_equal(item.normals, normals)
+    # The index codec may rotate a triangle's corners (keeping its winding), nothing else.
+    got, want = item.indices.reshape(-1, 3), idx.reshape(-1, 3)
+    rotations = [want, want[:, [1, 2, 0]], want[:, [2, 0, 1]]]
+    assert np.all(np.any([np.all(got == r, axis=1) for r in rotations], axis=0))
+
+
+def test_draco_round_trip_maps_attributes_by_unique_id() -> None:
+    import DracoPy
+
+    pos, uv, idx = grid()
+    normals = np.tile(np.float32([0, 0, 1]), (len(pos), 1))
+    encoded = DracoPy.encode(
+        pos,
+        idx.reshape(-1, 3),
+        normals=normals.astype(np.float64),
+        tex_coord=uv.astype(np.float64),  # DracoPy wants float64
+        quantization_bits=16,
+        preserve_order=True,
+    )
+    ids = {a["attribute_type"]: a["unique_id"] for a in DracoPy.decode(encoded).attributes}
+    b = GltfBuilder()
+    b.use_extension("KHR_draco_mesh_compression", required=True)
+    view = b.add_buffer_view(encoded)
+    b.doc["accessors"] = [
+        {"componentType": 5126, "count": len(pos), "type": "VEC3"},
+        {"componentType": 5126, "count": len(pos), "type": "VEC3"},
+        {"componentType": 5126, "count": len(pos), "type": "VEC2"},
+        {"componentType": 5125, "count": len(idx), "type": "SCALAR"},
+    ]
+    prim = {
+        "attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2},
+        "indices": 3,
+        "extensions": {
+            "KHR_draco_mesh_compression": {
+                "bufferView": view,
+                "attributes": {"POSITION": ids[0], "NORMAL": ids[1], "TEXCOORD_0": ids[3]},
+            }
+        },
+    }
+    b.add_node(mesh=b.add_mesh([prim]))
+    item = import_gltf(b.glb()).items[0]
+    assert item.triangle_count == len(idx) // 3
+    tri_pos = item.positions[item.indices].reshape(-1, 3, 3)
+    tri_uv = item.uv0[item.indices].reshape(-1, 3, 2)
+    # Quantised to 16 bits: positions within 1e-4 of the grid, and each vertex's UV is still
+    # its own (x, y), so the attributes were matched by id, not by order.
+    assert np.allclose(tri_uv, tri_pos[..., :2], atol=1e-3)
+    assert np.allclose(
+        np.sort(tri_pos.reshape(-1, 3), axis=0), np.sort(pos[idx], axis=0), atol=1e-3
+    )
+    assert np.allclose(item.normals, [0, 0, 1], atol=1e-3)
