@@ -38,6 +38,8 @@ def inspect_file(path: str, limits: RenderLimits) -> tuple[str, Any, Any]:
         return "error", exc.path, exc.message
     except MemoryError:
         return "error", "body", "the file needs more memory to read than is allowed"
+    except Exception as exc:  # an importer bug a hostile file found: still the file's 422
+        return "bug", "body", f"{type(exc).__name__}: {exc}"
     return "ok", asdict(info), None
 
 
@@ -86,6 +88,9 @@ class SceneInspector:
             raise GltfError(
                 "body", "the file could not be validated (its reader ran out of memory or crashed)"
             ) from None
+        if status == "bug":
+            log.error("the glTF importer failed on an upload: %s", second)
+            raise GltfError("body", "the file could not be read (see the server log)")
         if status == "error":
             raise GltfError(str(first), str(second))
         return dict(first)

@@ -11,13 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from tests.gltf.samples import SAMPLES
 from tests.service.conftest import CUBEPROBE, LiveServer, run_server
 
-SHARED = Path(
-    os.environ.get(
-        "CUBEPROBE_GLTF_SAMPLES", Path(__file__).resolve().parents[2] / ".." / "shared" / "gltf"
-    )
-).resolve()
+SHARED = SAMPLES.resolve()
 # A .gltf whose .bin and .png lie beside it: the CLI must read and pack them.
 ASSET = SHARED / "TextureCoordinateTest" / "TextureCoordinateTest.gltf"
 FLAGS = ["--size", "16", "--position", "0", "0", "2.5"]

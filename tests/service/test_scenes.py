@@ -7,7 +7,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
 import random
 from collections.abc import AsyncIterator, Iterator
 from pathlib import Path
@@ -19,13 +18,10 @@ from PIL import Image
 
 from renderer.scenefile import load_scene_file
 from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.gltf.samples import SAMPLES
 from tests.service.conftest import AsgiClient, asgi_app
 
-SHARED = Path(
-    os.environ.get(
-        "CUBEPROBE_GLTF_SAMPLES", Path(__file__).resolve().parents[2] / ".." / "shared" / "gltf"
-    )
-)
+SHARED = SAMPLES
 GLB = {"Content-Type": "model/gltf-binary"}
 GLTF = {"Content-Type": "model/gltf+json"}
 MAX_TRIANGLES = 40_000  # every sample used here fits; Duck-Draco (4212) + 36224 does not

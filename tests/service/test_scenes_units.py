@@ -6,7 +6,6 @@ from __future__ import annotations
 import base64
 import hashlib
 import json
-import os
 import threading
 import time
 from pathlib import Path
@@ -19,13 +18,9 @@ from app.workers.base import Priority
 from app.workers.job_queue import Job, JobQueue
 from renderer.request import RenderRequest
 from renderer.scenefile import SceneFileError, load_scene_file, resolve_scene_paths
+from tests.gltf.samples import SAMPLES
 
-# <repo>/../shared/gltf; CUBEPROBE_GLTF_SAMPLES points elsewhere (a worktree has no ../shared).
-SHARED = Path(
-    os.environ.get(
-        "CUBEPROBE_GLTF_SAMPLES", Path(__file__).resolve().parents[2] / ".." / "shared" / "gltf"
-    )
-)
+SHARED = SAMPLES
 
 
 def _put(store: SceneStore, data: bytes) -> str:
@@ -199,3 +194,21 @@ def test_a_job_whose_scene_no_idle_slot_holds_goes_to_any_slot() -> None:
     second = queue.take(timeout=1, holder=_Holder(()))
     assert first is not None and first.scene == "c" * 64
     assert second is not None and second.scene is None
+
+
+def test_an_importer_bug_is_still_the_files_422(tmp_path: Path, monkeypatch: Any) -> None:
+    import renderer.gltf
+    from app.scenes.inspect import inspect_file
+    from renderer.limits import RenderLimits
+
+    def broken(data: bytes, **_: Any) -> None:
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(renderer.gltf, "inspect_gltf", broken)
+    path = tmp_path / "upload.glb"
+    path.write_bytes(b"glTF")
+    assert inspect_file(str(path), RenderLimits()) == (
+        "bug",
+        "body",
+        "IndexError: list index out of range",
+    )
