@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .model import DrawItem
+from .model import DrawItem, GltfError
 from .primitives import Geometry
 
 
@@ -55,7 +55,10 @@ def bake(g: Geometry, world: np.ndarray, material: int, node: int) -> DrawItem |
     det = float(np.linalg.det(m3))
     if not np.isfinite(det) or abs(det) < 1e-30:
         return None
-    pos = (g.positions.astype(np.float64) @ m3.T + world[:3, 3]).astype(np.float32)
+    pos64 = g.positions.astype(np.float64) @ m3.T + world[:3, 3]
+    if not np.all(np.abs(pos64) < 1e30):
+        raise GltfError(f"nodes[{node}]", "world-space positions overflow (node transforms)")
+    pos = pos64.astype(np.float32)
     tris = g.tris[:, [0, 2, 1]] if det < 0 else g.tris  # mirrored: the front face flips
     normal_matrix = np.linalg.inv(m3).T
     normals = _unit(g.normals.astype(np.float64) @ normal_matrix.T, (0.0, 0.0, 1.0))

@@ -44,7 +44,7 @@ def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
             if w < 1 or h < 1:
                 raise GltfError(where, "has no texels")
             im.load()
-            rgba = np.asarray(im.convert("RGBA"), dtype=np.uint8)
+            rgba = _rgba8(im)
     except Image.DecompressionBombError as exc:
         # Pillow's own guard (above 2 x Image.MAX_IMAGE_PIXELS) fires while opening, before
         # ours can see the size: also a refusal before any decoding.
@@ -58,3 +58,11 @@ def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
 
 def _too_big(w: int, h: int, max_pixels: int) -> str:
     return f"{w}x{h} texels exceed the limit of {max_pixels} (MAX_TEXTURE_PIXELS)"
+
+
+def _rgba8(im: Image.Image) -> np.ndarray:
+    if im.mode.startswith("I;16") or im.mode == "I":
+        # 16-bit grey: Pillow's convert() would clip to 255; keep the high byte instead.
+        grey = (np.asarray(im).astype(np.uint32) >> 8).clip(0, 255).astype(np.uint8)
+        return np.stack([grey, grey, grey, np.full_like(grey, 255)], axis=-1)
+    return np.asarray(im.convert("RGBA"), dtype=np.uint8)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -180,18 +179,7 @@ def _guarded(work: Callable[[], T]) -> T:
         return work()
     except GltfError:
         raise
-    except (
-        ValueError,
-        TypeError,
-        KeyError,
-        IndexError,
-        AttributeError,
-        OverflowError,
-        ZeroDivisionError,
-        struct.error,
-        RecursionError,
-        MemoryError,
-    ) as exc:
+    except Exception as exc:  # the contract: nothing but GltfError leaves, whatever the file
         raise GltfError("file", f"cannot be read ({type(exc).__name__}: {exc})") from None
 
 

@@ -552,3 +552,17 @@ def test_draco_round_trip_maps_attributes_by_unique_id() -> None:
         np.sort(tri_pos.reshape(-1, 3), axis=0), np.sort(pos[idx], axis=0), atol=1e-3
     )
     assert np.allclose(item.normals, [0, 0, 1], atol=1e-3)
+
+
+def test_sixteen_bit_grey_png_keeps_its_high_byte() -> None:
+    grey = (np.arange(16, dtype=np.uint16).reshape(4, 4) * 4000).astype(np.uint16)
+    out = io.BytesIO()
+    Image.fromarray(grey).save(out, format="PNG")
+    b = GltfBuilder()
+    tex = b.add_texture(b.add_image(out.getvalue()))
+    mat = b.add_material(base_color_texture=b.tex(tex))
+    pos, uv, idx = quad_arrays()
+    one_mesh({"positions": pos, "indices": idx, "uv0": uv, "material": mat}, b=b)
+    img = import_gltf(b.glb()).images[0]
+    assert np.array_equal(img[..., 0], (grey >> 8).astype(np.uint8))
+    assert np.array_equal(img[..., 2], img[..., 0]) and np.all(img[..., 3] == 255)

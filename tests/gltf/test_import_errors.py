@@ -518,3 +518,10 @@ def test_corrupt_draco() -> None:
         }
     }
     assert refused(b).path == "meshes[0].primitives[0].extensions.KHR_draco_mesh_compression"
+
+
+def test_positions_that_overflow_in_world_space() -> None:
+    b = quad()
+    b.doc["nodes"][0]["scale"] = [1e38, 1e38, 1e38]
+    b.doc["nodes"].append({"children": [0], "scale": [1e10, 1, 1]})
+    assert refused(b).path == "nodes[0]"
