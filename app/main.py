@@ -102,6 +102,7 @@ def create_app(
     )
     service = RenderService(executor, store)
     metrics_.bind(service)
+    metrics_.bind_scenes(scene_service.store)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:

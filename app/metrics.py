@@ -14,6 +14,7 @@ from prometheus_client.registry import Collector
 from renderer.request import RenderRequest
 
 from .render_service import RenderService
+from .scenes.store import SceneStore
 
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
 _RENDER_BUCKETS = (0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 120)
@@ -55,8 +56,31 @@ class Metrics:
     def bind(self, service: RenderService) -> None:
         self.registry.register(_StateCollector(service))
 
+    def bind_scenes(self, store: SceneStore) -> None:
+        self.registry.register(_SceneCollector(store))
+
     def exposition(self) -> bytes:
         return generate_latest(self.registry)
+
+
+class _SceneCollector(Collector):
+    """The uploaded-scene store (app/scenes/store.py)."""
+
+    def __init__(self, store: SceneStore) -> None:
+        self.store = store
+
+    def collect(self) -> Iterator[Metric]:
+        yield GaugeMetricFamily(
+            "cubeprobe_scenes_bytes", "Bytes of uploaded scenes stored.", value=self.store.bytes
+        )
+        yield GaugeMetricFamily(
+            "cubeprobe_scenes_stored", "Uploaded scenes stored.", value=len(self.store)
+        )
+        yield CounterMetricFamily(
+            "cubeprobe_scenes_evictions",
+            "Scenes evicted to stay within CUBEPROBE_SCENE_STORE_BYTES.",
+            value=self.store.evictions,
+        )
 
 
 class _StateCollector(Collector):
@@ -110,6 +134,11 @@ class _StateCollector(Collector):
             "cubeprobe_queue_rejected",
             "Renders refused because their queue was full (503).",
             value=counts.get("rejected", 0),
+        )
+        yield CounterMetricFamily(
+            "cubeprobe_scene_affinity",
+            "glTF renders taken by a worker that had rendered their scene recently.",
+            value=counts.get("scene_affinity_hits", 0),
         )
 
         lookups = CounterMetricFamily(

@@ -301,3 +301,20 @@ def test_the_key_is_the_same_on_every_server_and_changes_with_the_file(
         response = other.post("/cubemap", json=dark(there))
         assert response.headers["etag"] == key_red
         assert response.headers["x-cache"] == "miss"  # rendered there, the same key
+
+
+def test_uploads_and_deletes_need_the_key_reads_do_not(tmp_path: Path) -> None:
+    key = "scene-test-key-1"
+    auth = {"Authorization": f"Bearer {key}"}
+    with asgi_app(tmp_path, workers=1, api_keys=key) as (_, http):
+        data = emissive_quad((0.3, 0.3, 0.3)).glb()
+        assert_problem(upload(http, data), 401, "unauthorized")
+        stored = upload(http, data, {**GLB, **auth})
+        assert stored.status_code == 201, stored.text
+        url = stored.json()["url"]
+        assert http.get(url).status_code == 200
+        assert http.get(f"{url}/file").content == data
+        assert_problem(http.request("DELETE", url), 401, "unauthorized")
+        metrics = http.get("/metrics").text
+        assert "cubeprobe_scenes_stored 1.0" in metrics
+        assert http.request("DELETE", url, headers=auth).status_code == 204
