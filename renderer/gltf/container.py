@@ -97,7 +97,7 @@ def split_glb(data: bytes) -> tuple[Obj, bytes | None]:
         elif kind == CHUNK_JSON:
             raise GltfError(f"{where}.chunkType", "a second JSON chunk")
         # Other chunk types must be ignored (glTF 2.0, GLB chunks).
-        offset = start + size + (-size % 4 if start + size < length else 0)
+        offset = start + size  # chunk lengths include their padding
         chunk += 1
     if json_doc is None:
         raise GltfError("glb.chunks[0]", "missing JSON chunk")

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .jsonpath import Obj, integer, obj, string
+from .jsonpath import Obj, as_index, integer, obj, string
 from .model import GltfError
 
 if TYPE_CHECKING:
@@ -43,15 +43,11 @@ def decode_view(acc: Accessors, bv: Obj, where: str, length: int) -> bytes:
         raise
     except Exception as exc:  # the decoder's own errors: corrupt or unsupported stream
         reason = str(exc)
-    if acc.c.buffers[_buffer_index(bv)] is not None:
+    own = as_index(bv.get("buffer"), len(acc.c.buffers), f"{where}.buffer", "buffers")
+    if acc.c.buffers[own] is not None:
         acc.c.warnings.append(f"{where}: {EXT} did not decode ({reason}); used the fallback")
         return acc.slice(bv, where, length)
     raise GltfError(path, f"{EXT} data does not decode and there is no fallback ({reason})")
-
-
-def _buffer_index(bv: Obj) -> int:
-    b = bv.get("buffer")
-    return b if isinstance(b, int) and not isinstance(b, bool) else -1
 
 
 def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
