@@ -211,3 +211,31 @@ def reference(
         # A texture texel boundary between the two rays (nearest sampling).
         ambiguous |= np.any(np.floor(st2) != np.floor(st), axis=-1) & nearest
     return linear_to_srgb8(rgb), ambiguous
+
+
+def _face_axes() -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(forward, right, down) of each face, read off the table above."""
+    zero, one = np.zeros(1), np.ones(1)
+    out = []
+    for f in FACE_DIRECTIONS:
+        fwd = np.array([c[0] for c in np.broadcast_arrays(*f(zero, zero))])
+        right = np.array([c[0] for c in np.broadcast_arrays(*f(one, zero))]) - fwd
+        down = np.array([c[0] for c in np.broadcast_arrays(*f(zero, one))]) - fwd
+        out.append((fwd, right, down))
+    return out
+
+
+def project(
+    eye: tuple[float, float, float], point: tuple[float, float, float], n: int, seam: str = "fov"
+) -> tuple[int, int, int]:
+    """(face, row, col) of the texel whose centre looks closest towards `point`."""
+    d = np.asarray(point, dtype=np.float64) - np.asarray(eye, dtype=np.float64)
+    best = max(range(6), key=lambda f: float(d @ _face_axes()[f][0]))
+    fwd, right, down = _face_axes()[best]
+    depth = float(d @ fwd)
+    sc, tc = float(d @ right) / depth, float(d @ down) / depth
+    if seam == "fov":
+        col, row = (sc + 1) * (n - 1) / 2, (tc + 1) * (n - 1) / 2
+    else:
+        col, row = (sc + 1) * n / 2 - 0.5, (tc + 1) * n / 2 - 0.5
+    return best, int(round(row)), int(round(col))
