@@ -28,7 +28,7 @@ from .batches.errors import BatchesUnavailable, BatchNotFound
 from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
-from .scenes.service import SceneInUse, SceneNotFound
+from .scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
 from .scenes.upload import SceneTooLarge, SceneTypeMismatch, UnsupportedSceneType
 from .workers import (
     QueueFull,
@@ -100,6 +100,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               retry_after=True),
     ErrorRule(BatchesUnavailable, 503, "batches-unavailable", "Batches unavailable",
               "batch storage could not be opened; see the server log"),
+    ErrorRule(ScenesUnavailable, 503, "scenes-unavailable", "Scene uploads unavailable",
+              "scene storage could not be opened; see the server log"),
     ErrorRule(RenderTimeout, 504, "render-timeout", "Render deadline passed",
               "the render passed its deadline; its worker was replaced"),
     # Starlette's own 404 (no route) and 405: status and title come from the exception.

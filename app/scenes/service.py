@@ -30,6 +30,11 @@ class SceneNotFound(Exception):
     """GET/HEAD/DELETE of an id that is not stored."""
 
 
+class ScenesUnavailable(Exception):
+    """The scene store's directory could not be opened (see the log); renders of request
+    primitives still work."""
+
+
 class SceneInUse(Exception):
     def __init__(self) -> None:
         super().__init__("an unfinished batch uses this scene; delete it when the batch ends")
@@ -40,9 +45,16 @@ class SceneService:
         self.store = store
         self.inspector = inspector
         self.max_scene_bytes = max_scene_bytes
+        self.available = False  # until open() succeeded
 
     async def open(self) -> None:
-        await asyncio.to_thread(self.store.open_sync)
+        try:
+            await asyncio.to_thread(self.store.open_sync)
+        except OSError as exc:
+            # Like the result store and batches: a bad data directory must not stop renders.
+            log.error("scene uploads unavailable: cannot open %s: %s", self.store.root, exc)
+            return
+        self.available = True
 
     def close(self) -> None:
         self.inspector.close()
@@ -52,6 +64,8 @@ class SceneService:
 
     async def upload(self, request: Request) -> tuple[dict[str, Any], bool]:
         """(summary, created): stream, hash, validate, store; GltfError for a bad file."""
+        if not self.available:
+            raise ScenesUnavailable()
         upload = await receive_upload(request, self.store.tmp_path(), self.max_scene_bytes)
         try:
             stored = await self.info_or_none(upload.scene_id)

@@ -318,3 +318,14 @@ def test_uploads_and_deletes_need_the_key_reads_do_not(tmp_path: Path) -> None:
         metrics = http.get("/metrics").text
         assert "cubeprobe_scenes_stored 1.0" in metrics
         assert http.request("DELETE", url, headers=auth).status_code == 204
+
+
+def test_an_unusable_data_directory_refuses_uploads_but_renders_go_on(tmp_path: Path) -> None:
+    blocker = tmp_path / "not-a-directory"  # nobody, root included, can create below a file
+    blocker.write_text("x")
+    with asgi_app(tmp_path, workers=1, data_dir=blocker / "data") as (_, http):
+        assert http.post("/cubemap", json={"size": 8}).status_code == 200
+        assert_problem(upload(http, emissive_quad().glb()), 503, "scenes-unavailable")
+        assert_problem(
+            http.post("/cubemap", json=dark("ab" * 32)), 422, "invalid-request", "scene.gltf"
+        )
