@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import struct
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -19,17 +18,13 @@ from renderer.gltf import GltfError
 from renderer.scenefile import load_scene_file
 from tests.gltf import raycast as rc
 from tests.gltf.render_probe import MemoryScenes, render
+from tests.gltf.samples import SAMPLES
+from tests.gltf.samples import sample_file as _file
 from tests.readers import levels_from_output
 
-SAMPLES = Path(__file__).resolve().parents[2] / ".." / "shared" / "gltf"
 AMBIENT = {"background": {"type": "color", "color": [0, 0, 0]}, "ambient": [1, 1, 1]}
 
 pytestmark = pytest.mark.skipif(not SAMPLES.is_dir(), reason="no ../shared/gltf samples")
-
-
-def _file(name: str) -> Path:
-    (path,) = [p for p in (SAMPLES / name).iterdir() if p.suffix in (".glb", ".gltf")]
-    return path
 
 
 def _doc(name: str) -> dict[str, Any]:
