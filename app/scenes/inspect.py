@@ -52,6 +52,9 @@ class SceneInspector:
         self.timeout_s = timeout_s
         self._pool: ProcessPoolExecutor | None = None
         self._lock = threading.Lock()
+        # One upload per process at a time, so the deadline runs from when its validation
+        # starts, not from when it joined the queue behind others.
+        self._turns = asyncio.Semaphore(processes)
 
     def _executor(self) -> ProcessPoolExecutor:
         with self._lock:
@@ -71,6 +74,10 @@ class SceneInspector:
         pool.shutdown(wait=False, cancel_futures=True)
 
     async def inspect(self, path: Path) -> dict[str, Any]:
+        async with self._turns:
+            return await self._inspect(path)
+
+    async def _inspect(self, path: Path) -> dict[str, Any]:
         pool = self._executor()
         future = asyncio.get_running_loop().run_in_executor(
             pool, inspect_file, str(path), self.limits
