@@ -121,6 +121,9 @@ def test_a_self_contained_gltf_json_is_stored_with_its_media_type(http: AsgiClie
         ("BoxVertexColors/BoxVertexColors.glb", 12, None),
         ("Duck-Draco/Duck.gltf", 4212, "KHR_draco_mesh_compression"),
         ("TextureCoordinateTest/TextureCoordinateTest.gltf", 10, None),
+        ("BoxMeshopt/BoxMeshopt.glb", 12, "EXT_meshopt_compression"),
+        ("DamagedHelmet/DamagedHelmet.glb", 15452, None),
+        ("Fox/Fox.glb", 576, None),
     ],
 )
 def test_sample_assets_upload(
@@ -133,6 +136,8 @@ def test_sample_assets_upload(
     assert info["id"] == found.scene_id and info["triangles"] == triangles
     if extension is not None:
         assert extension in info["extensions_used"]
+    if asset.startswith("Fox"):  # skinned: rendered in the bind pose, and told so
+        assert any("skin" in w.lower() for w in info["warnings"]), info["warnings"]
 
 
 def test_a_gltf_naming_files_beside_it_is_refused_naming_the_uri(http: AsgiClient) -> None:
@@ -341,3 +346,18 @@ def test_a_validation_past_its_deadline_is_a_422_and_the_validator_is_replaced(
             assert "longer than 0.05 s" in body["detail"]
         assert http.get("/healthz").status_code == 200
         assert list((tmp_path / "data" / "scenes" / "tmp").iterdir()) == []
+
+
+def test_an_uploaded_sample_renders_where_its_bounds_say(http: AsgiClient) -> None:
+    data = (SHARED / "DamagedHelmet" / "DamagedHelmet.glb").read_bytes()
+    info = upload(http, data).json()
+    low, high = np.array(info["bounds"]["min"]), np.array(info["bounds"]["max"])
+    centre = (low + high) / 2
+    # From 3 m in front (+Z) of the centre, the helmet fills the middle of the -Z face.
+    position = [float(centre[0]), float(centre[1]), float(high[2] + 3.0)]
+    body = {**dark(info["id"], ambient=[0.5, 0.5, 0.5]), "size": 32, "position": position}
+    response = http.post("/cubemap", json=body)
+    assert response.status_code == 200, response.text
+    minus_z, plus_z = _face(response.content, 5, 32), _face(response.content, 4, 32)
+    assert minus_z[12:20, 12:20, :3].max() > 20  # lit helmet, not the black sky
+    assert plus_z[..., :3].max() == 0  # behind the probe: only the black sky
