@@ -15,7 +15,7 @@ from renderer.request import SCENE_ID_PATTERN
 from ..auth import require_key, require_read_key
 from ..context import note
 from ..openapi_spec import binary_responses, problem_responses
-from ..scenes.service import SceneNotFound, SceneService
+from ..scenes.service import SceneService
 from ..scenes.store import MEDIA_TYPES
 from ..scenes.summary import scene_url
 
@@ -205,5 +205,3 @@ async def delete_scene(request: Request, scene_id: SceneId) -> Response:
     await scenes(request).delete(scene_id)
     return Response(status_code=204)
 
-
-__all__ = ["SceneNotFound", "router"]
