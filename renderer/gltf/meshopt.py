@@ -62,6 +62,14 @@ def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
         raise ValueError("ATTRIBUTES needs a byteStride that is a multiple of 4, at most 256")
     if mode != "ATTRIBUTES" and stride not in (2, 4):
         raise ValueError(f"{mode} needs byteStride 2 or 4")
+    # The C decoders only assert these (asserts are compiled out): checked here, or a hostile
+    # file could make them write past the destination.
+    if mode == "TRIANGLES" and count % 3:
+        raise ValueError("TRIANGLES needs a count that is a multiple of 3")
+    if filt != "NONE" and mode != "ATTRIBUTES":
+        raise ValueError(f"filter {filt} applies only to ATTRIBUTES")
+    if (filt == "OCTAHEDRAL" and stride not in (4, 8)) or (filt == "QUATERNION" and stride != 8):
+        raise ValueError(f"filter {filt} does not allow byteStride {stride}")
     out = np.zeros(count * stride, np.uint8)
     source = np.frombuffer(src, np.uint8)
     func = {
@@ -79,8 +87,6 @@ def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
     if rc != 0:
         raise ValueError(f"decoder error {rc}")
     if filt != "NONE":
-        if mode != "ATTRIBUTES":
-            raise ValueError(f"filter {filt} applies only to ATTRIBUTES")
         apply = {
             "OCTAHEDRAL": meshoptimizer.decode_filter_oct,
             "QUATERNION": meshoptimizer.decode_filter_quat,

@@ -1,0 +1,121 @@
+"""Fuzzing the compressed streams (meshopt and Draco decoders see hostile bytes): only
+GltfError or a valid scene may come out, and the process survives."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from renderer.gltf import GltfError, import_gltf
+from renderer.limits import RenderLimits
+from tests.gltf.builder import GltfBuilder, glb_from_json
+from tests.gltf.samples import sample
+
+LIMITS = RenderLimits(max_triangles=10_000)
+FUZZ = settings(
+    max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True
+)
+
+
+def split(glb: bytes) -> tuple[dict, bytes]:
+    n = struct.unpack_from("<I", glb, 12)[0]
+    doc = json.loads(glb[20 : 20 + n])
+    return doc, glb[28 + n :]
+
+
+def draco_glb() -> bytes:
+    import DracoPy
+
+    ys, xs = np.mgrid[0:8, 0:8]
+    pos = np.stack([xs.ravel(), ys.ravel(), np.zeros(64)], axis=1).astype(np.float64)
+    q = (ys[:-1, :-1] * 8 + xs[:-1, :-1]).ravel()
+    faces = np.stack([np.stack([q, q + 1, q + 9], 1), np.stack([q, q + 9, q + 8], 1)], 1)
+    encoded = DracoPy.encode(pos, faces.reshape(-1, 3).astype(np.uint32), tex_coord=pos[:, :2])
+    ids = {a["attribute_type"]: a["unique_id"] for a in DracoPy.decode(encoded).attributes}
+    b = GltfBuilder()
+    b.use_extension("KHR_draco_mesh_compression", required=True)
+    view = b.add_buffer_view(encoded)
+    b.doc["accessors"] = [
+        {"componentType": 5126, "count": 64, "type": "VEC3"},
+        {"componentType": 5126, "count": 64, "type": "VEC2"},
+        {"componentType": 5125, "count": len(faces.ravel()), "type": "SCALAR"},
+    ]
+    ext = {"bufferView": view, "attributes": {"POSITION": ids[0], "TEXCOORD_0": ids[3]}}
+    prim = {
+        "attributes": {"POSITION": 0, "TEXCOORD_0": 1},
+        "indices": 2,
+        "extensions": {"KHR_draco_mesh_compression": ext},
+    }
+    b.add_node(mesh=b.add_mesh([prim]))
+    return b.glb()
+
+
+MESHOPT_DOC, MESHOPT_BODY = split(sample("BoxMeshopt")[0])
+DRACO_DOC, DRACO_BODY = split(draco_glb())
+
+
+def survives(doc: dict, body: bytes) -> None:
+    try:
+        import_gltf(glb_from_json(doc, body), limits=LIMITS)
+    except GltfError as exc:
+        assert exc.path
+
+
+def test_the_base_files_import() -> None:
+    assert import_gltf(glb_from_json(MESHOPT_DOC, MESHOPT_BODY)).triangle_count == 12
+    assert import_gltf(glb_from_json(DRACO_DOC, DRACO_BODY)).triangle_count == 98
+
+
+NOISE = st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 255)), min_size=1, max_size=8)
+
+
+def _noisy(body: bytes, edits: list[tuple[int, int]], cut: int | None) -> bytes:
+    out = bytearray(body)
+    for at, value in edits:
+        out[at % len(out)] = value
+    return bytes(out[:cut]) if cut is not None else bytes(out)
+
+
+@FUZZ
+@given(NOISE, st.none() | st.integers(0, len(MESHOPT_BODY)))
+def test_meshopt_streams(edits: list[tuple[int, int]], cut: int | None) -> None:
+    survives(MESHOPT_DOC, _noisy(MESHOPT_BODY, edits, cut))
+
+
+@FUZZ
+@given(
+    st.sampled_from(["count", "byteStride", "byteLength", "byteOffset", "mode", "filter"]),
+    st.integers(0, 2),
+    st.one_of(
+        st.integers(-5, 2**33),
+        st.sampled_from(["OCTAHEDRAL", "QUATERNION", "EXPONENTIAL", "INDICES"]),
+    ),
+)
+def test_meshopt_fields(field: str, view: int, value: int | str) -> None:
+    doc = json.loads(json.dumps(MESHOPT_DOC))
+    doc["bufferViews"][view]["extensions"]["EXT_meshopt_compression"][field] = value
+    survives(doc, MESHOPT_BODY)
+
+
+@FUZZ
+@given(NOISE, st.none() | st.integers(0, len(DRACO_BODY)))
+def test_draco_streams(edits: list[tuple[int, int]], cut: int | None) -> None:
+    survives(DRACO_DOC, _noisy(DRACO_BODY, edits, cut))
+
+
+def test_filters_with_a_stride_the_decoder_cannot_take_are_refused() -> None:
+    # The C filter only asserts its stride: QUATERNION on 4-byte normals would write 8 bytes
+    # per vertex into a 4-byte-per-vertex buffer (found by the fuzzing above).
+    for view, filt in ((0, "QUATERNION"), (2, "EXPONENTIAL")):  # 2 holds indices
+        doc = json.loads(json.dumps(MESHOPT_DOC))
+        doc["bufferViews"][view]["extensions"]["EXT_meshopt_compression"]["filter"] = filt
+        try:
+            import_gltf(glb_from_json(doc, MESHOPT_BODY))
+        except GltfError as exc:
+            assert exc.path == f"bufferViews[{view}].extensions.EXT_meshopt_compression"
+        else:
+            raise AssertionError(f"{filt} on bufferViews[{view}] was accepted")
