@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import math
 import struct
 
@@ -566,3 +567,24 @@ def test_sixteen_bit_grey_png_keeps_its_high_byte() -> None:
     img = import_gltf(b.glb()).images[0]
     assert np.array_equal(img[..., 0], (grey >> 8).astype(np.uint8))
     assert np.array_equal(img[..., 2], img[..., 0]) and np.all(img[..., 3] == 255)
+
+
+def test_images_and_buffers_as_data_uris() -> None:
+    import base64
+
+    b = GltfBuilder()
+    png = b.add_image(np.full((2, 3, 4), 77, np.uint8))
+    view = b.doc["images"][png].pop("bufferView")
+    b.doc["images"][png]["uri"] = (
+        "data:image/png;base64,"
+        + base64.b64encode(bytes(b.bin[b.doc["bufferViews"][view]["byteOffset"] :])).decode()
+    )
+    mat = b.add_material(base_color_texture=b.tex(b.add_texture(png)))
+    pos, uv, idx = quad_arrays()
+    one_mesh({"positions": pos, "indices": idx, "uv0": uv, "material": mat}, b=b)
+    doc = json.loads(b.gltf())
+    # A percent-encoded (not base64) data: URI is a data: URI too.
+    raw = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+    doc["buffers"][0]["uri"] = "data:application/octet-stream," + "".join(f"%{c:02X}" for c in raw)
+    scene = import_gltf(json.dumps(doc).encode())
+    assert scene.images[0].shape == (2, 3, 4) and np.all(scene.images[0] == 77)
