@@ -50,6 +50,7 @@ lint: install
 
 bench: test-deps
 	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
+	$(BIN)/pip install -q -e '.[test,bench]'  # pyrender + trimesh for the glTF comparison
 	$(BIN)/python -m bench
 
 demo: install

@@ -9,6 +9,7 @@ SECTIONS = [
     ("Renderer (issue 2)", "bench.render_bench"),
     ("Service (issue 3)", "bench.service_bench"),
     ("Batches (issue 5)", "bench.batch_bench"),
+    ("glTF scenes (issue 9)", "bench.gltf_bench"),
 ]
 
 

@@ -28,7 +28,7 @@ from . import lights as light_uniforms
 from . import shaders
 from .geometry import SceneGeometry, build_geometry
 from .gl_context import get_context
-from .gltf_draw import GltfDraw
+from .gltf_draw import GltfDraw, frustum_planes
 from .gltf_scene import GpuScene, SceneCache
 from .seams import average_edges
 
@@ -485,9 +485,10 @@ class CubeRenderer:
             if objects is not None:
                 _uniform(objects.vao.program, "u_viewproj").write(vp)
                 objects.draw(ctx)
+            planes = frustum_planes(fwd, right, down, p.tan)
             if gltf is not None:
                 gltf.set_view(vp)
-                gltf.draw_opaque(eye)
+                gltf.draw_opaque(eye, planes)
             if sky is not None and sky_vao is not None:
                 _set(sky, "u_origin", (float(x), float(y)))
                 for name, axis in (("u_fwd", fwd), ("u_right", right), ("u_down", down)):
@@ -496,7 +497,7 @@ class CubeRenderer:
                 sky_vao.render(moderngl.TRIANGLES, vertices=3)
             if gltf is not None and gltf.has_blend:  # over the sky, back to front
                 ctx.depth_func = "<"
-                gltf.draw_blend(eye, fwd, fbo)
+                gltf.draw_blend(eye, planes, fwd, fbo)
         ctx.scissor = None
 
     def _read(self, fbo: moderngl.Framebuffer, n: int, count: int, srgb: bool) -> np.ndarray:

@@ -27,6 +27,12 @@ def _write(prog: moderngl.Program, name: str, data: bytes) -> None:
         cast(moderngl.Uniform, prog[name]).write(data)
 
 
+def frustum_planes(fwd: np.ndarray, right: np.ndarray, down: np.ndarray, tan: float) -> np.ndarray:
+    """Inward normals (4, 3) of a face's side planes through the eye: a point p (from the
+    eye) is inside when |p.right| and |p.down| are at most tan * p.fwd."""
+    return np.array([tan * fwd - right, tan * fwd + right, tan * fwd - down, tan * fwd + down])
+
+
 class GltfDraw:
     """One render's programs and vertex arrays for a scene; they are released with the
     render (`scope`), the scene's buffers and textures stay in the cache."""
@@ -71,11 +77,13 @@ class GltfDraw:
         for vao in self.vaos.values():
             _write(vao.program, "u_viewproj", viewproj)
 
-    def draw_opaque(self, eye: np.ndarray) -> None:
+    def draw_opaque(self, eye: np.ndarray, planes: np.ndarray) -> None:
         ranges = sorted(self.gpu.opaque, key=lambda r: r.nearness(eye))
-        self._draw(ranges)
+        self._draw(ranges, eye, planes)
 
-    def draw_blend(self, eye: np.ndarray, fwd: np.ndarray, fbo: moderngl.Framebuffer) -> None:
+    def draw_blend(
+        self, eye: np.ndarray, planes: np.ndarray, fwd: np.ndarray, fbo: moderngl.Framebuffer
+    ) -> None:
         """Back to front by the depth of each item's centre along the face's view axis."""
         ranges = sorted(self.gpu.blend, key=lambda r: -float(np.dot(r.centre - eye, fwd)))
         ctx = self.ctx
@@ -89,15 +97,18 @@ class GltfDraw:
         )
         fbo.depth_mask = False
         try:
-            self._draw(ranges)
+            self._draw(ranges, eye, planes)
         finally:
             fbo.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
-    def _draw(self, ranges: list[DrawRange]) -> None:
+    def _draw(self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray) -> None:
         ctx = self.ctx
         try:
             for r in ranges:
+                runs = r.runs(eye, planes)
+                if not runs:
+                    continue
                 m = self.gpu.materials[r.material]
                 vao = self.vaos[self.gpu.variants[r.material]]
                 self._bind_material(vao.program, m)
@@ -105,7 +116,8 @@ class GltfDraw:
                     ctx.disable(moderngl.CULL_FACE)
                 else:
                     ctx.enable(moderngl.CULL_FACE)
-                vao.render(moderngl.TRIANGLES, vertices=r.count, first=r.first)
+                for first, count in runs:
+                    vao.render(moderngl.TRIANGLES, vertices=count, first=first)
         finally:  # the context outlives this render: leave no culling or sampler behind
             ctx.disable(moderngl.CULL_FACE)
             for unit in UNITS.values():

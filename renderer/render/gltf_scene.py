@@ -10,7 +10,7 @@ from __future__ import annotations
 import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import moderngl
 import numpy as np
@@ -30,6 +30,27 @@ class DrawRange:
     material: int
     lo: np.ndarray  # world bounds of what the range draws
     hi: np.ndarray
+    # The items it is made of, back to back: (first, count) and their corners (k, 8, 3),
+    # so that a face draws only the runs of items inside its frustum.
+    parts: tuple[tuple[int, int], ...] = ()
+    corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 3)))
+
+    def runs(self, eye: np.ndarray, planes: np.ndarray) -> list[tuple[int, int]]:
+        """(first, count) of the runs of consecutive items not wholly outside one of the
+        frustum's side `planes` (4, 3: inward normals through the eye)."""
+        if len(self.parts) <= 1:
+            return [(self.first, self.count)]
+        d = (self.corners - eye) @ planes.T  # (k, 8, 4)
+        visible = ~np.any(np.all(d < 0, axis=1), axis=1)
+        out: list[tuple[int, int]] = []
+        for (first, count), seen in zip(self.parts, visible, strict=True):
+            if not seen:
+                continue
+            if out and out[-1][0] + out[-1][1] == first:
+                out[-1] = (out[-1][0], out[-1][1] + count)
+            else:
+                out.append((first, count))
+        return out
 
     @property
     def centre(self) -> np.ndarray:
@@ -102,13 +123,27 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
     base = first = 0
     for group in groups:
         start = first
+        parts, corners = [], []
         for it in group:
             verts.append(_vertices(it))
             idx.append(it.indices.astype(np.uint32) + np.uint32(base))
+            parts.append((first, len(it.indices)))
+            ilo, ihi = _bounds([it])
+            corners.append([[(ilo, ihi)[k >> b & 1][b] for b in range(3)] for k in range(8)])
             base += len(it.positions)
             first += len(it.indices)
         lo, hi = _bounds(group)
-        ranges.append(DrawRange(start, first - start, group[0].material, lo, hi))
+        ranges.append(
+            DrawRange(
+                start,
+                first - start,
+                group[0].material,
+                lo,
+                hi,
+                tuple(parts),
+                np.asarray(corners, dtype=np.float64),
+            )
+        )
     vertex_data = np.concatenate(verts) if verts else np.zeros((1, FLOATS_PER_VERTEX), "f4")
     index_data = np.concatenate(idx) if idx else np.zeros(3, np.uint32)
     vbo = ctx.buffer(vertex_data.tobytes())
