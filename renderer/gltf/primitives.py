@@ -94,6 +94,25 @@ def load(acc: Accessors, prim: Obj, where: str, weights: list[float]) -> Geometr
         data, idx = draco.decode(acc, dr, where, normalized)
         if mode != TRIANGLES:
             raise GltfError(f"{where}.mode", "Draco primitives must be TRIANGLES")
+        # The triangle limit was checked on the accessors' counts: the decoded data must
+        # agree with them (and so cannot be bigger than what was counted).
+        counted = [
+            ("POSITION", f"{where}.attributes.POSITION", attrs["POSITION"], len(data["POSITION"]))
+        ]
+        if "indices" in prim:
+            counted.append(("indices", f"{where}.indices", prim["indices"], len(idx)))
+        for what, path, ref, got in counted:
+            if acc.header(ref, path)[2] != got:
+                raise GltfError(path, f"the Draco data holds {got} {what} values, not its count")
+        for name in data:
+            if name in SHAPES and name in attrs:
+                want = {"VEC2": 2, "VEC3": 3, "VEC4": 4}
+                widths = [want[k] for k in SHAPES[name]]
+                if data[name].shape[1] not in widths:
+                    raise GltfError(
+                        f"{where}.extensions.{draco.EXT}.attributes.{name}",
+                        f"has {data[name].shape[1]} components, not {widths}",
+                    )
     else:
         for name, ref in attrs.items():
             if name in SHAPES:

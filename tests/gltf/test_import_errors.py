@@ -525,3 +525,30 @@ def test_positions_that_overflow_in_world_space() -> None:
     b.doc["nodes"][0]["scale"] = [1e38, 1e38, 1e38]
     b.doc["nodes"].append({"children": [0], "scale": [1e10, 1, 1]})
     assert refused(b).path == "nodes[0]"
+
+
+def test_draco_data_must_agree_with_its_accessors() -> None:
+    from tests.gltf.test_fuzz_compressed import DRACO_BODY, DRACO_DOC
+
+    assert import_gltf(glb_from_json(DRACO_DOC, DRACO_BODY)).triangle_count == 98
+    for edit, path in (
+        (lambda d: d["accessors"][2].update(count=3), "meshes[0].primitives[0].indices"),
+        (
+            lambda d: d["accessors"][0].update(count=10),
+            "meshes[0].primitives[0].attributes.POSITION",
+        ),
+        (
+            lambda d: d["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"][
+                "attributes"
+            ].update(
+                POSITION=d["meshes"][0]["primitives"][0]["extensions"][
+                    "KHR_draco_mesh_compression"
+                ]["attributes"]["TEXCOORD_0"]
+            ),
+            "meshes[0].primitives[0].extensions.KHR_draco_mesh_compression.attributes.POSITION",
+        ),
+        (lambda d: d["meshes"][0]["primitives"][0].update(mode=5), "meshes[0].primitives[0].mode"),
+    ):
+        doc = json.loads(json.dumps(DRACO_DOC))
+        edit(doc)
+        assert refused(glb_from_json(doc, DRACO_BODY)).path == path
