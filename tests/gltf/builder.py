@@ -401,3 +401,32 @@ def glb_from_json(doc: dict[str, Any] | bytes, body: bytes = b"") -> bytes:
     if body:
         chunks += struct.pack("<II", len(body), 0x004E4942) + body
     return struct.pack("<III", 0x46546C67, 2, 12 + len(chunks)) + chunks
+
+
+def draco_grid_glb() -> bytes:
+    """An 8 x 8 vertex grid (98 triangles) with UVs as a KHR_draco_mesh_compression GLB;
+    accessors 0 POSITION, 1 TEXCOORD_0, 2 indices."""
+    import DracoPy
+
+    ys, xs = np.mgrid[0:8, 0:8]
+    pos = np.stack([xs.ravel(), ys.ravel(), np.zeros(64)], axis=1).astype(np.float64)
+    q = (ys[:-1, :-1] * 8 + xs[:-1, :-1]).ravel()
+    faces = np.stack([np.stack([q, q + 1, q + 9], 1), np.stack([q, q + 9, q + 8], 1)], 1)
+    encoded = DracoPy.encode(pos, faces.reshape(-1, 3).astype(np.uint32), tex_coord=pos[:, :2])
+    ids = {a["attribute_type"]: a["unique_id"] for a in DracoPy.decode(encoded).attributes}
+    b = GltfBuilder()
+    b.use_extension("KHR_draco_mesh_compression", required=True)
+    view = b.add_buffer_view(encoded)
+    b.doc["accessors"] = [
+        {"componentType": 5126, "count": 64, "type": "VEC3"},
+        {"componentType": 5126, "count": 64, "type": "VEC2"},
+        {"componentType": 5125, "count": len(faces.ravel()), "type": "SCALAR"},
+    ]
+    ext = {"bufferView": view, "attributes": {"POSITION": ids[0], "TEXCOORD_0": ids[3]}}
+    prim = {
+        "attributes": {"POSITION": 0, "TEXCOORD_0": 1},
+        "indices": 2,
+        "extensions": {"KHR_draco_mesh_compression": ext},
+    }
+    b.add_node(mesh=b.add_mesh([prim]))
+    return b.glb()

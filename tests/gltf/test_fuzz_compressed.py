@@ -6,13 +6,12 @@ from __future__ import annotations
 import json
 import struct
 
-import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from renderer.gltf import GltfError, import_gltf
 from renderer.limits import RenderLimits
-from tests.gltf.builder import GltfBuilder, glb_from_json
+from tests.gltf.builder import draco_grid_glb, glb_from_json
 from tests.gltf.samples import sample
 
 LIMITS = RenderLimits(max_triangles=10_000)
@@ -27,35 +26,8 @@ def split(glb: bytes) -> tuple[dict, bytes]:
     return doc, glb[28 + n :]
 
 
-def draco_glb() -> bytes:
-    import DracoPy
-
-    ys, xs = np.mgrid[0:8, 0:8]
-    pos = np.stack([xs.ravel(), ys.ravel(), np.zeros(64)], axis=1).astype(np.float64)
-    q = (ys[:-1, :-1] * 8 + xs[:-1, :-1]).ravel()
-    faces = np.stack([np.stack([q, q + 1, q + 9], 1), np.stack([q, q + 9, q + 8], 1)], 1)
-    encoded = DracoPy.encode(pos, faces.reshape(-1, 3).astype(np.uint32), tex_coord=pos[:, :2])
-    ids = {a["attribute_type"]: a["unique_id"] for a in DracoPy.decode(encoded).attributes}
-    b = GltfBuilder()
-    b.use_extension("KHR_draco_mesh_compression", required=True)
-    view = b.add_buffer_view(encoded)
-    b.doc["accessors"] = [
-        {"componentType": 5126, "count": 64, "type": "VEC3"},
-        {"componentType": 5126, "count": 64, "type": "VEC2"},
-        {"componentType": 5125, "count": len(faces.ravel()), "type": "SCALAR"},
-    ]
-    ext = {"bufferView": view, "attributes": {"POSITION": ids[0], "TEXCOORD_0": ids[3]}}
-    prim = {
-        "attributes": {"POSITION": 0, "TEXCOORD_0": 1},
-        "indices": 2,
-        "extensions": {"KHR_draco_mesh_compression": ext},
-    }
-    b.add_node(mesh=b.add_mesh([prim]))
-    return b.glb()
-
-
 MESHOPT_DOC, MESHOPT_BODY = split(sample("BoxMeshopt")[0])
-DRACO_DOC, DRACO_BODY = split(draco_glb())
+DRACO_DOC, DRACO_BODY = split(draco_grid_glb())
 
 
 def survives(doc: dict, body: bytes) -> None:

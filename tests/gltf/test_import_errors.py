@@ -11,7 +11,7 @@ import pytest
 
 from renderer.gltf import GltfError, import_gltf, inspect_gltf
 from renderer.limits import RenderLimits
-from tests.gltf.builder import GltfBuilder, glb_from_json, quad_arrays
+from tests.gltf.builder import GltfBuilder, draco_grid_glb, glb_from_json, quad_arrays
 
 
 def quad(texture: bool = False) -> GltfBuilder:
@@ -528,8 +528,9 @@ def test_positions_that_overflow_in_world_space() -> None:
 
 
 def test_draco_data_must_agree_with_its_accessors() -> None:
-    from tests.gltf.test_fuzz_compressed import DRACO_BODY, DRACO_DOC
-
+    glb = draco_grid_glb()
+    n = struct.unpack_from("<I", glb, 12)[0]
+    DRACO_DOC, DRACO_BODY = json.loads(glb[20 : 20 + n]), glb[28 + n :]
     assert import_gltf(glb_from_json(DRACO_DOC, DRACO_BODY)).triangle_count == 98
     for edit, path in (
         (lambda d: d["accessors"][2].update(count=3), "meshes[0].primitives[0].indices"),
