@@ -530,8 +530,8 @@ def test_positions_that_overflow_in_world_space() -> None:
 def test_draco_data_must_agree_with_its_accessors() -> None:
     glb = draco_grid_glb()
     n = struct.unpack_from("<I", glb, 12)[0]
-    DRACO_DOC, DRACO_BODY = json.loads(glb[20 : 20 + n]), glb[28 + n :]
-    assert import_gltf(glb_from_json(DRACO_DOC, DRACO_BODY)).triangle_count == 98
+    draco_doc, draco_body = json.loads(glb[20 : 20 + n]), glb[28 + n :]
+    assert import_gltf(glb_from_json(draco_doc, draco_body)).triangle_count == 98
     for edit, path in (
         (lambda d: d["accessors"][2].update(count=3), "meshes[0].primitives[0].indices"),
         (
@@ -550,6 +550,6 @@ def test_draco_data_must_agree_with_its_accessors() -> None:
         ),
         (lambda d: d["meshes"][0]["primitives"][0].update(mode=5), "meshes[0].primitives[0].mode"),
     ):
-        doc = json.loads(json.dumps(DRACO_DOC))
+        doc = json.loads(json.dumps(draco_doc))
         edit(doc)
-        assert refused(glb_from_json(doc, DRACO_BODY)).path == path
+        assert refused(glb_from_json(doc, draco_body)).path == path
