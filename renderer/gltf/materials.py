@@ -91,7 +91,9 @@ class Materials:
         m = obj(self.doc["materials"][i], where)
         pbr_path = f"{where}.pbrMetallicRoughness"
         pbr = opt_obj(m, "pbrMetallicRoughness", where)
-        emissive = numbers(m, "emissiveFactor", where, (0.0, 0.0, 0.0), 0.0, 1.0)
+        emissive = self._unit(
+            numbers(m, "emissiveFactor", where, (0.0, 0.0, 0.0), 0.0), where, "emissiveFactor"
+        )
         strength_ext = extension(m, "KHR_materials_emissive_strength", where)
         if strength_ext is not None:
             k = number(
@@ -107,13 +109,21 @@ class Materials:
             raise GltfError(f"{where}.alphaMode", f"unknown alpha mode {alpha_mode!r}")
         normal = self._texture(m, "normalTexture", where)
         occlusion = self._texture(m, "occlusionTexture", where)
-        r, g, b, a = numbers(pbr, "baseColorFactor", pbr_path, (1.0, 1.0, 1.0, 1.0), 0.0, 1.0)
+        r, g, b, a = self._unit(
+            numbers(pbr, "baseColorFactor", pbr_path, (1.0, 1.0, 1.0, 1.0), 0.0),
+            pbr_path,
+            "baseColorFactor",
+        )
         e0, e1, e2 = emissive
         return MaterialData(
             base_color=(r, g, b, a),
             base_color_texture=self._texture(pbr, "baseColorTexture", pbr_path),
-            metallic=number(pbr, "metallicFactor", pbr_path, 1.0, 0.0, 1.0),
-            roughness=number(pbr, "roughnessFactor", pbr_path, 1.0, 0.0, 1.0),
+            metallic=self._unit(
+                (number(pbr, "metallicFactor", pbr_path, 1.0, 0.0),), pbr_path, "metallicFactor"
+            )[0],
+            roughness=self._unit(
+                (number(pbr, "roughnessFactor", pbr_path, 1.0, 0.0),), pbr_path, "roughnessFactor"
+            )[0],
             metallic_roughness_texture=self._texture(pbr, "metallicRoughnessTexture", pbr_path),
             normal_texture=normal,
             normal_scale=self._info_number(m, "normalTexture", "scale", where, 1.0),
@@ -128,6 +138,14 @@ class Materials:
             double_sided=boolean(m, "doubleSided", where, False),
             unlit=extension(m, "KHR_materials_unlit", where) is not None,
         )
+
+    def _unit(self, values: tuple[float, ...], path: str, key: str) -> tuple[float, ...]:
+        """Factors the spec bounds to [0, 1]: exporters sometimes write a little more; like
+        other viewers, accept it, clamped, with a warning (negative ones are refused)."""
+        clamped = tuple(min(v, 1.0) for v in values)
+        if clamped != values:
+            self.warnings.append(f"{path}.{key}: values above 1 clamped to 1")
+        return clamped
 
     def _info_number(
         self,

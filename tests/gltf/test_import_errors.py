@@ -309,7 +309,7 @@ def test_material_rules() -> None:
     for edit, path in (
         (lambda m: m.update(alphaMode="ADD"), "materials[0].alphaMode"),
         (
-            lambda m: m["pbrMetallicRoughness"].update(baseColorFactor=[1, 1, 2, 1]),
+            lambda m: m["pbrMetallicRoughness"].update(baseColorFactor=[1, 1, -2, 1]),
             "materials[0].pbrMetallicRoughness.baseColorFactor[2]",
         ),
         (
@@ -553,3 +553,15 @@ def test_draco_data_must_agree_with_its_accessors() -> None:
         doc = json.loads(json.dumps(draco_doc))
         edit(doc)
         assert refused(glb_from_json(doc, draco_body)).path == path
+
+
+def test_factors_above_one_are_clamped_with_a_warning() -> None:
+    b = quad(texture=True)
+    b.doc["materials"][0]["pbrMetallicRoughness"].update(baseColorFactor=[1.2, 0.5, 1, 1])
+    b.doc["materials"][0]["emissiveFactor"] = [3, 0, 0]
+    scene = import_gltf(b.glb())
+    m = scene.materials[0]
+    assert m.base_color == (1.0, 0.5, 1.0, 1.0) and m.emissive == (1.0, 0.0, 0.0)
+    assert "materials[0].pbrMetallicRoughness.baseColorFactor: values above 1 clamped to 1" in (
+        scene.warnings
+    )
