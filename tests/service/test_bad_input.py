@@ -226,6 +226,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
             "--include-method", "POST", "--include-method", "GET",
             # A generated batch fans out into up to 10,000 renders; tests/batches covers them.
             "--exclude-tag", "batches",
+            # Schemathesis cannot generate GLB bodies; tests/service/test_scenes.py fuzzes them.
+            "--exclude-operation-id", "uploadScene",
             "--max-examples", "50",
             "--seed", "20261212",
             "--request-timeout", "60",
@@ -239,7 +241,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
         assert generated > 500 and passed == generated and "fail" not in rest, out[-3000:]
-        assert "Tested: 5" in out, out[-3000:]  # POST /cubemap, GET cubemap/healthz/readyz/metrics
+        # POST /cubemap, GET cubemap/healthz/readyz/metrics, GET /scenes/{id} and .../file
+        assert "Tested: 7" in out, out[-3000:]
         lines = [_json_or_none(line) for line in live.log()[log_start:].splitlines()]
     served = [line for line in lines if line and line.get("event") == "request"]
     assert len(served) >= 500
