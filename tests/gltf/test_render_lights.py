@@ -7,7 +7,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
+from pydantic import ValidationError
 
+from renderer.validate import field_path, validate_request
 from tests.gltf.builder import GltfBuilder
 from tests.gltf.render_probe import MemoryScenes, render
 from tests.readers import levels_from_output
@@ -106,7 +109,7 @@ def _png(scene: dict[str, Any], scenes: MemoryScenes | None = None, **fields: An
 def test_request_objects_and_gltf_render_the_same_bytes() -> None:
     scenes = MemoryScenes()
     plain = scenes.add(_gltf(with_lights=False))
-    for fields in ({}, {"samples": 4}):
+    for fields in ({}, {"samples": 4}, {"format": "ktx2", "pixel": "rgba16f", "mipmaps": True}):
         want = _png({"objects": _request_objects(), "lights": LIGHTS}, **fields)
         got = _png({"gltf": plain, "lights": LIGHTS}, scenes, **fields)
         assert got == want
@@ -166,3 +169,15 @@ def test_spot_cone_falloff() -> None:
     ratio = spot_f / point
     assert np.abs(ratio - (t * t)[..., None]).max() < 0.01
     assert (t == 0).any() and (t == 1).any() and ((t > 0.2) & (t < 0.8)).any()
+
+
+def test_spot_cone_angles_are_validated() -> None:
+    spot = {"type": "spot", "position": [0, 1, 0], "inner_cone_angle": 0.5, "outer_cone_angle": 0.5}
+    with pytest.raises(ValidationError) as err:
+        validate_request({"scene": {"lights": [spot]}})
+    assert [field_path(tuple(e["loc"])) for e in err.value.errors()] == [
+        "scene.lights[0].inner_cone_angle"
+    ]
+    with pytest.raises(ValidationError) as err:
+        validate_request({"scene": {"lights": [{**spot, "outer_cone_angle": 2.0}]}})
+    assert field_path(tuple(err.value.errors()[0]["loc"])) == "scene.lights[0].outer_cone_angle"
