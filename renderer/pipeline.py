@@ -12,8 +12,8 @@ from .cache_key import cache_key
 from .request import GltfRef, RenderRequest
 
 if TYPE_CHECKING:
-    from .render.face_render import CubeRenderer
     from .gltf.model import ImportedScene
+    from .render.face_render import CubeRenderer
     from .render.gltf_scene import GpuScene
 
 
