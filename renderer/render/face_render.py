@@ -10,9 +10,7 @@ faces (seams.py) for seam "fov".
 
 from __future__ import annotations
 
-import math
 import time
-from collections import OrderedDict
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -21,88 +19,25 @@ from typing import Any, cast
 import moderngl
 import numpy as np
 
-from ..conventions import FACE_BASIS, half_tangent, level_sizes
+from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
 from ..request import ColorBackground, GradientBackground, RenderRequest
 from . import lights as light_uniforms
 from . import shaders
 from .geometry import SceneGeometry, build_geometry
+from .gl_cache import GLCache, Scope
 from .gl_context import get_context
 from .gltf_draw import GltfDraw, frustum_planes
 from .gltf_scene import GpuScene, SceneCache
+from .passes import Pass, column_major, face_groups, plan_passes, texel_bytes, view_proj
 from .seams import average_edges
 
-MAX_SUPERSAMPLE = 16
-MAX_TARGET_BYTES = 1 << 30  # colour + depth of one render target
 MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
 DEFAULT_SCENE_CACHE_BYTES = 1 << 30  # uploaded glTF scenes kept between renders
 MAX_GLTF_PROGRAMS = 64  # material variants x light counts kept between renders
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 VERTEX_FORMAT = ("3f 3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_emissive", "in_rm")
-
-
-@dataclass(frozen=True)
-class Pass:
-    size: int  # output face edge
-    tan: float  # tan(fov / 2)
-    k: int  # supersampling factor per axis
-    msaa: int  # hardware samples
-    antialias: bool = False  # supersampling stands in for MSAA: shade the sky once per texel
-
-    @property
-    def render_size(self) -> int:
-        return self.size * self.k
-
-
-def plan_passes(req: RenderRequest, max_samples: int) -> list[Pass]:
-    passes = []
-    for level, n in enumerate(level_sizes(req.size, req.mipmaps)):
-        tan = half_tangent(n, req.seam) if n >= 2 else 1.0
-        if level == 0:
-            msaa = min(req.samples, max_samples) if req.samples > 1 else 1
-            # Samples the driver lacks are made up by supersampling.
-            k = math.ceil(math.sqrt(req.samples / msaa)) if req.samples > msaa else 1
-            passes.append(Pass(n, tan, k, msaa, antialias=k > 1))
-        else:
-            k = min(2**level, MAX_SUPERSAMPLE, max(1, req.size // n))
-            passes.append(Pass(n, tan, k, 1))
-    return passes
-
-
-def view_proj(face: int, eye: np.ndarray, tan: float, near: float, far: float) -> np.ndarray:
-    fwd, right, down = FACE_BASIS[face]
-    # GL's window y grows upwards while faces are stored top row first: the camera's
-    # "up" is the face's "down", so a plain glReadPixels yields rows in face order.
-    view = np.eye(4)
-    view[0, :3], view[1, :3], view[2, :3] = right, down, -fwd
-    view[:3, 3] = -view[:3, :3] @ eye
-    proj = np.zeros((4, 4))
-    proj[0, 0] = proj[1, 1] = 1.0 / tan
-    proj[2, 2] = -(far + near) / (far - near)
-    proj[2, 3] = -2.0 * far * near / (far - near)
-    proj[3, 2] = -1.0
-    return proj @ view
-
-
-def column_major(m: np.ndarray) -> bytes:
-    return np.ascontiguousarray(m.T, dtype="f4").tobytes()
-
-
-def texel_bytes(srgb: bool, samples: int, depth: bool) -> int:
-    """Bytes per texel of a render target: SRGB8_ALPHA8 or RGBA32F colour, 24/8 depth."""
-    return ((4 if srgb else 16) + (4 if depth else 0)) * max(samples, 1)
-
-
-def face_groups(m: int, texel: int, max_dim: int) -> list[tuple[int, ...]]:
-    """Faces drawn together into one column atlas: all six when the atlas stays within the
-    size and byte limits, else groups of three, two or one. Big multisampled float targets
-    (samples 8 at 2048 is 4x MSAA on 2x2 supersampling on llvmpipe) would pass the driver's
-    per-resource limit (2 GiB on llvmpipe) in one atlas, and hold that memory afterwards."""
-    for g in (6, 3, 2):
-        if g * m <= max_dim and g * m * m * texel <= MAX_TARGET_BYTES:
-            return [tuple(range(i, i + g)) for i in range(0, 6, g)]
-    return [(face,) for face in range(6)]
 
 
 def _uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -154,69 +89,6 @@ class _Drawables:
     gltf: GltfDraw | None = None
 
 
-class _Scope:
-    """Releases the GL objects of one render (scene buffers), also when it fails."""
-
-    def __init__(self) -> None:
-        self.objects: list[Any] = []
-
-    def add(self, obj: Any) -> Any:
-        self.objects.append(obj)
-        return obj
-
-    def __enter__(self) -> _Scope:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for obj in reversed(self.objects):
-            obj.release()
-        self.objects.clear()
-
-
-class _Cache:
-    """A small LRU of GL objects (programs, render targets) released on eviction.
-
-    Render targets are reused between renders of the same size: allocating a 1024 atlas
-    costs about as much as drawing it on llvmpipe. Bounded in entries and in bytes; the
-    `keep` most recent entries (those one pass is using) are never evicted by `get`."""
-
-    def __init__(self, capacity: int, max_bytes: int = 1 << 62, keep: int = 1) -> None:
-        self.capacity, self.max_bytes, self.keep = capacity, max_bytes, keep
-        self.items: OrderedDict[Any, tuple[Any, ...]] = OrderedDict()
-        self.sizes: dict[Any, int] = {}
-
-    @property
-    def nbytes(self) -> int:
-        return sum(self.sizes.values())
-
-    def get(self, key: Any, make: Any, nbytes: int = 0) -> tuple[Any, ...]:
-        if key in self.items:
-            self.items.move_to_end(key)
-            return self.items[key]
-        value = make()
-        self.items[key], self.sizes[key] = value, nbytes
-        while len(self.items) > self.keep and (
-            len(self.items) > self.capacity or self.nbytes > self.max_bytes
-        ):
-            self._evict_oldest()
-        return value
-
-    def trim(self) -> None:
-        """Between renders: back within the byte bound, however recent the entries."""
-        while self.items and self.nbytes > self.max_bytes:
-            self._evict_oldest()
-
-    def _evict_oldest(self) -> None:
-        key, old = self.items.popitem(last=False)
-        del self.sizes[key]
-        for obj in reversed(old):
-            obj.release()
-
-    def clear(self) -> None:
-        while self.items:
-            self._evict_oldest()
-
-
 class CubeRenderer:
     """Owns compiled programs and a bounded set of reusable render targets; a render's
     scene buffers are released after it."""
@@ -232,12 +104,12 @@ class CubeRenderer:
             int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]),
             int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
         )
-        self.programs = _Cache(capacity=16)
+        self.programs = GLCache(capacity=16)
         # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
-        self.gltf_programs = _Cache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
+        self.gltf_programs = GLCache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
         self.scenes = SceneCache(self.ctx, scene_cache_bytes)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
-        self.targets = _Cache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
+        self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -271,7 +143,7 @@ class CubeRenderer:
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
         try:
-            with _Scope() as scope:
+            with Scope() as scope:
                 ref = req.scene.gltf
                 lights = light_uniforms.scene_lights(
                     req.scene.lights,
@@ -298,7 +170,7 @@ class CubeRenderer:
             self.scenes.trim()
 
     def _gltf_draw(
-        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: _Scope
+        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope
     ) -> GltfDraw:
         def program(fs: str, vs: str) -> moderngl.Program:
             make = lambda: (self.ctx.program(vertex_shader=vs, fragment_shader=fs),)  # noqa: E731
@@ -353,7 +225,7 @@ class CubeRenderer:
     # -- passes -------------------------------------------------------------------------
 
     def _upload(
-        self, geometry: SceneGeometry, prog: moderngl.Program, scope: _Scope
+        self, geometry: SceneGeometry, prog: moderngl.Program, scope: Scope
     ) -> _SceneDraw | None:
         if geometry.triangle_count == 0:
             return None
