@@ -12,10 +12,11 @@ from .primitives import Geometry
 
 
 def _unit(v: np.ndarray, fallback: tuple[float, float, float]) -> np.ndarray:
-    length = np.linalg.norm(v, axis=1, keepdims=True)
-    ok = length[:, 0] > 1e-20
-    out = np.empty_like(v)
-    out[ok] = v[ok] / length[ok]
+    length = np.sqrt(np.einsum("ij,ij->i", v, v))
+    ok = length > 1e-20
+    if ok.all():
+        return v / length[:, None]
+    out = v / np.where(ok, length, 1.0)[:, None]
     out[~ok] = fallback
     return out
 
@@ -55,16 +56,16 @@ def bake(g: Geometry, world: np.ndarray, material: int, node: int) -> DrawItem |
     det = float(np.linalg.det(m3))
     if not np.isfinite(det) or abs(det) < 1e-30:
         return None
-    pos64 = g.positions.astype(np.float64) @ m3.T + world[:3, 3]
-    if not np.all(np.abs(pos64) < 1e30):
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked just below
+        pos = (g.positions.astype(np.float64) @ m3.T + world[:3, 3]).astype(np.float32)
+    if not (np.isfinite(pos.min()) and np.isfinite(pos.max())):
         raise GltfError(f"nodes[{node}]", "world-space positions overflow (node transforms)")
-    pos = pos64.astype(np.float32)
     tris = g.tris[:, [0, 2, 1]] if det < 0 else g.tris  # mirrored: the front face flips
-    normal_matrix = np.linalg.inv(m3).T
-    normals = _unit(g.normals.astype(np.float64) @ normal_matrix.T, (0.0, 0.0, 1.0))
+    normal_matrix = np.linalg.inv(m3).T.astype(np.float32)
+    normals = _unit(g.normals @ normal_matrix.T, (0.0, 0.0, 1.0))
     tangents = None
     if g.tangents is not None:
-        xyz = g.tangents[:, :3].astype(np.float64) @ m3.T
+        xyz = g.tangents[:, :3] @ m3.T.astype(np.float32)
         xyz -= normals * np.sum(normals * xyz, axis=1, keepdims=True)  # skew from scaling
         xyz = _unit(xyz, (1.0, 0.0, 0.0))
         w = np.where(g.tangents[:, 3] < 0, -1.0, 1.0) * (1.0 if det > 0 else -1.0)
