@@ -61,7 +61,8 @@ def bake(g: Geometry, world: np.ndarray, material: int, node: int) -> DrawItem |
     if not (np.isfinite(pos.min()) and np.isfinite(pos.max())):
         raise GltfError(f"nodes[{node}]", "world-space positions overflow (node transforms)")
     tris = g.tris[:, [0, 2, 1]] if det < 0 else g.tris  # mirrored: the front face flips
-    normal_matrix = np.linalg.inv(m3).T.astype(np.float32)
+    normal_matrix = np.linalg.inv(m3).T
+    normal_matrix = (normal_matrix / np.abs(normal_matrix).max()).astype(np.float32)  # no overflow
     normals = _unit(g.normals @ normal_matrix.T, (0.0, 0.0, 1.0))
     tangents = None
     if g.tangents is not None:
