@@ -593,7 +593,7 @@ def test_images_and_buffers_as_data_uris() -> None:
 def test_normals_stay_unit_under_extreme_scales() -> None:
     pos, _, idx = quad_arrays()
     n = np.tile([0, 0, 1], (4, 1))
-    for scale in ((1e-12, 1e-12, 1e-5), (1e12, 1e12, 1e-12), (1e-29, 1, 1)):
+    for scale in ((1e-12, 1e-12, 1e-5), (1e12, 1e12, 1e-12), (1, 1, 1e-29)):
         b = one_mesh({"positions": pos, "indices": idx, "normals": n}, {"scale": scale})
         for item in import_gltf(b.glb()).items:
             assert np.allclose(item.normals, [0, 0, 1]), scale
