@@ -5,6 +5,7 @@ the probe in the middle of the grid at N = 256.
 - first probe: a cold renderer cache, i.e. import + GPU upload + render (`render_ms`), and
   the import + upload part of it (`upload_ms`);
 - warm probe: the same scene again (cache hit): its render only;
+- over HTTP: `cubeprobe serve` with one worker: POST /scenes, then the first and warm probes;
 - pyrender: a separate process loads the same GLB with trimesh and renders the six faces
   with pyrender (PYOPENGL_PLATFORM=egl), timed whole (load + six renders) and render only.
 
@@ -136,6 +137,57 @@ def _pyrender(path: Path, repeat: int) -> dict[str, float] | None:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _over_http(data: bytes, warm_repeat: int) -> dict[str, float]:
+    """`cubeprobe serve` with one worker: POST /scenes (stream, hash, validate, store), the
+    first probe (the worker imports and uploads the scene) and warm probes at new positions
+    (no result-cache hits), each timed at the client and by the answer's render_ms."""
+    import tempfile
+
+    import httpx
+
+    from bench.processes import free_port, process
+
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="cubeprobe-gltf-bench-") as tmp_s:
+        tmp = Path(tmp_s)
+        port = free_port()
+        env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
+        env |= {
+            "CUBEPROBE_PORT": str(port),
+            "CUBEPROBE_WORKERS": "1",
+            "CUBEPROBE_DATA_DIR": str(tmp / "data"),
+            "CUBEPROBE_LOG_LEVEL": "warning",
+        }
+        url = f"http://127.0.0.1:{port}"
+        cli = str(Path(sys.executable).parent / "cubeprobe")
+        with process([cli, "serve"], env, f"{url}/readyz", tmp / "service.log"):
+            t = time.perf_counter()
+            answer = httpx.post(
+                f"{url}/scenes",
+                content=data,
+                headers={"Content-Type": "model/gltf-binary"},
+                timeout=600,
+            )
+            answer.raise_for_status()
+            out["upload_ms"] = (time.perf_counter() - t) * 1e3
+            body = _request(answer.json()["id"]).model_dump(mode="json")
+            times = []
+            for i in range(1 + warm_repeat):
+                body["position"] = [0.0, 0.3 + 0.01 * i, 0.0]
+                t = time.perf_counter()
+                r = httpx.post(
+                    f"{url}/cubemap",
+                    json=body,
+                    headers={"Accept": "application/json"},
+                    timeout=600,
+                )
+                r.raise_for_status()
+                times.append(((time.perf_counter() - t) * 1e3, float(r.json()["render_ms"])))
+            out["first_ms"], out["first_render_ms"] = times[0]
+            out["warm_ms"], out["warm_render_ms"] = min(times[1:])
+    return out
+
+
 def run(quick: bool = False) -> str:
     if not HELMET.is_dir():
         return "(no ../shared/gltf/DamagedHelmet: skipped)"
@@ -169,6 +221,19 @@ def run(quick: bool = False) -> str:
         f"  warm probe (render only)        {warm.render_ms:8.1f}   ({warm.scene_cache})",
         f"  first / (2 x warm + upload)     {cold_ratio:8.2f}   goal <= 1",
     ]
+    try:
+        http = _over_http(data, repeat)
+    except Exception as exc:  # the service part is optional for this table
+        lines.append(f"  over HTTP: not measured ({type(exc).__name__}: {exc})")
+    else:
+        lines += [
+            "  over HTTP, one worker (client time; the answer's render_ms):",
+            f"    POST /scenes (stream, hash, validate, store) {http['upload_ms']:8.1f}",
+            f"    first probe (cold worker)   {http['first_ms']:8.1f}   "
+            f"({http['first_render_ms']:.1f})",
+            f"    warm probe                  {http['warm_ms']:8.1f}   "
+            f"({http['warm_render_ms']:.1f})",
+        ]
     if pyr is None:
         lines.append("  pyrender: not installed (pip install -e '.[bench]')")
     else:
