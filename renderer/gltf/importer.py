@@ -19,6 +19,13 @@ from .nodes import Placed, place, scene_index
 from .primitives import TRIANGLES, Geometry, load, mode_of, triangle_count
 
 T = TypeVar("T")
+MAX_WARNINGS = 50  # a file with thousands of line primitives must not answer thousands of lines
+
+
+def _capped(warnings: list[str]) -> list[str]:
+    if len(warnings) <= MAX_WARNINGS:
+        return list(warnings)
+    return [*warnings[:MAX_WARNINGS], f"... and {len(warnings) - MAX_WARNINGS} more warnings"]
 
 
 class Reader:
@@ -99,7 +106,7 @@ class Reader:
             lights=found_lights,
             bounds_min=lo,
             bounds_max=hi,
-            warnings=list(self.warnings),
+            warnings=_capped(self.warnings),
         )
 
     def _instance(self, p: Placed, node: Obj, m: int, mesh: Obj, used: set[int]) -> list[DrawItem]:
@@ -225,7 +232,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
         bounds_min=main.bounds_min,
         bounds_max=main.bounds_max,
         extensions_used=[str(e) for e in array(doc, "extensionsUsed", "")],
-        warnings=list(reader.warnings),
+        warnings=_capped(reader.warnings),
         scenes=n_scenes,
         default_scene=default,
         scene_triangles=per_scene,

@@ -597,3 +597,12 @@ def test_normals_stay_unit_under_extreme_scales() -> None:
         b = one_mesh({"positions": pos, "indices": idx, "normals": n}, {"scale": scale})
         for item in import_gltf(b.glb()).items:
             assert np.allclose(item.normals, [0, 0, 1]), scale
+
+
+def test_warnings_are_capped() -> None:
+    b = GltfBuilder()
+    pos, _, idx = quad_arrays()
+    prims = [b.primitive(pos, mode=LINES) for _ in range(80)] + [b.primitive(pos, idx)]
+    b.add_node(mesh=b.add_mesh(prims))
+    for warnings in (import_gltf(b.glb()).warnings, inspect_gltf(b.glb()).warnings):
+        assert len(warnings) == 51 and warnings[-1] == "... and 30 more warnings"
