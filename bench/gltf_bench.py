@@ -121,11 +121,11 @@ print(json.dumps({"script_ms": (t2 - t0) * 1e3, "load_ms": (t1 - t0) * 1e3,
 """
 
 
-def _pyrender(path: Path, repeat: int) -> dict[str, float] | None:
+def _pyrender(path: Path, repeat: int, n: int = N) -> dict[str, float] | None:
     env = {**os.environ, "PYOPENGL_PLATFORM": "egl"}
     try:
         out = subprocess.run(
-            [sys.executable, "-c", PYRENDER_SCRIPT, str(path), str(N), str(repeat)],
+            [sys.executable, "-c", PYRENDER_SCRIPT, str(path), str(n), str(repeat)],
             capture_output=True,
             text=True,
             env=env,
