@@ -18,6 +18,9 @@ class RenderLimits(BaseSettings):
     max_texture_pixels: int = Field(
         8192 * 8192, ge=1, description="Most texels in one glTF image (width x height)."
     )
+    max_total_texture_pixels: int = Field(
+        4 * 8192 * 8192, ge=1, description="Most texels in all images of one glTF file."
+    )
 
 
 @lru_cache(maxsize=1)

@@ -30,9 +30,10 @@ def image_bytes(acc: Accessors, index: int) -> tuple[bytes, str]:
     return data, where
 
 
-def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
+def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np.ndarray:
     """(H, W, 4) uint8 RGBA, top row first. The format is sniffed from the bytes (files often
-    mislabel mimeType) but must be one glTF allows."""
+    mislabel mimeType) but must be one glTF allows. `budget`: texels left for this file's
+    images together (MAX_TOTAL_TEXTURE_PIXELS), also checked before decoding."""
     data, where = image_bytes(acc, index)
     try:
         with warnings.catch_warnings():
@@ -41,6 +42,12 @@ def decode_image(acc: Accessors, index: int, max_pixels: int) -> np.ndarray:
             w, h = im.size  # from the header: nothing is decoded yet
             if w * h > max_pixels:
                 raise GltfError(where, _too_big(w, h, max_pixels))
+            if w * h > budget:
+                raise GltfError(
+                    where,
+                    f"{w}x{h} texels pass what is left of the file's texture budget "
+                    "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
+                )
             if w < 1 or h < 1:
                 raise GltfError(where, "has no texels")
             im.load()

@@ -38,7 +38,9 @@ class Reader:
         self.warnings = container.warnings
         self.warnings.extend(extensions.check(self.doc))
         self.acc = Accessors(container, max_elements=3 * limits.max_triangles + 3)
-        self.materials = Materials(self.acc, limits.max_texture_pixels, self.warnings)
+        self.materials = Materials(
+            self.acc, limits.max_texture_pixels, limits.max_total_texture_pixels, self.warnings
+        )
         self.n_materials = len(array(self.doc, "materials", ""))
         self.n_meshes = len(array(self.doc, "meshes", ""))
         self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}

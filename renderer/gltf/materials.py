@@ -66,10 +66,13 @@ def uv_transform(
 class Materials:
     """Builds materials on demand and decodes only the images they use, each once."""
 
-    def __init__(self, acc: Accessors, max_pixels: int, warnings: list[str]) -> None:
+    def __init__(
+        self, acc: Accessors, max_pixels: int, max_total: int, warnings: list[str]
+    ) -> None:
         self.acc = acc
         self.doc = acc.doc
         self.max_pixels = max_pixels
+        self.budget = max_total  # texels left for the file's images together
         self.warnings = warnings
         self.images: list[np.ndarray] = []
         self._image_slot: dict[int, int] = {}
@@ -82,7 +85,9 @@ class Materials:
 
     def image(self, index: int) -> int:
         if index not in self._image_slot:
-            self.images.append(decode_image(self.acc, index, self.max_pixels))
+            img = decode_image(self.acc, index, self.max_pixels, self.budget)
+            self.budget -= img.shape[0] * img.shape[1]
+            self.images.append(img)
             self._image_slot[index] = len(self.images) - 1
         return self._image_slot[index]
 

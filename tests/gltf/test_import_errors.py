@@ -565,3 +565,15 @@ def test_factors_above_one_are_clamped_with_a_warning() -> None:
     assert "materials[0].pbrMetallicRoughness.baseColorFactor: values above 1 clamped to 1" in (
         scene.warnings
     )
+
+
+def test_all_images_together_are_bounded_before_decoding() -> None:
+    b = quad(texture=True)  # images[0] is 4x4
+    for _ in range(2):
+        b.add_texture(b.add_image(np.zeros((4, 4, 4), np.uint8)))
+    b.doc["materials"][0]["emissiveTexture"] = {"index": 1}
+    b.doc["materials"][0]["occlusionTexture"] = {"index": 2}
+    assert len(import_gltf(b.glb(), limits=RenderLimits(max_total_texture_pixels=48)).images) == 3
+    err = refused(b, limits=RenderLimits(max_total_texture_pixels=47))
+    assert err.message.endswith("(MAX_TOTAL_TEXTURE_PIXELS, all images together)")
+    assert err.path.startswith("images[")
