@@ -275,3 +275,18 @@ def test_texture_settings_test_shows_green_and_no_red_in_every_test_box() -> Non
         green = (pixels[:, 1] > 150) & (pixels[:, 0] < 90) & (pixels[:, 2] < 90)
         assert not red.any(), f"{name}: {red.sum()} red texels (a failed test)"
         assert green.sum() > 20, f"{name}: no green checkmark"
+
+
+def test_box_vertex_colors_interpolates_its_colours() -> None:
+    eye = _outside("BoxVertexColors")
+    face = _faces("BoxVertexColors", eye, 64)[5]
+    covered = face[face.max(axis=-1) > 0]
+    assert len(np.unique(covered // 16, axis=0)) > 10  # a gradient, not one colour
+
+
+def test_damaged_helmet_glows_without_any_light() -> None:
+    """Its emissive texture shows with no light and no ambient; the rest stays black."""
+    eye = _outside("DamagedHelmet")
+    face = _faces("DamagedHelmet", eye, 64, ambient=[0, 0, 0])[5]
+    glowing = (face.max(axis=-1) > 40).mean()
+    assert 0.001 < glowing < 0.2
