@@ -136,6 +136,8 @@ class CubeRenderer:
     ) -> list[np.ndarray]:
         """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f.
         `gltf` is an uploaded scene (`self.scenes`) the request's own objects add to."""
+        if req.scene.gltf is not None and gltf is None:  # never silently without the file
+            raise ValueError("scene.gltf names a scene: pass it (renderer.pipeline loads it)")
         geometry = (
             geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
         )
