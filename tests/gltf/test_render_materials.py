@@ -168,3 +168,23 @@ def test_primitive_without_material_gets_the_default_material() -> None:
     got = _centre(b)
     # Default: white, metallic 1, roughness 1; a lit metal shows some grey.
     assert got.min() > 0 and np.ptp(got) <= 2
+
+
+def test_mipmaps_are_built_when_the_sampler_asks_for_them() -> None:
+    """A fine black-and-white checker seen from far: a mipmapped min filter averages it
+    (in linear light, 0.5), a plain one picks single texels (black or white)."""
+    from tests.gltf.builder import LINEAR, LINEAR_MIPMAP_LINEAR, NEAREST
+
+    img = np.zeros((64, 64, 4), np.uint8)
+    img[..., 3] = 255
+    img[(np.indices((64, 64)).sum(axis=0) % 2) == 1, :3] = 255
+    out = {}
+    for name, min_filter in (("mip", LINEAR_MIPMAP_LINEAR), ("plain", NEAREST)):
+        b = GltfBuilder()
+        tex = b.add_texture(b.add_image(img), b.add_sampler(mag=LINEAR, min=min_filter))
+        mat = b.add_material(base_color_texture=b.tex(tex), unlit=True)
+        _quad(b, mat, z=-4.0, size=4.0)  # 64 texels across ~8 face texels
+        out[name] = _centre(b)
+    grey = int(rc.linear_to_srgb8(np.array(0.5)))
+    assert np.abs(out["mip"] - grey).max() <= 6
+    assert set(np.unique(out["plain"])) <= {0, 255}
