@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 
-from renderer.cache_key import canonical_dumps, key_prefix
+from renderer.cache_key import LATER_FIELDS, canonical_dumps, key_prefix
 from renderer.request import RenderRequest, Scene
 
 _PLACEHOLDER = "\x00scene\x00"
@@ -22,7 +22,17 @@ class SceneKeys:
     """`key(req)` equals cache_key(req.model_copy(update={"scene": scene}))."""
 
     def __init__(self, scene: Scene) -> None:
-        self._scene = canonical_dumps(scene.model_dump(mode="json")).encode()
+        data = scene.model_dump(mode="json")
+        # The scene's LATER_FIELDS are left out at their default, as canonical_json does.
+        for path, default in LATER_FIELDS:
+            if path[0] != "scene":
+                continue
+            parent = data
+            for part in path[1:-1]:
+                parent = parent[part]
+            if parent.get(path[-1], default) == default:
+                parent.pop(path[-1], None)
+        self._scene = canonical_dumps(data).encode()
 
     def key(self, req: RenderRequest) -> str:
         fields = req.model_dump(mode="json", exclude={"scene"})

@@ -91,3 +91,14 @@ def test_an_unfinished_batch_keeps_its_scene_from_eviction_and_deletion(tmp_path
         upload(http, quad_scene((0.0, 0.0, 1.0), pad))
         upload(http, quad_scene((0.0, 0.0, 0.5), pad))
         assert http.head(f"/scenes/{used}").status_code == 404
+
+
+def test_batch_keys_equal_the_renderer_cache_key_with_and_without_a_scene_file() -> None:
+    from app.batches.keys import SceneKeys
+    from renderer.cache_key import cache_key
+    from renderer.request import RenderRequest, Scene
+
+    for raw in ({"gltf": "ab" * 32, "ambient": [0.1, 0.2, 0.3]}, {"gltf": None}, {}):
+        scene = Scene.model_validate(raw)
+        req = RenderRequest.model_validate({"size": 8, "position": [1, 2, 3]})
+        assert SceneKeys(scene).key(req) == cache_key(req.model_copy(update={"scene": scene}))
