@@ -108,6 +108,13 @@ def test_cli_paths_and_the_server_with_the_id_give_the_same_bytes(tmp_path: Path
                 tmp_path / "there" / name
             ).read_bytes()
         assert _posts(live, "201") == 1  # the batch's scene was stored already
+        # A file the server refuses: its 422 names the culprit, and the CLI exits 2.
+        lamp = SHARED / "StainedGlassLamp-KTX-BasisU" / "StainedGlassLamp.gltf"
+        refused = cubeprobe(
+            "render", str(lamp), "-o", "lamp.png", "--server", live.url, cwd=tmp_path
+        )
+        assert refused.returncode == 2, refused.stderr
+        assert "KHR_texture_basisu" in refused.stderr and not (tmp_path / "lamp.png").exists()
 
 
 def test_a_gltf_missing_a_file_beside_it_is_an_invalid_scene(tmp_path: Path) -> None:
