@@ -101,12 +101,8 @@ def _vertices(item: DrawItem) -> np.ndarray:
     return block
 
 
-def _bounds(items: list[DrawItem]) -> tuple[np.ndarray, np.ndarray]:
-    los = [it.positions.min(axis=0) for it in items if len(it.positions)]
-    his = [it.positions.max(axis=0) for it in items if len(it.positions)]
-    if not los:
-        return np.zeros(3), np.zeros(3)
-    return np.min(los, axis=0).astype(np.float64), np.max(his, axis=0).astype(np.float64)
+def _box_corners(lo: np.ndarray, hi: np.ndarray) -> list[list[float]]:
+    return [[float((lo, hi)[k >> b & 1][b]) for b in range(3)] for k in range(8)]
 
 
 def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
@@ -125,14 +121,15 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
         start = first
         parts, corners = [], []
         for it in group:
-            verts.append(_vertices(it))
+            block = _vertices(it)
+            verts.append(block)
             idx.append(it.indices.astype(np.uint32) + np.uint32(base))
             parts.append((first, len(it.indices)))
-            ilo, ihi = _bounds([it])
-            corners.append([[(ilo, ihi)[k >> b & 1][b] for b in range(3)] for k in range(8)])
+            corners.append(_box_corners(block[:, :3].min(axis=0), block[:, :3].max(axis=0)))
             base += len(it.positions)
             first += len(it.indices)
-        lo, hi = _bounds(group)
+        box = np.asarray(corners, dtype=np.float64)
+        lo, hi = box.min(axis=(0, 1)), box.max(axis=(0, 1))
         ranges.append(
             DrawRange(
                 start,
@@ -141,13 +138,13 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
                 lo,
                 hi,
                 tuple(parts),
-                np.asarray(corners, dtype=np.float64),
+                box,
             )
         )
     vertex_data = np.concatenate(verts) if verts else np.zeros((1, FLOATS_PER_VERTEX), "f4")
     index_data = np.concatenate(idx) if idx else np.zeros(3, np.uint32)
-    vbo = ctx.buffer(vertex_data.tobytes())
-    ibo = ctx.buffer(index_data.astype(np.uint32).tobytes())
+    vbo = ctx.buffer(np.ascontiguousarray(vertex_data))  # no bytes copy of a big array
+    ibo = ctx.buffer(np.ascontiguousarray(index_data, dtype=np.uint32))
     gpu = GpuScene(
         vbo,
         ibo,
