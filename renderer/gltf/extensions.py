@@ -17,6 +17,7 @@ SUPPORTED = frozenset(
         "KHR_lights_punctual",
         "EXT_texture_webp",
         "KHR_texture_basisu",  # only with a PNG/JPEG fallback source (checked per texture)
+        "EXT_mesh_gpu_instancing",
     }
 )
 APPROXIMATED = {
@@ -36,7 +37,6 @@ APPROXIMATED = {
     "metallic-roughness fallback is used",
     "KHR_animation_pointer": "animations are ignored: the static pose is drawn",
     "KHR_xmp_json_ld": "metadata is ignored",
-    "EXT_mesh_gpu_instancing": "GPU instancing is ignored: each mesh is drawn once per node",
 }
 
 

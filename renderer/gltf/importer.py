@@ -8,7 +8,7 @@ from typing import TypeVar
 import numpy as np
 
 from ..limits import RenderLimits, default_limits
-from . import extensions, lights
+from . import extensions, instancing, lights
 from .accessors import Accessors
 from .bake import bake, prepare
 from .container import Container, open_container
@@ -66,9 +66,11 @@ class Reader:
             prims = array(mesh, "primitives", f"meshes[{m}]")
             if not prims:
                 raise GltfError(f"meshes[{m}].primitives", "must not be empty")
+            node = obj(self.doc["nodes"][p.node], f"nodes[{p.node}]")
+            copies = instancing.instance_count(self.acc, node, p.node)
             for k, prim in enumerate(prims):
                 where = f"meshes[{m}].primitives[{k}]"
-                total += triangle_count(self.acc, obj(prim, where), where)
+                total += copies * triangle_count(self.acc, obj(prim, where), where)
             if total > self.limits.max_triangles:
                 raise GltfError(
                     f"scenes[{s}]",
@@ -122,6 +124,8 @@ class Reader:
             self.warn("skins are drawn in the bind pose (no animation)")
         prims = array(mesh, "primitives", f"meshes[{m}]")
         weights = self._weights(node, mesh, m, p.node, prims)
+        local = instancing.instance_matrices(self.acc, node, p.node)
+        worlds = [world] if local is None else list(world @ local)
         out = []
         for k, raw in enumerate(prims):
             where = f"meshes[{m}].primitives[{k}]"
@@ -146,9 +150,10 @@ class Reader:
                         load(self.acc, prim, where, list(weights)), None
                     )
                 self._geometry[key] = prepare(self._geometry[raw_key], tangent_uv)
-            item = bake(self._geometry[key], world, mat, p.node)
-            if item is not None and item.triangle_count:
-                out.append(item)
+            for w in worlds:
+                item = bake(self._geometry[key], w, mat, p.node)
+                if item is not None and item.triangle_count:
+                    out.append(item)
         return out
 
     def _weights(

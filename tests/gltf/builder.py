@@ -352,6 +352,25 @@ class GltfBuilder:
         }
         return len(lights) - 1
 
+    def add_instancing(
+        self,
+        node: int,
+        *,
+        translation: np.ndarray | None = None,
+        rotation: np.ndarray | None = None,  # (N, 4) x, y, z, w; int8/int16 are normalized
+        scale: np.ndarray | None = None,
+    ) -> None:
+        """EXT_mesh_gpu_instancing on `node` (required): its mesh drawn once per row."""
+        self.use_extension("EXT_mesh_gpu_instancing", required=True)
+        attrs: dict[str, int] = {}
+        for name, arr in (("TRANSLATION", translation), ("ROTATION", rotation), ("SCALE", scale)):
+            if arr is not None:
+                a = np.asarray(arr)
+                a = a if a.dtype in (np.int8, np.int16) else a.astype(np.float32)
+                attrs[name] = self.add_accessor(a, normalized=a.dtype != np.float32)
+        ext = self.doc["nodes"][node].setdefault("extensions", {})
+        ext["EXT_mesh_gpu_instancing"] = {"attributes": attrs}
+
     def add_scene(self, nodes: list[int]) -> int:
         return self._add("scenes", {"nodes": list(nodes)})
 

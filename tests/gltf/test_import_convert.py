@@ -606,3 +606,32 @@ def test_warnings_are_capped() -> None:
     b.add_node(mesh=b.add_mesh(prims))
     for warnings in (import_gltf(b.glb()).warnings, inspect_gltf(b.glb()).warnings):
         assert len(warnings) == 51 and warnings[-1] == "... and 30 more warnings"
+
+
+def instanced_quad() -> GltfBuilder:
+    """A unit quad drawn three times by one node at (10, 0, 0) with EXT_mesh_gpu_instancing:
+    as is, moved by (0, 5, 0), and turned 90 degrees about Z and scaled by 2."""
+    b = GltfBuilder()
+    pos, _, idx = quad_arrays()
+    mesh = b.add_mesh([b.primitive(pos, idx, normals=np.tile([0, 0, 1], (4, 1)))])
+    node = b.add_node(mesh=mesh, translation=(10, 0, 0))
+    s = 32767 * math.sqrt(0.5)
+    b.add_instancing(
+        node,
+        translation=np.array([[0, 0, 0], [0, 5, 0], [0, 0, 0]]),
+        rotation=np.array([[0, 0, 0, 32767], [0, 0, 0, 32767], [0, 0, s, s]], np.int16),
+        scale=np.array([[1, 1, 1], [1, 1, 1], [2, 2, 2]]),
+    )
+    return b
+
+
+def test_gpu_instancing_draws_each_instance_under_its_node() -> None:
+    scene = import_gltf(instanced_quad().glb())
+    assert scene.triangle_count == 6 and len(scene.items) == 3
+    first, moved, turned = (item.positions for item in scene.items)
+    assert first[1] == pytest.approx((10.5, -0.5, 0))
+    assert moved[1] == pytest.approx((10.5, 4.5, 0))
+    # (0.5, -0.5, 0) scaled by 2 -> (1, -1, 0), turned about Z -> (1, 1, 0), + (10, 0, 0)
+    assert turned[1] == pytest.approx((11, 1, 0), abs=1e-4)
+    info = inspect_gltf(instanced_quad().glb())
+    assert info.triangles == 6 and not any("instancing" in w for w in info.warnings)

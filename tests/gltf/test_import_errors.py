@@ -577,3 +577,26 @@ def test_all_images_together_are_bounded_before_decoding() -> None:
     err = refused(b, limits=RenderLimits(max_total_texture_pixels=47))
     assert err.message.endswith("(MAX_TOTAL_TEXTURE_PIXELS, all images together)")
     assert err.path.startswith("images[")
+
+
+def test_gpu_instancing_rules() -> None:
+    def instanced_quad() -> GltfBuilder:
+        b = quad()
+        b.add_instancing(0, translation=np.zeros((3, 3)), scale=np.ones((3, 3)))
+        b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["ROTATION"] = (
+            b.add_accessor(np.tile(np.float32([0, 0, 0, 1]), (3, 1)))
+        )
+        return b
+
+    b = instanced_quad()
+    assert refused(b, limits=RenderLimits(max_triangles=5)).path == "scenes[0]"  # 3 x 2
+    attrs = b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]
+    path = "nodes[0].extensions.EXT_mesh_gpu_instancing.attributes"
+    b.doc["accessors"][attrs["SCALE"]]["count"] = 2
+    assert refused(b).path == path
+    b = instanced_quad()
+    attrs = b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]
+    attrs["ROTATION"] = attrs["SCALE"]
+    assert refused(b).path == f"{path}.ROTATION"
+    b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"] = []
+    assert refused(b).path == path
