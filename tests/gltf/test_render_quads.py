@@ -300,3 +300,39 @@ def test_bilinear_filtering_in_linear_light() -> None:
         transform={"offset": [-0.5, -0.5], "scale": [2.0, 2.0]},
     )
     _compare(s.render(N + 8), s.quads, (0.0, 0.0, 0.0), "fov", tol=3)
+
+
+def test_per_face_culling_of_items_changes_no_byte(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Items outside a face's frustum are skipped; drawing every item on every face gives
+    the same bytes (one textured quad instanced all around, often across cube edges)."""
+    from renderer.render.gltf_scene import DrawRange
+
+    b = GltfBuilder()
+    tex = b.add_texture(b.add_image(_checker(4, 4, 2)), b.add_sampler(mag=NEAREST, min=NEAREST))
+    mat = b.add_material(base_color=(0, 0, 0, 1), emissive=(1, 1, 1), emissive_texture=b.tex(tex))
+    pos, uv, idx = quad_arrays(0.8, 0.8)
+    mesh = b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)])
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        yaw, pitch = np.arctan2(d[0], d[2]), -np.arcsin(d[1])
+        m = rc.trs(tuple(3.0 * d), (0.0, np.sin(yaw / 2), 0.0, np.cos(yaw / 2))) @ rc.trs(
+            rotation=(np.sin(pitch / 2), 0.0, 0.0, np.cos(pitch / 2))
+        )
+        b.add_node(mesh=mesh, matrix=m, root=True)
+    data = b.glb()
+    calls: list[int] = []
+    real_runs = DrawRange.runs
+
+    def counted(self: DrawRange, eye: np.ndarray, planes: np.ndarray) -> list[tuple[int, int]]:
+        runs = real_runs(self, eye, planes)
+        calls.append(sum(count for _, count in runs))
+        return runs
+
+    monkeypatch.setattr(DrawRange, "runs", counted)
+    culled, _ = render_levels(data, 24, "fov", mipmaps=True)
+    assert max(calls) < 40 * 6 * 0.6  # each face draws well under all 40 quads
+    monkeypatch.setattr(DrawRange, "runs", lambda self, eye, planes: [(self.first, self.count)])
+    everything, _ = render_levels(data, 24, "fov", mipmaps=True)
+    assert all(np.array_equal(x, y) for x, y in zip(culled, everything, strict=True))
