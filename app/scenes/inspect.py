@@ -43,6 +43,11 @@ def inspect_file(path: str, limits: RenderLimits) -> tuple[str, Any, Any]:
     return "ok", asdict(info), None
 
 
+def warm_up() -> None:
+    """In the child: import the reader now, so the first upload does not pay for it."""
+    import renderer.gltf  # noqa: F401
+
+
 class SceneInspector:
     """A small process pool; `inspect(path)` answers SceneInfo fields or raises GltfError."""
 
@@ -72,6 +77,12 @@ class SceneInspector:
         for proc in list(getattr(pool, "_processes", {}).values()):
             proc.kill()
         pool.shutdown(wait=False, cancel_futures=True)
+        self.start()  # the next upload finds a validator ready
+
+    def start(self) -> None:
+        """Start a validator process in the background (spawning and importing numpy and
+        the reader takes seconds); the first upload would otherwise wait for it."""
+        self._executor().submit(warm_up)
 
     async def inspect(self, path: Path) -> dict[str, Any]:
         async with self._turns:

@@ -55,6 +55,7 @@ class SceneService:
             log.error("scene uploads unavailable: cannot open %s: %s", self.store.root, exc)
             return
         self.available = True
+        self.inspector.start()
 
     def close(self) -> None:
         self.inspector.close()

@@ -339,11 +339,12 @@ def test_an_unusable_data_directory_refuses_uploads_but_renders_go_on(tmp_path: 
 def test_a_validation_past_its_deadline_is_a_422_and_the_validator_is_replaced(
     tmp_path: Path,
 ) -> None:
-    # 50 ms: less than a validator process takes to start, so every upload overruns.
-    with asgi_app(tmp_path, workers=1, scene_validate_timeout_s=0.05) as (app, http):
+    # DamagedHelmet's textures take the importer most of a second to read: past 0.2 s.
+    helmet = (SHARED / "DamagedHelmet" / "DamagedHelmet.glb").read_bytes()
+    with asgi_app(tmp_path, workers=1, scene_validate_timeout_s=0.2) as (app, http):
         for _ in range(2):
-            body = assert_problem(upload(http, emissive_quad().glb()), 422, "invalid-scene", "body")
-            assert "longer than 0.05 s" in body["detail"]
+            body = assert_problem(upload(http, helmet), 422, "invalid-scene", "body")
+            assert "longer than 0.2 s" in body["detail"]
         assert http.get("/healthz").status_code == 200
         assert list((tmp_path / "data" / "scenes" / "tmp").iterdir()) == []
 
