@@ -37,6 +37,11 @@ def base_file() -> tuple[dict[str, Any], bytes]:
     child = b.add_node(mesh=mesh, translation=(0, 0, -2), scale=(-1, 1, 1))
     b.add_node(children=[child], rotation=(0, 0.6, 0, 0.8), root=True)
     b.add_light("spot", node=child, intensity=5.0)
+    b.add_instancing(
+        b.add_node(mesh=mesh, root=True),
+        translation=np.array([[0, 1, 0], [0, 2, 0]]),
+        rotation=np.array([[0, 0, 0, 127], [0, 90, 0, 90]], np.int8),
+    )
     sparse_view = b.add_buffer_view(np.array([2], np.uint32).tobytes())
     value_view = b.add_buffer_view(np.array([0.5, 0.5, 0], np.float32).tobytes())
     b.doc["accessors"][0]["sparse"] = {
@@ -65,7 +70,7 @@ def only_gltf_errors(data: bytes) -> None:
 
 
 def test_the_base_file_is_valid() -> None:
-    assert import_gltf(GLB, limits=LIMITS).triangle_count == 4
+    assert import_gltf(GLB, limits=LIMITS).triangle_count == 12  # 4 + 2 instances x 4
 
 
 @FUZZ
