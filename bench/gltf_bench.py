@@ -226,6 +226,7 @@ def run(quick: bool = False) -> str:
     except Exception as exc:  # the service part is optional for this table
         lines.append(f"  over HTTP: not measured ({type(exc).__name__}: {exc})")
     else:
+        http_ratio = http["first_ms"] / (2 * http["warm_ms"] + http["upload_ms"])
         lines += [
             "  over HTTP, one worker (client time; the answer's render_ms):",
             f"    POST /scenes (stream, hash, validate, store) {http['upload_ms']:8.1f}",
@@ -233,6 +234,7 @@ def run(quick: bool = False) -> str:
             f"({http['first_render_ms']:.1f})",
             f"    warm probe                  {http['warm_ms']:8.1f}   "
             f"({http['warm_render_ms']:.1f})",
+            f"    first / (2 x warm + upload) {http_ratio:8.2f}   goal <= 1",
         ]
     if pyr is None:
         lines.append("  pyrender: not installed (pip install -e '.[bench]')")
