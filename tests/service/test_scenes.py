@@ -362,3 +362,14 @@ def test_an_uploaded_sample_renders_where_its_bounds_say(http: AsgiClient) -> No
     minus_z, plus_z = _face(response.content, 5, 32), _face(response.content, 4, 32)
     assert minus_z[12:20, 12:20, :3].max() > 20  # lit helmet, not the black sky
     assert plus_z[..., :3].max() == 0  # behind the probe: only the black sky
+
+
+def test_the_same_new_file_uploaded_twice_at_once_is_stored_once(http: AsgiClient) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    data = emissive_quad((0.7, 0.1, 0.9)).glb()
+    with ThreadPoolExecutor(2) as pool:
+        answers = list(pool.map(lambda _: upload(http, data), range(2)))
+    assert sorted(a.status_code for a in answers) == [200, 201]
+    assert answers[0].json() == answers[1].json()
+    assert http.get(f"/scenes/{answers[0].json()['id']}/file").content == data
