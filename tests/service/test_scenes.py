@@ -95,6 +95,8 @@ def test_a_glb_round_trips_through_upload_get_head_and_delete(http: AsgiClient) 
     assert got.headers["etag"] == f'"{scene_id}"'
     head = http.request("HEAD", f"{info['url']}/file")
     assert head.status_code == 200 and head.headers["content-length"] == str(len(data))
+    cached = http.get(f"{info['url']}/file", headers={"If-None-Match": f'"{scene_id}"'})
+    assert cached.status_code == 304 and cached.content == b""
     part = http.get(f"{info['url']}/file", headers={"Range": "bytes=0-3"})
     assert part.status_code == 206 and part.content == b"glTF"
     assert http.request("DELETE", info["url"]).status_code == 204
