@@ -29,7 +29,7 @@ from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
 from .scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
-from .scenes.upload import SceneTooLarge, SceneTypeMismatch, UnsupportedSceneType
+from .scenes.upload import SceneTooLarge, UnsupportedSceneType
 from .workers import (
     QueueFull,
     RendererUnavailable,
@@ -84,7 +84,6 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
     # A glTF file the importer refuses: `errors` names its JSON path (accessors[4]).
     ErrorRule(GltfError, 422, "invalid-scene", "Invalid glTF scene"),
-    ErrorRule(SceneTypeMismatch, 422, "invalid-scene", "Invalid glTF scene"),
     # Found by the worker: the scene was deleted or evicted after the request was checked.
     ErrorRule(SceneRefused, 422, "invalid-request", "Invalid request"),
     ErrorRule(RenderFailed, 500, "render-failed", "Render failed",

@@ -10,6 +10,8 @@ from pathlib import Path
 
 from starlette.requests import Request
 
+from renderer.gltf.model import GltfError
+
 from ..request_body import drain
 from .store import MEDIA_TYPES
 
@@ -28,14 +30,6 @@ class UnsupportedSceneType(Exception):
             "send a GLB as Content-Type: model/gltf-binary or a self-contained glTF as "
             f"model/gltf+json (got {got or 'none'})"
         )
-
-
-class SceneTypeMismatch(Exception):
-    """The bytes are not what the Content-Type says (a 422 naming the body)."""
-
-    def __init__(self, media_type: str) -> None:
-        what = "a GLB (starting with 'glTF')" if media_type == MEDIA_TYPES[0] else "JSON"
-        super().__init__(f"body: Content-Type {media_type} but the file is not {what}")
 
 
 @dataclass(frozen=True)
@@ -97,5 +91,6 @@ async def receive_upload(request: Request, tmp: Path, limit: int) -> Upload:
     looks_json = head.lstrip(b" \t\r\n\xef\xbb\xbf")[:1] == b"{"
     if (media == MEDIA_TYPES[0] and not is_glb) or (media == MEDIA_TYPES[1] and not looks_json):
         tmp.unlink(missing_ok=True)
-        raise SceneTypeMismatch(media)
+        what = "a GLB (starting with 'glTF')" if media == MEDIA_TYPES[0] else "JSON"
+        raise GltfError("body", f"Content-Type {media} but the file is not {what}")
     return Upload(tmp, digest.hexdigest(), size, media)

@@ -196,8 +196,8 @@ def test_the_media_type_must_name_gltf_and_match_the_bytes(http: AsgiClient) -> 
         415,
         "unsupported-media-type",
     )
-    assert_problem(upload(http, data, GLTF), 422, "invalid-scene")
-    assert_problem(upload(http, emissive_quad().gltf(), GLB), 422, "invalid-scene")
+    assert_problem(upload(http, data, GLTF), 422, "invalid-scene", "body")
+    assert_problem(upload(http, emissive_quad().gltf(), GLB), 422, "invalid-scene", "body")
 
 
 def test_no_broken_upload_gets_a_5xx_and_the_service_stays_healthy(http: AsgiClient) -> None:
