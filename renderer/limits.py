@@ -15,6 +15,9 @@ class RenderLimits(BaseSettings):
     max_objects: int = Field(10_000, ge=1, description="Most objects in one scene.")
     max_triangles: int = Field(2_000_000, ge=1, description="Most triangles in one scene.")
     max_lights: int = Field(64, ge=0, le=256, description="Most lights in one scene.")
+    max_shadow_map_size: int = Field(
+        4096, ge=16, le=16384, description="Largest shadow map edge in texels."
+    )
     max_texture_pixels: int = Field(
         8192 * 8192, ge=1, description="Most texels in one glTF image (width x height)."
     )

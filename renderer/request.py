@@ -134,6 +134,9 @@ class DirectionalLight(Strict):
         (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
     )
     intensity: NonNeg = Field(3.0, description="Illuminance scale (lux-like).", examples=[3.0])
+    shadows: bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
+    )
 
     _unit = field_validator("direction")(_nonzero)
 
@@ -151,6 +154,9 @@ class PointLight(Strict):
         None,
         description="Distance where the light fades to zero; null for pure inverse-square.",
         examples=[10.0],
+    )
+    shadows: bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
     )
 
 
@@ -184,6 +190,9 @@ class SpotLight(Strict):
         math.pi / 4,
         description="Radians from the axis where the light ends (> inner_cone_angle).",
         examples=[0.7853981633974483],
+    )
+    shadows: bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
     )
 
     _unit = field_validator("direction")(_nonzero)
@@ -294,6 +303,7 @@ class GltfRef(Strict):
         None, description="Which of the file's scenes; null: its `scene`, else 0.", examples=[None]
     )
     lights: bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
+    shadows: bool = Field(True, description="The file's lights cast shadows.")
 
 
 class Scene(Strict):
@@ -319,6 +329,12 @@ class Scene(Strict):
     )
     objects: list[SceneObject] = Field(
         default_factory=list, description="Geometry.", examples=[OBJECTS_EXAMPLE]
+    )
+    shadow_map_size: Annotated[Int, Field(ge=16)] = Field(
+        1024,
+        description="Edge in texels of each light's shadow map (at most "
+        "CUBEPROBE_MAX_SHADOW_MAP_SIZE).",
+        examples=[1024],
     )
     gltf: Annotated[GltfRef | None, BeforeValidator(_gltf_short_form)] = Field(
         None,

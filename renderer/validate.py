@@ -67,6 +67,14 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
         errors.append(
             _err(("scene", "lights"), f"at most {limits.max_lights} lights", len(scene.lights))
         )
+    if scene.shadow_map_size > limits.max_shadow_map_size:
+        errors.append(
+            _err(
+                ("scene", "shadow_map_size"),
+                f"must be at most {limits.max_shadow_map_size}",
+                scene.shadow_map_size,
+            )
+        )
     for i, light in enumerate(scene.lights):
         if isinstance(light, SpotLight) and light.inner_cone_angle >= light.outer_cone_angle:
             errors.append(

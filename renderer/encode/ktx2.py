@@ -25,7 +25,7 @@ Key/value data (sorted by key bytes)
 - `KTXwriter` = "cubeprobe <package version>"
 - `cubeprobe.seam` = NUL-terminated compact JSON, for example::
 
-      {"conventions":"cubeprobe-conventions/1","lookupScale":"(N_L-1)/N_L","mode":"fov"}
+      {"conventions":"cubeprobe-conventions/2","lookupScale":"(N_L-1)/N_L","mode":"fov"}
 
   `mode` is the seam mode the faces were rendered with. With "fov", edge texel centres
   lie on the cube edges, so a consumer sampling level L (edge N_L texels) must multiply

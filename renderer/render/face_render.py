@@ -11,7 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, cast
@@ -24,11 +24,13 @@ from ..encode.srgb import linear_to_srgb8
 from ..request import ColorBackground, GradientBackground, RenderRequest
 from . import lights as light_uniforms
 from . import shaders
+from . import shadows as shadow_maps
 from .geometry import SceneGeometry, build_geometry
 from .gl_cache import GLCache, Scope
 from .gl_context import get_context
 from .gltf_draw import GltfDraw, frustum_planes
 from .gltf_scene import GpuScene, SceneCache
+from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
 from .passes import Pass, column_major, face_groups, plan_passes, texel_bytes, view_proj
 from .seams import average_edges
 
@@ -150,12 +152,23 @@ class CubeRenderer:
                 lights = light_uniforms.scene_lights(
                     req.scene.lights,
                     gltf.imported.lights if gltf is not None and ref and ref.lights else (),
+                    shadows=ref.shadows if ref is not None else True,
                 )
-                scene_prog = self._scene_program(req, lights)
+                plan = self._shadow_plan(req, geometry, gltf, lights)
+                scene_prog = self._scene_program(req, lights, plan is not None)
                 scene = _Drawables(
                     self._upload(geometry, scene_prog, scope),
-                    self._gltf_draw(req, gltf, lights, scope) if gltf is not None else None,
+                    self._gltf_draw(req, gltf, lights, scope, plan is not None)
+                    if gltf is not None
+                    else None,
                 )
+                if plan is not None:
+                    atlas = self._shadow_atlas(plan, geometry, gltf, scope)
+                    atlas.write_uniforms(scene_prog)
+                    if scene.gltf is not None:
+                        for vao in scene.gltf.vaos.values():
+                            atlas.write_uniforms(vao.program)
+                    atlas.bind()
                 levels = []
                 for p in plan_passes(req, self.max_samples):
                     # The 1x1 level of a seam-free map is the mean of all faces: average
@@ -172,7 +185,7 @@ class CubeRenderer:
             self.scenes.trim()
 
     def _gltf_draw(
-        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope
+        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope, shadows: bool
     ) -> GltfDraw:
         def program(fs: str, vs: str) -> moderngl.Program:
             make = lambda: (self.ctx.program(vertex_shader=vs, fragment_shader=fs),)  # noqa: E731
@@ -180,8 +193,71 @@ class CubeRenderer:
 
         scene = req.scene
         return GltfDraw(
-            self.ctx, gpu, program, scope, req.position, scene.ambient, req.exposure, lights
+            self.ctx,
+            gpu,
+            program,
+            scope,
+            req.position,
+            scene.ambient,
+            req.exposure,
+            lights,
+            shadows=shadows,
         )
+
+    # -- shadows ------------------------------------------------------------------------
+
+    def _shadow_plan(
+        self,
+        req: RenderRequest,
+        geometry: SceneGeometry,
+        gltf: GpuScene | None,
+        lights: list[Any],
+    ) -> shadow_maps.ShadowPlan | None:
+        box = None
+        if gltf is not None and gltf.opaque:
+            box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
+        pts = geometry.vertices[:, :3] if geometry.triangle_count else None
+        bounds = shadow_maps.scene_bounds(pts, box)
+        return shadow_maps.plan(lights, bounds, req.scene.shadow_map_size, self.max_dim)
+
+    def _shadow_atlas(
+        self,
+        plan: shadow_maps.ShadowPlan,
+        geometry: SceneGeometry,
+        gltf: GpuScene | None,
+        scope: Scope,
+    ) -> shadow_maps.ShadowAtlas:
+        """Depth of every opaque and masked surface (blended ones cast nothing) per tile."""
+        prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+        draws: list[Callable[[bytes], None]] = []
+        for vbo, ibo, stride, count in self._casters(geometry, gltf, scope):
+            vao = scope.add(
+                self.ctx.vertex_array(
+                    prog, [(vbo, f"3f {stride - 12}x", "in_pos")], index_buffer=ibo,
+                    index_element_size=4,
+                )
+            )
+
+            def draw(vp: bytes, vao: moderngl.VertexArray = vao, count: int = count) -> None:
+                _uniform(prog, "u_viewproj").write(vp)
+                vao.render(moderngl.TRIANGLES, vertices=count)
+
+            draws.append(draw)
+        return scope.add(shadow_maps.ShadowAtlas(self.ctx, plan, draws))
+
+    def _casters(
+        self, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
+    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int]]:
+        out = []
+        if geometry.triangle_count:
+            vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
+            ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
+            out.append((vbo, ibo, 4 * geometry.vertices.shape[1], len(geometry.indices)))
+        if gltf is not None and gltf.opaque:
+            # Opaque and masked ranges come first in the index buffer, back to back.
+            count = sum(r.count for r in gltf.opaque)
+            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count))
+        return out
 
     # -- programs -----------------------------------------------------------------------
 
@@ -197,8 +273,11 @@ class CubeRenderer:
 
         return self.programs.get((vs, fs), make)
 
-    def _scene_program(self, req: RenderRequest, lights: list[Any]) -> moderngl.Program:
-        prog = self._program(shaders.scene_fs(*light_uniforms.counts(lights)), shaders.SCENE_VS)
+    def _scene_program(
+        self, req: RenderRequest, lights: list[Any], shadows: bool
+    ) -> moderngl.Program:
+        fs = shaders.scene_fs(*light_uniforms.counts(lights), shadows=shadows)
+        prog = self._program(fs, shaders.SCENE_VS)
         _set(prog, "u_eye", tuple(req.position))
         _set(prog, "u_ambient", tuple(req.scene.ambient))
         _set(prog, "u_exposure", req.exposure)

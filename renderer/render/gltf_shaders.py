@@ -176,7 +176,9 @@ def variant(m: MaterialData) -> Variant:
     )
 
 
-def gltf_fs(v: Variant, n_directional: int, n_point: int, n_spot: int) -> str:
+def gltf_fs(
+    v: Variant, n_directional: int, n_point: int, n_spot: int, shadows: bool = False
+) -> str:
     defines = [
         f"#define {slot.upper()}_TEX\n#define {slot.upper()}_UV v_uv{tc}" for slot, tc in v.textures
     ]
@@ -188,5 +190,5 @@ def gltf_fs(v: Variant, n_directional: int, n_point: int, n_spot: int) -> str:
         defines.append("#define UNLIT")
         uniforms, body = "", ""
     else:
-        uniforms, body = light_code(n_directional, n_point, n_spot)
+        uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
     return _FS.format(defines="\n".join(defines), uniforms=uniforms, body=body, brdf=BRDF_GLSL)

@@ -23,10 +23,13 @@ from ..request import DirectionalLight, Light, PointLight, SpotLight
 _LIGHT = TypeAdapter(Light)
 
 
-def request_light(light: LightData, index: int = 0) -> DirectionalLight | PointLight | SpotLight:
+def request_light(
+    light: LightData, index: int = 0, shadows: bool = True
+) -> DirectionalLight | PointLight | SpotLight:
     """The request light that renders exactly like this file light."""
     data: dict[str, Any] = {
         "type": light.type,
+        "shadows": shadows,
         "color": [float(c) for c in light.color],
         "intensity": float(light.intensity),
     }
@@ -45,10 +48,12 @@ def request_light(light: LightData, index: int = 0) -> DirectionalLight | PointL
 
 
 def scene_lights(
-    own: Sequence[Any], from_file: Sequence[LightData] = ()
+    own: Sequence[Any], from_file: Sequence[LightData] = (), shadows: bool = True
 ) -> list[DirectionalLight | PointLight | SpotLight]:
-    """The file's lights first, then the request's own (which add to the file)."""
-    return [request_light(light, i) for i, light in enumerate(from_file)] + list(own)
+    """The file's lights first (casting shadows when `shadows`, GltfRef.shadows), then the
+    request's own (which add to the file)."""
+    from_file_lights = [request_light(light, i, shadows) for i, light in enumerate(from_file)]
+    return from_file_lights + list(own)
 
 
 def split(

@@ -1,7 +1,7 @@
 """GLSL sources.
 
 Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF:
-height-correlated Smith visibility, Schlick Fresnel), unshadowed punctual lights, a
+height-correlated Smith visibility, Schlick Fresnel), punctual lights (shadowed by shadow maps, see shadows.py), a
 constant ambient term times the base colour, and emissive on top. Surfaces are two-sided.
 
 Programs are specialised per light count and sky kind: on llvmpipe every uniform branch
@@ -11,6 +11,8 @@ does the sRGB encoding (cheaper than pow() per fragment).
 """
 
 from __future__ import annotations
+
+from .shadow_shaders import shadow_glsl
 
 MAX_LIGHTS = 64
 
@@ -89,7 +91,7 @@ void main() {{
 # The light loops read N, V, NdotV, gv, a2, f0, diffuse and v_pos, and add to lo.
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
-        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i];
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i]{dir_vis};
 """
 
 _POINT = """
@@ -99,7 +101,7 @@ _POINT = """
         float r = d2 * u_point_pos[i].w;  // w = 1 / range^2, 0 for no range
         float w = clamp(1.0 - r * r, 0.0, 1.0);
         vec3 E = u_point_radiance[i] * (w * w / d2);
-        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, gv, a2, f0, diffuse) * E;
+        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, gv, a2, f0, diffuse) * E{point_vis};
     }}
 """
 
@@ -114,26 +116,36 @@ _SPOT = """
         vec3 L = toL * inversesqrt(d2);
         float t = clamp(-dot(u_spot_dir[i].xyz, L) * u_spot_dir[i].w + u_spot_cone[i], 0.0, 1.0);
         vec3 E = u_spot_radiance[i] * (w * w * t * t / d2);
-        lo += brdf(N, V, L, NdotV, gv, a2, f0, diffuse) * E;
+        lo += brdf(N, V, L, NdotV, gv, a2, f0, diffuse) * E{spot_vis};
     }}
 """
 
 
-def light_code(n_directional: int, n_point: int, n_spot: int = 0) -> tuple[str, str]:
-    """(uniform declarations, body) of the light loops for these counts."""
+def light_code(
+    n_directional: int, n_point: int, n_spot: int = 0, shadows: bool = False
+) -> tuple[str, str]:
+    """(uniform declarations and functions, body) of the light loops for these counts;
+    with `shadows`, each light's term is times its visibility in the shadow atlas."""
     uniforms, body = [], []
+    vis = {"dir_vis": "", "point_vis": "", "spot_vis": ""}
+    if shadows:
+        vis = {
+            "dir_vis": " * shadow_dir(i, u_dir_to_light[i], v_pos, v_normal)",
+            "point_vis": " * shadow_point(i, toL * inversesqrt(d2), v_pos, v_normal, d2)",
+            "spot_vis": " * shadow_spot(i, L, v_pos, v_normal, d2)",
+        }
     if n_directional:
         uniforms += [
             f"uniform vec3 u_dir_to_light[{n_directional}];",
             f"uniform vec3 u_dir_radiance[{n_directional}];",
         ]
-        body.append(_DIRECTIONAL.format(n=n_directional))
+        body.append(_DIRECTIONAL.format(n=n_directional, **vis))
     if n_point:
         uniforms += [
             f"uniform vec4 u_point_pos[{n_point}];",
             f"uniform vec3 u_point_radiance[{n_point}];",
         ]
-        body.append(_POINT.format(n=n_point))
+        body.append(_POINT.format(n=n_point, **vis))
     if n_spot:
         uniforms += [
             f"uniform vec4 u_spot_pos[{n_spot}];",  # w = 1 / range^2
@@ -141,12 +153,14 @@ def light_code(n_directional: int, n_point: int, n_spot: int = 0) -> tuple[str, 
             f"uniform float u_spot_cone[{n_spot}];",  # cone offset
             f"uniform vec3 u_spot_radiance[{n_spot}];",
         ]
-        body.append(_SPOT.format(n=n_spot))
+        body.append(_SPOT.format(n=n_spot, **vis))
+    if shadows:
+        uniforms.append(shadow_glsl(n_directional, n_point, n_spot))
     return "\n".join(uniforms), "".join(body)
 
 
-def scene_fs(n_directional: int, n_point: int, n_spot: int = 0) -> str:
-    uniforms, body = light_code(n_directional, n_point, n_spot)
+def scene_fs(n_directional: int, n_point: int, n_spot: int = 0, shadows: bool = False) -> str:
+    uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
     return _SCENE_FS_HEAD.format(uniforms=uniforms, body=body, brdf=BRDF_GLSL)
 
 
@@ -245,4 +259,10 @@ FLAT_FS = """
 #version 330
 out vec4 f_color;
 void main() { f_color = vec4(0.8, 0.8, 0.8, 1.0); }
+"""
+
+# Shadow maps: depth only.
+DEPTH_FS = """
+#version 330
+void main() {}
 """

@@ -1,0 +1,114 @@
+"""GLSL of the shadow lookups (uniforms laid out by shadows.plan).
+
+Each lookup offsets the receiver in world units of one shadow texel there: along the
+surface normal (turned towards the light) and towards the light by a slope-scaled amount,
+then takes four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint),
+clamped inside the light's tile.
+"""
+
+from __future__ import annotations
+
+NORMAL_BIAS = 1.5  # texels along the normal
+SLOPE_BIAS = 1.0  # texels towards the light per unit of tan(angle to the light)
+CONST_BIAS = 0.5  # texels towards the light
+MAX_SLOPE_BIAS = 8.0
+
+_COMMON = """
+uniform sampler2DShadow u_shadow_atlas;
+uniform vec2 u_shadow_texel;  // 1 / atlas size
+float shadow_pcf(vec3 c, vec4 rect) {{
+    vec2 lo = rect.xy + u_shadow_texel;
+    vec2 hi = rect.zw - u_shadow_texel;
+    vec2 h = 0.5 * u_shadow_texel;
+    float s = texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(-h.x, -h.y), lo, hi), c.z));
+    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(h.x, -h.y), lo, hi), c.z));
+    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(-h.x, h.y), lo, hi), c.z));
+    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(h.x, h.y), lo, hi), c.z));
+    return 0.25 * s;
+}}
+// The receiver moved off its surface by `texel` world units per shadow texel.
+vec3 shadow_offset(vec3 p, vec3 n, vec3 L, float texel) {{
+    vec3 Nl = normalize(n);
+    Nl = dot(Nl, L) < 0.0 ? -Nl : Nl;
+    float c = clamp(dot(Nl, L), 0.05, 1.0);
+    float slope = min({slope:.4f} * sqrt(1.0 - c * c) / c + {const:.4f}, {max_slope:.4f});
+    return p + texel * ({normal:.4f} * Nl + slope * L);
+}}
+float shadow_proj(mat4 m, vec4 rect, vec3 p) {{
+    vec4 q = m * vec4(p, 1.0);
+    if (q.w <= 0.0) return 1.0;
+    vec3 c = q.xyz / q.w;
+    if (any(lessThan(c.xy, rect.xy)) || any(greaterThan(c.xy, rect.zw)) || c.z > 1.0)
+        return 1.0;  // outside the tile: nothing there casts
+    return shadow_pcf(c, rect);
+}}
+"""
+
+_DIRECTIONAL = """
+uniform mat4 u_dir_smat[{n}];   // world -> (atlas uv, depth)
+uniform vec4 u_dir_srect[{n}];  // tile in atlas uv; z <= 0: no shadow
+uniform vec2 u_dir_sbias[{n}];  // world size of a texel
+float shadow_dir(int i, vec3 L, vec3 p, vec3 n) {{
+    if (u_dir_srect[i].z <= 0.0) return 1.0;
+    return shadow_proj(u_dir_smat[i], u_dir_srect[i], shadow_offset(p, n, L, u_dir_sbias[i].x));
+}}
+"""
+
+_SPOT = """
+uniform mat4 u_spot_smat[{n}];
+uniform vec4 u_spot_srect[{n}];
+uniform vec2 u_spot_sbias[{n}];  // y: texel size per unit of distance
+float shadow_spot(int i, vec3 L, vec3 p, vec3 n, float d2) {{
+    if (u_spot_srect[i].z <= 0.0) return 1.0;
+    vec3 q = shadow_offset(p, n, L, u_spot_sbias[i].y * sqrt(d2));
+    return shadow_proj(u_spot_smat[i], u_spot_srect[i], q);
+}}
+"""
+
+# Faces as in conventions.FACE_BASIS: (sc, tc) = (d.right, d.down) / d.fwd.
+_POINT = """
+uniform vec4 u_point_sinfo[{n}];  // first tile (u, v), tile (w, h) in atlas uv; z <= 0: none
+uniform vec4 u_point_sz[{n}];     // depth = x - y / distance along the face axis; z: tan; w
+float shadow_point(int i, vec3 L, vec3 p, vec3 n, float d2) {{
+    vec4 info = u_point_sinfo[i];
+    if (info.z <= 0.0) return 1.0;
+    vec4 z = u_point_sz[i];
+    vec3 d = shadow_offset(p, n, L, z.w * sqrt(d2)) - (p + L * sqrt(d2));
+    vec3 a = abs(d);
+    float face;
+    float ma;
+    vec2 st;
+    if (a.x >= a.y && a.x >= a.z) {{
+        face = d.x > 0.0 ? 0.0 : 1.0;
+        ma = a.x;
+        st = d.x > 0.0 ? vec2(-d.z, -d.y) : vec2(d.z, -d.y);
+    }} else if (a.y >= a.z) {{
+        face = d.y > 0.0 ? 2.0 : 3.0;
+        ma = a.y;
+        st = d.y > 0.0 ? vec2(d.x, d.z) : vec2(d.x, -d.z);
+    }} else {{
+        face = d.z > 0.0 ? 4.0 : 5.0;
+        ma = a.z;
+        st = d.z > 0.0 ? vec2(d.x, -d.y) : vec2(-d.x, -d.y);
+    }}
+    vec2 f = 0.5 + 0.5 * st / (ma * z.z);
+    vec4 rect = vec4(info.x + face * info.z, info.y, info.x + (face + 1.0) * info.z, info.y + info.w);
+    vec3 c = vec3(rect.xy + f * info.zw, z.x - z.y / max(ma, 1e-6));
+    return shadow_pcf(c, rect);
+}}
+"""
+
+
+def shadow_glsl(n_directional: int, n_point: int, n_spot: int) -> str:
+    parts = [
+        _COMMON.format(
+            slope=SLOPE_BIAS, const=CONST_BIAS, max_slope=MAX_SLOPE_BIAS, normal=NORMAL_BIAS
+        )
+    ]
+    if n_directional:
+        parts.append(_DIRECTIONAL.format(n=n_directional))
+    if n_point:
+        parts.append(_POINT.format(n=n_point))
+    if n_spot:
+        parts.append(_SPOT.format(n=n_spot))
+    return "".join(parts)
