@@ -1,17 +1,19 @@
 """GLSL of the shadow lookups (uniforms laid out by shadows.plan).
 
-Each lookup offsets the receiver in world units of one shadow texel there: along the
-surface normal (turned towards the light) and towards the light by a slope-scaled amount,
-then takes four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint),
+Each lookup offsets the receiver in world units of one shadow texel there, along the
+surface normal (turned towards the light) by a slope-scaled amount, then takes four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint),
 clamped inside the light's tile.
 """
 
 from __future__ import annotations
 
-NORMAL_BIAS = 1.5  # texels along the normal
-SLOPE_BIAS = 1.0  # texels towards the light per unit of tan(angle to the light)
-CONST_BIAS = 0.5  # texels towards the light
-MAX_SLOPE_BIAS = 8.0
+# The receiver moves along its normal (turned to the light) by CONST + SLOPE * sin(angle to
+# the light) texels: a receiver offset b clears a surface tilted by that angle by b / cos,
+# while the filter footprint (+-1.5 texels, + 0.5 of rasterisation) needs 2 * tan: so
+# b = 2 * sin suffices at every angle. Moving along the normal only, never towards the
+# light, keeps receivers next to a wall from crossing it.
+CONST_BIAS = 0.5  # texels
+SLOPE_BIAS = 2.0  # texels per unit of sin(angle to the light)
 
 _COMMON = """
 uniform sampler2DShadow u_shadow_atlas;
@@ -30,9 +32,8 @@ float shadow_pcf(vec3 c, vec4 rect) {{
 vec3 shadow_offset(vec3 p, vec3 n, vec3 L, float texel) {{
     vec3 Nl = normalize(n);
     Nl = dot(Nl, L) < 0.0 ? -Nl : Nl;
-    float c = clamp(dot(Nl, L), 0.05, 1.0);
-    float slope = min({slope:.4f} * sqrt(1.0 - c * c) / c + {const:.4f}, {max_slope:.4f});
-    return p + texel * ({normal:.4f} * Nl + slope * L);
+    float c = clamp(dot(Nl, L), 0.0, 1.0);
+    return p + texel * ({const:.4f} + {slope:.4f} * sqrt(1.0 - c * c)) * Nl;
 }}
 float shadow_proj(mat4 m, vec4 rect, vec3 p) {{
     vec4 q = m * vec4(p, 1.0);
@@ -101,9 +102,7 @@ float shadow_point(int i, vec3 L, vec3 p, vec3 n, float d2) {{
 
 def shadow_glsl(n_directional: int, n_point: int, n_spot: int) -> str:
     parts = [
-        _COMMON.format(
-            slope=SLOPE_BIAS, const=CONST_BIAS, max_slope=MAX_SLOPE_BIAS, normal=NORMAL_BIAS
-        )
+_COMMON.format(slope=SLOPE_BIAS, const=CONST_BIAS)
     ]
     if n_directional:
         parts.append(_DIRECTIONAL.format(n=n_directional))

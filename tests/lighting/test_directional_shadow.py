@@ -1,0 +1,87 @@
+"""Issue 10, shadows: a sphere resting on a plane under one directional light. Texels that
+see the plane inside the analytic shadow ellipse read the unlit (ambient) value, those
+outside read the lit value of the same probe without shadows, but within 2 texels of the
+ellipse's edge (every offset of up to 2 texels must agree)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from renderer.pipeline import render_request
+from renderer.validate import validate_request
+from tests.lighting.geometry import (
+    hit_plane_y,
+    hit_sphere,
+    segment_hits_sphere,
+    srgb8,
+    texel_directions,
+)
+from tests.readers import levels_from_output
+
+EYE = np.array([-2.0, 2.5, 2.5])
+CENTRE, RADIUS = np.array([0.0, 1.0, 0.0]), 1.0  # touching the plane at the origin
+HALF = 10.0
+TRAVEL = np.array([0.5, -1.0, 0.3]) / np.linalg.norm([0.5, -1.0, 0.3])
+AMBIENT, ALBEDO = 0.05, 0.8
+
+
+def request(n: int, samples: int, shadows: bool) -> dict:
+    return {
+        "size": n,
+        "samples": samples,
+        "layout": "faces",
+        "position": EYE.tolist(),
+        "scene": {
+            "background": {"type": "color", "color": [0, 0, 0]},
+            "ambient": [AMBIENT] * 3,
+            "lights": [
+                {"type": "directional", "direction": TRAVEL.tolist(), "intensity": 2.0,
+                 "shadows": shadows}
+            ],
+            "objects": [
+                {"type": "sphere", "center": CENTRE.tolist(), "radius": RADIUS,
+                 "segments": [128, 64]},
+                {"type": "plane", "size": [2 * HALF, 2 * HALF],
+                 "material": {"color": [ALBEDO] * 3, "roughness": 1.0}},
+            ],
+        },
+    }
+
+
+def faces(req: dict) -> np.ndarray:
+    (level,) = levels_from_output("png", "faces", render_request(validate_request(req)).data)
+    return level[..., :3].astype(np.int64)
+
+
+def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
+    """Per texel: 0 not the plane, 1 plane in sunlight, 2 plane in the sphere's shadow."""
+    d = texel_directions(n, offset)
+    t_plane, p = hit_plane_y(EYE, d, 0.0, HALF)
+    t_sphere = hit_sphere(EYE, d, CENTRE, RADIUS)
+    on_plane = np.isfinite(t_plane) & (t_plane < t_sphere)
+    shadowed = segment_hits_sphere(p, p - 1e3 * TRAVEL, CENTRE, RADIUS)
+    return np.where(on_plane, np.where(shadowed, 2, 1), 0)
+
+
+def stable_classes(n: int) -> np.ndarray:
+    """The class where every sub-texel offset up to 2 texels agrees, else -1."""
+    ref = classify(n, (0.0, 0.0))
+    out = ref.copy()
+    for dx in np.linspace(-2, 2, 9):
+        for dy in np.linspace(-2, 2, 9):
+            out[classify(n, (dx, dy)) != ref] = -1
+    return out
+
+
+@pytest.mark.parametrize(("n", "samples"), [(64, 1), (128, 1), (128, 4)])
+def test_plane_in_the_shadow_ellipse_reads_ambient(n: int, samples: int) -> None:
+    lit = faces(request(n, samples, shadows=False))
+    shadowed = faces(request(n, samples, shadows=True))
+    cls = stable_classes(n)
+    inside, outside = cls == 2, cls == 1
+    assert inside.sum() > 40 and outside.sum() > 200  # the check has something to check
+    unlit = srgb8(AMBIENT * ALBEDO)
+    assert np.abs(shadowed[inside] - unlit).max() <= 1
+    assert np.abs(lit[inside] - unlit).min() > 20  # the sun does reach there unshadowed
+    assert np.abs(shadowed[outside] - lit[outside]).max() <= 1

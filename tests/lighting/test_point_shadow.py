@@ -1,0 +1,89 @@
+"""Issue 10, shadows: a point light in a closed box room with a sphere between it and the
+floor. Floor texels inside the analytic shadow (the segment from the floor point to the
+light crosses the sphere) read the unlit value, the others the lit value of the same probe
+without shadows, but within 2 texels of the shadow's edge. The light's cube map is looked
+up across all six of its faces: the probe looks at floor under several of them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from renderer.pipeline import render_request
+from renderer.validate import validate_request
+from tests.lighting.geometry import (
+    hit_plane_y,
+    hit_sphere,
+    segment_hits_sphere,
+    srgb8,
+    texel_directions,
+)
+from tests.readers import levels_from_output
+
+EYE = np.array([2.5, 1.8, 2.0])
+LIGHT = np.array([-0.6, 3.2, 0.4])
+CENTRE, RADIUS = np.array([-0.3, 1.6, 0.2]), 0.6
+HALF = 4.0  # the room: |x|, |z| < 4, 0 < y < 4
+AMBIENT, ALBEDO = 0.05, 0.8
+
+
+def request(n: int, samples: int, shadows: bool) -> dict:
+    return {
+        "size": n,
+        "samples": samples,
+        "layout": "faces",
+        "position": EYE.tolist(),
+        "scene": {
+            "background": {"type": "color", "color": [1, 1, 1]},
+            "ambient": [AMBIENT] * 3,
+            "lights": [
+                {"type": "point", "position": LIGHT.tolist(), "intensity": 8.0,
+                 "shadows": shadows}
+            ],
+            "objects": [
+                {"type": "box", "center": [0, HALF / 2, 0], "size": [2 * HALF, HALF, 2 * HALF],
+                 "material": {"color": [ALBEDO] * 3, "roughness": 1.0}},
+                {"type": "sphere", "center": CENTRE.tolist(), "radius": RADIUS,
+                 "segments": [128, 64]},
+            ],
+        },
+    }
+
+
+def faces(req: dict) -> np.ndarray:
+    (level,) = levels_from_output("png", "faces", render_request(validate_request(req)).data)
+    return level[..., :3].astype(np.int64)
+
+
+def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
+    """0 not the floor, 1 floor the light reaches, 2 floor in the sphere's shadow."""
+    d = texel_directions(n, offset)
+    t_floor, p = hit_plane_y(EYE, d, 0.0, HALF)
+    on_floor = np.isfinite(t_floor) & (t_floor < hit_sphere(EYE, d, CENTRE, RADIUS))
+    shadowed = segment_hits_sphere(p, np.broadcast_to(LIGHT, p.shape), CENTRE, RADIUS)
+    return np.where(on_floor, np.where(shadowed, 2, 1), 0)
+
+
+def stable_classes(n: int) -> np.ndarray:
+    ref = classify(n, (0.0, 0.0))
+    out = ref.copy()
+    for dx in np.linspace(-2, 2, 9):
+        for dy in np.linspace(-2, 2, 9):
+            out[classify(n, (dx, dy)) != ref] = -1
+    return out
+
+
+@pytest.mark.parametrize(("n", "samples"), [(64, 1), (128, 4)])
+def test_floor_in_the_point_light_shadow_reads_ambient(n: int, samples: int) -> None:
+    lit = faces(request(n, samples, shadows=False))
+    shadowed = faces(request(n, samples, shadows=True))
+    cls = stable_classes(n)
+    inside, outside = cls == 2, cls == 1
+    assert inside.sum() > 40 and outside.sum() > 200
+    unlit = srgb8(AMBIENT * ALBEDO)
+    assert np.abs(shadowed[inside] - unlit).max() <= 1
+    assert np.abs(lit[inside] - unlit).min() > 20
+    assert np.abs(shadowed[outside] - lit[outside]).max() <= 1
+    # The walls and ceiling (not the floor) are lit alike: nothing shadows them but corners.
+    walls = cls == 0
+    assert np.mean(np.abs(shadowed[walls] - lit[walls]) <= 1) > 0.9
