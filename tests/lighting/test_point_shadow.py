@@ -1,4 +1,4 @@
-"""Issue 10, shadows: a point light in a closed box room with a sphere between it and the
+"""Issue 10, shadows: a point light (and a spot light) in a closed box room with a sphere between it and the
 floor. Floor texels inside the analytic shadow (the segment from the floor point to the
 light crosses the sphere) read the unlit value, the others the lit value of the same probe
 without shadows, but within 2 texels of the shadow's edge. The light's cube map is looked
@@ -27,7 +27,14 @@ HALF = 4.0  # the room: |x|, |z| < 4, 0 < y < 4
 AMBIENT, ALBEDO = 0.05, 0.8
 
 
-def request(n: int, samples: int, shadows: bool) -> dict:
+def light(kind: str, shadows: bool) -> dict:
+    out = {"type": kind, "position": LIGHT.tolist(), "intensity": 8.0, "shadows": shadows}
+    if kind == "spot":  # a perspective shadow map: the cone covers the sphere's shadow
+        out.update(direction=[0.1, -1.0, 0.05], outer_cone_angle=1.1, inner_cone_angle=0.9)
+    return out
+
+
+def request(n: int, samples: int, shadows: bool, kind: str = "point") -> dict:
     return {
         "size": n,
         "samples": samples,
@@ -36,10 +43,7 @@ def request(n: int, samples: int, shadows: bool) -> dict:
         "scene": {
             "background": {"type": "color", "color": [1, 1, 1]},
             "ambient": [AMBIENT] * 3,
-            "lights": [
-                {"type": "point", "position": LIGHT.tolist(), "intensity": 8.0,
-                 "shadows": shadows}
-            ],
+            "lights": [light(kind, shadows)],
             "objects": [
                 {"type": "box", "center": [0, HALF / 2, 0], "size": [2 * HALF, HALF, 2 * HALF],
                  "material": {"color": [ALBEDO] * 3, "roughness": 1.0}},
@@ -73,10 +77,11 @@ def stable_classes(n: int) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize(("n", "samples"), [(64, 1), (128, 4)])
-def test_floor_in_the_point_light_shadow_reads_ambient(n: int, samples: int) -> None:
-    lit = faces(request(n, samples, shadows=False))
-    shadowed = faces(request(n, samples, shadows=True))
+@pytest.mark.parametrize(("n", "samples", "kind"), [(64, 1, "point"), (128, 4, "point"),
+                                                    (64, 1, "spot")])
+def test_floor_in_the_light_s_shadow_reads_ambient(n: int, samples: int, kind: str) -> None:
+    lit = faces(request(n, samples, False, kind))
+    shadowed = faces(request(n, samples, True, kind))
     cls = stable_classes(n)
     inside, outside = cls == 2, cls == 1
     assert inside.sum() > 40 and outside.sum() > 200
@@ -84,6 +89,6 @@ def test_floor_in_the_point_light_shadow_reads_ambient(n: int, samples: int) -> 
     assert np.abs(shadowed[inside] - unlit).max() <= 1
     assert np.abs(lit[inside] - unlit).min() > 20
     assert np.abs(shadowed[outside] - lit[outside]).max() <= 1
-    # The walls and ceiling (not the floor) are lit alike: nothing shadows them but corners.
+    # The walls and ceiling (not the floor) are lit alike: nothing shadows them.
     walls = cls == 0
     assert np.mean(np.abs(shadowed[walls] - lit[walls]) <= 1) > 0.9
