@@ -22,6 +22,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.requests import ClientDisconnect
 from starlette.routing import Match
 
+from renderer.gltf.model import GltfError
 from renderer.validate import field_path
 
 from .auth import Unauthorized
@@ -35,11 +36,14 @@ from .request_body import (
     ServerBusy,
     UnsupportedMediaType,
 )
+from .scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
+from .scenes.upload import SceneTooLarge, UnsupportedSceneType
 from .workers import (
     QueueFull,
     RendererUnavailable,
     RenderFailed,
     RenderTimeout,
+    SceneRefused,
     WorkerCrashed,
 )
 
@@ -76,12 +80,21 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(BatchNotFound, 404, "batch-not-found", "No such batch",
               "no batch with this id on this server"),
     ErrorRule(BodyTimeout, 408, "body-timeout", "Request body too slow"),
+    ErrorRule(SceneNotFound, 404, "scene-not-found", "No such scene",
+              "no scene with this id: upload it with POST /scenes"),
+    ErrorRule(SceneInUse, 409, "scene-in-use", "Scene in use"),
     ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
+    ErrorRule(SceneTooLarge, 413, "scene-too-large", "Scene file too large"),
     ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
+    ErrorRule(UnsupportedSceneType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
     ErrorRule(ValidationError, 422, "invalid-request", "Invalid request"),
     ErrorRule(RequestValidationError, 422, "invalid-parameter", "Invalid parameter"),
     ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
+    # A glTF file the importer refuses: `errors` names its JSON path (accessors[4]).
+    ErrorRule(GltfError, 422, "invalid-scene", "Invalid glTF scene"),
+    # Found by the worker: the scene was deleted or evicted after the request was checked.
+    ErrorRule(SceneRefused, 422, "invalid-request", "Invalid request"),
     ErrorRule(RenderFailed, 500, "render-failed", "Render failed",
               "the renderer failed on this request"),
     ErrorRule(QueueFull, 503, "queue-full", "Render queue full",
@@ -97,6 +110,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               retry_after=True),
     ErrorRule(BatchesUnavailable, 503, "batches-unavailable", "Batches unavailable",
               "batch storage could not be opened; see the server log"),
+    ErrorRule(ScenesUnavailable, 503, "scenes-unavailable", "Scene uploads unavailable",
+              "scene storage could not be opened; see the server log"),
     ErrorRule(RenderTimeout, 504, "render-timeout", "Render deadline passed",
               "the render passed its deadline; its worker was replaced"),
     # Starlette's own 404 (no route) and 405: status and title come from the exception.
@@ -169,6 +184,10 @@ def _field_errors(exc: BaseException) -> list[dict[str, str]]:
     elif isinstance(exc, RequestValidationError):
         raw = list(exc.errors())
         locs = [tuple(e["loc"])[1:] or tuple(e["loc"]) for e in raw]  # drop 'path'/'query'
+    elif isinstance(exc, GltfError):
+        return [{"field": exc.path, "message": exc.message}]
+    elif isinstance(exc, SceneRefused):
+        return [{"field": exc.field, "message": exc.message}]
     else:
         return []
     return [

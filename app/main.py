@@ -30,7 +30,10 @@ from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
 from .request_body import BodyReader
-from .routes import brdf_lut, cubemap, docs, health, metrics, preview
+from .routes import brdf_lut, cubemap, docs, health, metrics, preview, scenes
+from .scenes.inspect import SceneInspector
+from .scenes.service import SceneService
+from .scenes.store import SceneStore
 from .security_headers import SecurityHeaders
 from .settings import ServiceSettings
 from .store import ResultStore, build_store
@@ -73,6 +76,15 @@ def create_app(
     + disk tiers under data_dir) when given."""
     settings = settings or ServiceSettings()
     metrics_ = Metrics()
+    scene_service = SceneService(
+        SceneStore(settings.data_dir / "scenes", settings.scene_store_bytes),
+        SceneInspector(
+            settings.render_limits(),
+            settings.scene_validate_processes,
+            settings.scene_validate_timeout_s,
+        ),
+        settings.max_scene_bytes,
+    )
     if executor is None:
         executor = ProcessPool(
             workers=settings.workers,
@@ -86,6 +98,8 @@ def create_app(
             options=WorkerOptions(
                 test_render_delay_s=settings.test_render_delay_s,
                 test_render_delay_min_size=settings.test_render_delay_min_size,
+                scene_source=scene_service.source(),
+                scene_cache_bytes=settings.worker_scene_cache_bytes,
             ),
             on_render=metrics_.observe_render,
         )
@@ -100,16 +114,19 @@ def create_app(
         processes=VALIDATION_PROCESSES,
     )
     metrics_.bind(service)
+    metrics_.bind_scenes(scene_service.store)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         await store.open()
+        await scene_service.open()
         await executor.start()
         try:
             yield
         finally:
             reader.stop()
             await executor.stop()
+            scene_service.close()
 
     app = CubeprobeAPI(
         title="cubeprobe",
@@ -127,7 +144,9 @@ def create_app(
         service=service,
         metrics=metrics_,
         api_keys=ApiKeys(settings.api_keys, settings.protect_reads),
+        scenes=scene_service,
     )
+    app.state.scenes = scene_service
     install_error_handlers(app)
     if settings.cors_origins:
         app.add_middleware(
@@ -138,8 +157,8 @@ def create_app(
             expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
             max_age=600,
         )
-    for module in (cubemap, brdf_lut, health, metrics, preview, docs):
+    for module in (cubemap, brdf_lut, scenes, health, metrics, preview, docs):
         app.include_router(module.router)
-    install_batches(app, settings, service)  # routes, runner, lifespan: app/batches/
+    install_batches(app, settings, service, scene_service)  # routes, runner, lifespan: app/batches/
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app

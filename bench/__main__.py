@@ -12,6 +12,7 @@ SECTIONS = [
     ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
+    ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
 ]
 
 

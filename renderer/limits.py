@@ -18,6 +18,15 @@ class RenderLimits(BaseSettings):
         256, ge=1, le=16384, description="Largest face edge sampled for format 'sh'."
     )
     max_lights: int = Field(64, ge=0, le=256, description="Most lights in one scene.")
+    max_shadow_map_size: int = Field(
+        4096, ge=16, le=16384, description="Largest shadow map edge in texels."
+    )
+    max_texture_pixels: int = Field(
+        8192 * 8192, ge=1, description="Most texels in one glTF image (width x height)."
+    )
+    max_total_texture_pixels: int = Field(
+        4 * 8192 * 8192, ge=1, description="Most texels in all images of one glTF file."
+    )
 
 
 @lru_cache(maxsize=1)

@@ -177,6 +177,9 @@ class DirectionalLight(Strict):
         (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
     )
     intensity: NonNeg = Field(3.0, description="Illuminance scale (lux-like).", examples=[3.0])
+    shadows: Bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
+    )
 
     _unit = field_validator("direction")(_nonzero)
 
@@ -195,9 +198,50 @@ class PointLight(Strict):
         description="Distance where the light fades to zero; null for pure inverse-square.",
         examples=[10.0],
     )
+    shadows: Bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
+    )
 
 
-Light = Annotated[DirectionalLight | PointLight, Field(discriminator="type")]
+class SpotLight(Strict):
+    """A cone of light (KHR_lights_punctual's spot): inverse-square falloff windowed at
+    `range`, times a smooth falloff from full inside `inner_cone_angle` to zero at
+    `outer_cone_angle`, both measured from `direction`."""
+
+    type: Literal["spot"] = Field(description="Light kind.", examples=["spot"])
+    position: Vec3 = Field(description="World position, metres.", examples=[(0.0, 3.0, 0.0)])
+    direction: Direction = Field(
+        (0.0, 0.0, -1.0),
+        description="Direction the cone points, the way the light travels (normalised).",
+        examples=[(0.0, -1.0, 0.0)],
+    )
+    color: Color = Field(
+        (1.0, 1.0, 1.0), description="Linear RGB tint.", examples=[(1.0, 1.0, 1.0)]
+    )
+    intensity: NonNeg = Field(
+        20.0, description="Intensity on the axis (candela-like).", examples=[20.0]
+    )
+    range: Length | None = Field(
+        None,
+        description="Distance where the light fades to zero; null for pure inverse-square.",
+        examples=[10.0],
+    )
+    inner_cone_angle: Annotated[Float, Field(ge=0, lt=math.pi / 2)] = Field(
+        0.0, description="Radians from the axis where the falloff starts.", examples=[0.0]
+    )
+    outer_cone_angle: Annotated[Float, Field(gt=0, le=math.pi / 2)] = Field(
+        math.pi / 4,
+        description="Radians from the axis where the light ends (> inner_cone_angle).",
+        examples=[0.7853981633974483],
+    )
+    shadows: Bool = Field(
+        True, description="Cast shadows (a shadow map rendered once per probe).", examples=[True]
+    )
+
+    _unit = field_validator("direction")(_nonzero)
+
+
+Light = Annotated[DirectionalLight | PointLight | SpotLight, Field(discriminator="type")]
 
 
 class Sphere(Strict):
@@ -302,6 +346,7 @@ class GltfRef(Strict):
         None, description="Which of the file's scenes; null: its `scene`, else 0.", examples=[None]
     )
     lights: Bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
+    shadows: Bool = Field(True, description="The file's lights cast shadows.")
 
 
 class Scene(Strict):
@@ -327,6 +372,12 @@ class Scene(Strict):
     )
     objects: list[SceneObject] = Field(
         default_factory=list, description="Geometry.", examples=[OBJECTS_EXAMPLE]
+    )
+    shadow_map_size: Annotated[Int, Field(ge=16)] = Field(
+        1024,
+        description="Edge in texels of each light's shadow map (at most "
+        "CUBEPROBE_MAX_SHADOW_MAP_SIZE).",
+        examples=[1024],
     )
     gltf: Annotated[GltfRef | None, BeforeValidator(_gltf_short_form)] = Field(
         None,
@@ -422,7 +473,8 @@ class RenderRequest(Strict):
     def summary(self, body: bytes) -> RenderRequest:
         """This request without its scene, carrying the `body` it was validated from: cheap
         to pickle between processes; `full()` gives the whole request back."""
-        out = self.model_copy(update={"scene": Scene()})
+        # The scene's glTF reference stays: scene checks and worker affinity read it.
+        out = self.model_copy(update={"scene": Scene(gltf=self.scene.gltf)})
         out._source = body
         return out
 

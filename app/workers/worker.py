@@ -3,7 +3,8 @@
 Protocol (parent -> worker): a RenderRequest, or None to exit.
 (worker -> parent): ("ready", renderer, pid) or ("failed", message) once at start; then per
 request ("ok", render_ms, encode_ms) followed by the bytes via send_bytes (no pickle copy of
-a large result), or ("error", message).
+a large result), ("refused", field, message) when the request's glTF scene cannot be used
+(gone from the store, or refused by the importer), or ("error", message).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import signal
 import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -22,6 +24,16 @@ class WorkerOptions:
     # paired with quick ones on the same server (0: every render)
     test_render_delay_min_size: int = 0
     test_broken_after: int = 0  # tests: every render after this many fails (0: never)
+    scene_source: Any = None  # a picklable renderer.pipeline.SceneSource (the scene store)
+    scene_cache_bytes: int = 0  # the renderer's LRU of imported scenes, per worker
+
+
+def _configure_scene_cache(nbytes: int) -> None:
+    from renderer import pipeline
+
+    setter = getattr(pipeline, "set_scene_cache_bytes", None)
+    if setter is not None:
+        setter(nbytes)
 
 
 def worker_main(conn: Connection, options: WorkerOptions) -> None:
@@ -30,11 +42,13 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
-        from renderer.pipeline import render_request
+        from renderer.gltf.model import GltfError
+        from renderer.pipeline import SceneNotFound, render_request
         from renderer.render.gl_context import renderer_string
         from renderer.request import RenderRequest
 
         renderer = renderer_string()
+        _configure_scene_cache(options.scene_cache_bytes)
         render_request(RenderRequest(size=2))  # compile shaders now, not on the first request
     except Exception as exc:  # GLUnavailable, a missing driver, a broken install
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
@@ -54,7 +68,14 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             served += 1
             if options.test_broken_after and served > options.test_broken_after:
                 raise RuntimeError("this worker is broken (test_broken_after)")
-            result = render_request(req.full())  # a summary: parse its body here
+            # A summary (a big body) is parsed here; the scene store serves scene.gltf.
+            result = render_request(req.full(), options.scene_source)
+        except SceneNotFound as exc:
+            conn.send(("refused", "scene.gltf", exc.message))
+            continue
+        except GltfError as exc:
+            conn.send(("refused", f"scene.gltf: {exc.path}", exc.message))
+            continue
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue

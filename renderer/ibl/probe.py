@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,9 @@ def source_size(size: int) -> int:
     return max(MIN_SOURCE_SIZE, 1 << max(0, size - 1).bit_length())
 
 
-def radiance_faces(renderer: CubeRenderer, req: RenderRequest, size: int) -> np.ndarray:
+def radiance_faces(
+    renderer: CubeRenderer, req: RenderRequest, size: int, gltf: Any = None
+) -> np.ndarray:
     """Linear (6, size, size, 4) float16 radiance with 90-degree faces (seam "none")."""
     src = req.model_copy(
         update={
@@ -57,7 +60,7 @@ def radiance_faces(renderer: CubeRenderer, req: RenderRequest, size: int) -> np.
             "filter": "none",
         }
     )
-    return renderer.render(src)[0]
+    return renderer.render(src, gltf=gltf)[0]
 
 
 def _encode(level: np.ndarray, pixel: str) -> np.ndarray:
@@ -70,9 +73,9 @@ def _encode(level: np.ndarray, pixel: str) -> np.ndarray:
     return out8
 
 
-def _ggx(renderer: CubeRenderer, req: RenderRequest) -> IblOutput:
+def _ggx(renderer: CubeRenderer, req: RenderRequest, gltf: Any) -> IblOutput:
     n_src = source_size(req.size)
-    faces = radiance_faces(renderer, req, n_src)
+    faces = radiance_faces(renderer, req, n_src, gltf)
     cube = RadianceCube(renderer.ctx, faces)
     try:
         rest = prefilter_ggx(cube, req.size, req.seam, GGX_SAMPLES)
@@ -84,7 +87,7 @@ def _ggx(renderer: CubeRenderer, req: RenderRequest) -> IblOutput:
         level0 = faces
     else:
         plain = req.model_copy(update={"filter": "none", "mipmaps": False})
-        level0 = renderer.render(plain)[0]
+        level0 = renderer.render(plain, gltf=gltf)[0]
     sizes = level_sizes(req.size, True)
     info = {
         "filter": "ggx",
@@ -104,9 +107,9 @@ def _ggx(renderer: CubeRenderer, req: RenderRequest) -> IblOutput:
     return IblOutput(levels=levels, key_values={FILTER_KEY: _compact(info)})
 
 
-def _lambertian(renderer: CubeRenderer, req: RenderRequest) -> IblOutput:
+def _lambertian(renderer: CubeRenderer, req: RenderRequest, gltf: Any) -> IblOutput:
     n_src = source_size(req.size)
-    cube = RadianceCube(renderer.ctx, radiance_faces(renderer, req, n_src))
+    cube = RadianceCube(renderer.ctx, radiance_faces(renderer, req, n_src, gltf))
     try:
         sizes = level_sizes(req.size, req.mipmaps)
         levels = [
@@ -138,8 +141,8 @@ def sh_document(coefficients: np.ndarray, req: RenderRequest) -> dict:
     }
 
 
-def _sh(renderer: CubeRenderer, req: RenderRequest) -> IblOutput:
-    faces = radiance_faces(renderer, req, req.size)
+def _sh(renderer: CubeRenderer, req: RenderRequest, gltf: Any) -> IblOutput:
+    faces = radiance_faces(renderer, req, req.size, gltf)
     doc = sh_document(sh9(faces), req)
     return IblOutput(document=(json.dumps(doc, indent=1, sort_keys=True) + "\n").encode())
 
@@ -148,13 +151,16 @@ def _compact(value: object) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"))
 
 
-def render_ibl(req: RenderRequest, renderer: CubeRenderer | None = None) -> IblOutput:
-    """A validated request with a filter or format "sh"."""
+def render_ibl(
+    req: RenderRequest, renderer: CubeRenderer | None = None, gltf: Any = None
+) -> IblOutput:
+    """A validated request with a filter or format "sh"; `gltf` is the uploaded scene
+    (renderer/render/gltf_scene.GpuScene) of a request with `scene.gltf`."""
     renderer = renderer or get_renderer()
     if req.format == "sh":
-        return _sh(renderer, req)
+        return _sh(renderer, req, gltf)
     if req.filter == "ggx":
-        return _ggx(renderer, req)
+        return _ggx(renderer, req, gltf)
     if req.filter == "lambertian":
-        return _lambertian(renderer, req)
+        return _lambertian(renderer, req, gltf)
     raise ValueError(f"nothing to filter: {req.filter!r}")

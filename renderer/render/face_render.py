@@ -10,10 +10,8 @@ faces (seams.py) for seam "fov".
 
 from __future__ import annotations
 
-import math
 import time
-from collections import OrderedDict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, cast
@@ -21,83 +19,27 @@ from typing import Any, cast
 import moderngl
 import numpy as np
 
-from ..conventions import FACE_BASIS, half_tangent, level_sizes
+from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
-from ..request import ColorBackground, DirectionalLight, GradientBackground, RenderRequest
+from ..request import ColorBackground, GradientBackground, RenderRequest
+from . import lights as light_uniforms
 from . import shaders
+from . import shadows as shadow_maps
 from .geometry import SceneGeometry, build_geometry
+from .gl_cache import GLCache, Scope
 from .gl_context import get_context
+from .gltf_draw import GltfDraw, frustum_planes
+from .gltf_scene import GpuScene, SceneCache
+from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
+from .passes import Pass, column_major, face_groups, plan_passes, texel_bytes, view_proj
 from .seams import average_edges
 
-MAX_SUPERSAMPLE = 16
-MAX_TARGET_BYTES = 1 << 30  # colour + depth of one render target
 MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
+DEFAULT_SCENE_CACHE_BYTES = 1 << 30  # uploaded glTF scenes kept between renders
+MAX_GLTF_PROGRAMS = 64  # material variants x light counts kept between renders
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_FRAMEBUFFER_SRGB = 0x8DB9
 VERTEX_FORMAT = ("3f 3f 3f 3f 2f", "in_pos", "in_normal", "in_color", "in_emissive", "in_rm")
-
-
-@dataclass(frozen=True)
-class Pass:
-    size: int  # output face edge
-    tan: float  # tan(fov / 2)
-    k: int  # supersampling factor per axis
-    msaa: int  # hardware samples
-    antialias: bool = False  # supersampling stands in for MSAA: shade the sky once per texel
-
-    @property
-    def render_size(self) -> int:
-        return self.size * self.k
-
-
-def plan_passes(req: RenderRequest, max_samples: int) -> list[Pass]:
-    passes = []
-    for level, n in enumerate(level_sizes(req.size, req.mipmaps)):
-        tan = half_tangent(n, req.seam) if n >= 2 else 1.0
-        if level == 0:
-            msaa = min(req.samples, max_samples) if req.samples > 1 else 1
-            # Samples the driver lacks are made up by supersampling.
-            k = math.ceil(math.sqrt(req.samples / msaa)) if req.samples > msaa else 1
-            passes.append(Pass(n, tan, k, msaa, antialias=k > 1))
-        else:
-            k = min(2**level, MAX_SUPERSAMPLE, max(1, req.size // n))
-            passes.append(Pass(n, tan, k, 1))
-    return passes
-
-
-def view_proj(face: int, eye: np.ndarray, tan: float, near: float, far: float) -> np.ndarray:
-    fwd, right, down = FACE_BASIS[face]
-    # GL's window y grows upwards while faces are stored top row first: the camera's
-    # "up" is the face's "down", so a plain glReadPixels yields rows in face order.
-    view = np.eye(4)
-    view[0, :3], view[1, :3], view[2, :3] = right, down, -fwd
-    view[:3, 3] = -view[:3, :3] @ eye
-    proj = np.zeros((4, 4))
-    proj[0, 0] = proj[1, 1] = 1.0 / tan
-    proj[2, 2] = -(far + near) / (far - near)
-    proj[2, 3] = -2.0 * far * near / (far - near)
-    proj[3, 2] = -1.0
-    return proj @ view
-
-
-def column_major(m: np.ndarray) -> bytes:
-    return np.ascontiguousarray(m.T, dtype="f4").tobytes()
-
-
-def texel_bytes(srgb: bool, samples: int, depth: bool) -> int:
-    """Bytes per texel of a render target: SRGB8_ALPHA8 or RGBA32F colour, 24/8 depth."""
-    return ((4 if srgb else 16) + (4 if depth else 0)) * max(samples, 1)
-
-
-def face_groups(m: int, texel: int, max_dim: int) -> list[tuple[int, ...]]:
-    """Faces drawn together into one column atlas: all six when the atlas stays within the
-    size and byte limits, else groups of three, two or one. Big multisampled float targets
-    (samples 8 at 2048 is 4x MSAA on 2x2 supersampling on llvmpipe) would pass the driver's
-    per-resource limit (2 GiB on llvmpipe) in one atlas, and hold that memory afterwards."""
-    for g in (6, 3, 2):
-        if g * m <= max_dim and g * m * m * texel <= MAX_TARGET_BYTES:
-            return [tuple(range(i, i + g)) for i in range(0, 6, g)]
-    return [(face,) for face in range(6)]
 
 
 def _uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -107,11 +49,6 @@ def _uniform(prog: moderngl.Program, name: str) -> moderngl.Uniform:
 def _set(prog: moderngl.Program, name: str, value: Any) -> None:
     if name in prog:  # the GLSL compiler drops uniforms a program does not use
         _uniform(prog, name).value = value
-
-
-def _write(prog: moderngl.Program, name: str, values: list) -> None:
-    if values and name in prog:
-        _uniform(prog, name).write(np.asarray(values, dtype="f4").tobytes())
 
 
 @contextmanager
@@ -146,83 +83,35 @@ class _SceneDraw:
             self.vao.render(moderngl.TRIANGLES, vertices=rest, first=self.one_sided)
 
 
-class _Scope:
-    """Releases the GL objects of one render (scene buffers), also when it fails."""
+@dataclass(frozen=True)
+class _Drawables:
+    """What one render draws: the request's own objects and the glTF scene."""
 
-    def __init__(self) -> None:
-        self.objects: list[Any] = []
-
-    def add(self, obj: Any) -> Any:
-        self.objects.append(obj)
-        return obj
-
-    def __enter__(self) -> _Scope:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for obj in reversed(self.objects):
-            obj.release()
-        self.objects.clear()
-
-
-class _Cache:
-    """A small LRU of GL objects (programs, render targets) released on eviction.
-
-    Render targets are reused between renders of the same size: allocating a 1024 atlas
-    costs about as much as drawing it on llvmpipe. Bounded in entries and in bytes; the
-    `keep` most recent entries (those one pass is using) are never evicted by `get`."""
-
-    def __init__(self, capacity: int, max_bytes: int = 1 << 62, keep: int = 1) -> None:
-        self.capacity, self.max_bytes, self.keep = capacity, max_bytes, keep
-        self.items: OrderedDict[Any, tuple[Any, ...]] = OrderedDict()
-        self.sizes: dict[Any, int] = {}
-
-    @property
-    def nbytes(self) -> int:
-        return sum(self.sizes.values())
-
-    def get(self, key: Any, make: Any, nbytes: int = 0) -> tuple[Any, ...]:
-        if key in self.items:
-            self.items.move_to_end(key)
-            return self.items[key]
-        value = make()
-        self.items[key], self.sizes[key] = value, nbytes
-        while len(self.items) > self.keep and (
-            len(self.items) > self.capacity or self.nbytes > self.max_bytes
-        ):
-            self._evict_oldest()
-        return value
-
-    def trim(self) -> None:
-        """Between renders: back within the byte bound, however recent the entries."""
-        while self.items and self.nbytes > self.max_bytes:
-            self._evict_oldest()
-
-    def _evict_oldest(self) -> None:
-        key, old = self.items.popitem(last=False)
-        del self.sizes[key]
-        for obj in reversed(old):
-            obj.release()
-
-    def clear(self) -> None:
-        while self.items:
-            self._evict_oldest()
+    objects: _SceneDraw | None
+    gltf: GltfDraw | None = None
 
 
 class CubeRenderer:
     """Owns compiled programs and a bounded set of reusable render targets; a render's
     scene buffers are released after it."""
 
-    def __init__(self, ctx: moderngl.Context | None = None) -> None:
+    def __init__(
+        self,
+        ctx: moderngl.Context | None = None,
+        scene_cache_bytes: int = DEFAULT_SCENE_CACHE_BYTES,
+    ) -> None:
         self.ctx = ctx or get_context()
         self.max_samples = int(self.ctx.info["GL_MAX_SAMPLES"])
         self.max_dim = min(
             int(self.ctx.info["GL_MAX_TEXTURE_SIZE"]),
             int(self.ctx.info["GL_MAX_RENDERBUFFER_SIZE"]),
         )
-        self.programs = _Cache(capacity=16)
+        self.programs = GLCache(capacity=16)
+        # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
+        self.gltf_programs = GLCache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
+        self.scenes = SceneCache(self.ctx, scene_cache_bytes)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
-        self.targets = _Cache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
+        self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -232,6 +121,8 @@ class CubeRenderer:
         self._mark = 0.0
 
     def release(self) -> None:
+        self.scenes.clear()
+        self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
         self.post_vao.release()
@@ -239,8 +130,16 @@ class CubeRenderer:
 
     # -- public -------------------------------------------------------------------------
 
-    def render(self, req: RenderRequest, geometry: SceneGeometry | None = None) -> list[np.ndarray]:
-        """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f."""
+    def render(
+        self,
+        req: RenderRequest,
+        geometry: SceneGeometry | None = None,
+        gltf: GpuScene | None = None,
+    ) -> list[np.ndarray]:
+        """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f.
+        `gltf` is an uploaded scene (`self.scenes`) the request's own objects add to."""
+        if req.scene.gltf is not None and gltf is None:  # never silently without the file
+            raise ValueError("scene.gltf names a scene: pass it (renderer.pipeline loads it)")
         geometry = (
             geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
         )
@@ -248,9 +147,28 @@ class CubeRenderer:
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
         try:
-            with _Scope() as scope:
-                scene_prog = self._scene_program(req)
-                scene = self._upload(geometry, scene_prog, scope)
+            with Scope() as scope:
+                ref = req.scene.gltf
+                lights = light_uniforms.scene_lights(
+                    req.scene.lights,
+                    gltf.imported.lights if gltf is not None and ref and ref.lights else (),
+                    shadows=ref.shadows if ref is not None else True,
+                )
+                plan = self._shadow_plan(req, geometry, gltf, lights)
+                scene_prog = self._scene_program(req, lights, plan is not None)
+                scene = _Drawables(
+                    self._upload(geometry, scene_prog, scope),
+                    self._gltf_draw(req, gltf, lights, scope, plan is not None)
+                    if gltf is not None
+                    else None,
+                )
+                if plan is not None:
+                    atlas = self._shadow_atlas(plan, geometry, gltf, scope)
+                    atlas.write_uniforms(scene_prog)
+                    if scene.gltf is not None:
+                        for vao in scene.gltf.vaos.values():
+                            atlas.write_uniforms(vao.program)
+                    atlas.bind()
                 levels = []
                 for p in plan_passes(req, self.max_samples):
                     # The 1x1 level of a seam-free map is the mean of all faces: average
@@ -263,6 +181,83 @@ class CubeRenderer:
                 return levels
         finally:
             self.targets.trim()
+            self.gltf_programs.trim()
+            self.scenes.trim()
+
+    def _gltf_draw(
+        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope, shadows: bool
+    ) -> GltfDraw:
+        def program(fs: str, vs: str) -> moderngl.Program:
+            make = lambda: (self.ctx.program(vertex_shader=vs, fragment_shader=fs),)  # noqa: E731
+            return self.gltf_programs.get((vs, fs), make, nbytes=1)[0]
+
+        scene = req.scene
+        return GltfDraw(
+            self.ctx,
+            gpu,
+            program,
+            scope,
+            req.position,
+            scene.ambient,
+            req.exposure,
+            lights,
+            shadows=shadows,
+        )
+
+    # -- shadows ------------------------------------------------------------------------
+
+    def _shadow_plan(
+        self,
+        req: RenderRequest,
+        geometry: SceneGeometry,
+        gltf: GpuScene | None,
+        lights: list[Any],
+    ) -> shadow_maps.ShadowPlan | None:
+        box = None
+        if gltf is not None and gltf.opaque:
+            box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
+        pts = geometry.vertices[:, :3] if geometry.triangle_count else None
+        bounds = shadow_maps.scene_bounds(pts, box)
+        return shadow_maps.plan(lights, bounds, req.scene.shadow_map_size, self.max_dim)
+
+    def _shadow_atlas(
+        self,
+        plan: shadow_maps.ShadowPlan,
+        geometry: SceneGeometry,
+        gltf: GpuScene | None,
+        scope: Scope,
+    ) -> shadow_maps.ShadowAtlas:
+        """Depth of every opaque and masked surface (blended ones cast nothing) per tile."""
+        prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+        draws: list[Callable[[bytes], None]] = []
+        for vbo, ibo, stride, count in self._casters(geometry, gltf, scope):
+            vao = scope.add(
+                self.ctx.vertex_array(
+                    prog, [(vbo, f"3f {stride - 12}x", "in_pos")], index_buffer=ibo,
+                    index_element_size=4,
+                )
+            )
+
+            def draw(vp: bytes, vao: moderngl.VertexArray = vao, count: int = count) -> None:
+                _uniform(prog, "u_viewproj").write(vp)
+                vao.render(moderngl.TRIANGLES, vertices=count)
+
+            draws.append(draw)
+        return scope.add(shadow_maps.ShadowAtlas(self.ctx, plan, draws))
+
+    def _casters(
+        self, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
+    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int]]:
+        out = []
+        if geometry.triangle_count:
+            vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
+            ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
+            out.append((vbo, ibo, 4 * geometry.vertices.shape[1], len(geometry.indices)))
+        if gltf is not None and gltf.opaque:
+            # Opaque and masked ranges come first in the index buffer, back to back.
+            count = sum(r.count for r in gltf.opaque)
+            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count))
+        return out
 
     # -- programs -----------------------------------------------------------------------
 
@@ -278,30 +273,15 @@ class CubeRenderer:
 
         return self.programs.get((vs, fs), make)
 
-    def _scene_program(self, req: RenderRequest) -> moderngl.Program:
-        scene = req.scene
-        directional = [light for light in scene.lights if isinstance(light, DirectionalLight)]
-        points = [light for light in scene.lights if not isinstance(light, DirectionalLight)]
-        prog = self._program(shaders.scene_fs(len(directional), len(points)), shaders.SCENE_VS)
+    def _scene_program(
+        self, req: RenderRequest, lights: list[Any], shadows: bool
+    ) -> moderngl.Program:
+        fs = shaders.scene_fs(*light_uniforms.counts(lights), shadows=shadows)
+        prog = self._program(fs, shaders.SCENE_VS)
         _set(prog, "u_eye", tuple(req.position))
-        _set(prog, "u_ambient", tuple(scene.ambient))
+        _set(prog, "u_ambient", tuple(req.scene.ambient))
         _set(prog, "u_exposure", req.exposure)
-        _write(prog, "u_dir_to_light", [[-c for c in light.direction] for light in directional])
-        _write(
-            prog,
-            "u_dir_radiance",
-            [[c * light.intensity for c in light.color] for light in directional],
-        )
-        _write(
-            prog,
-            "u_point_pos",
-            [[*light.position, 1.0 / light.range**2 if light.range else 0.0] for light in points],
-        )
-        _write(
-            prog,
-            "u_point_radiance",
-            [[c * light.intensity for c in light.color] for light in points],
-        )
+        light_uniforms.write_uniforms(prog, lights)
         return prog
 
     def _sky_program(self, req: RenderRequest, p: Pass) -> tuple[Any, ...] | None:
@@ -326,7 +306,7 @@ class CubeRenderer:
     # -- passes -------------------------------------------------------------------------
 
     def _upload(
-        self, geometry: SceneGeometry, prog: moderngl.Program, scope: _Scope
+        self, geometry: SceneGeometry, prog: moderngl.Program, scope: Scope
     ) -> _SceneDraw | None:
         if geometry.triangle_count == 0:
             return None
@@ -375,7 +355,7 @@ class CubeRenderer:
         return self.targets.get((shape, srgb, samples, depth), make, nbytes)[-1]
 
     def _render_pass(
-        self, req: RenderRequest, p: Pass, scene: _SceneDraw | None, srgb_out: bool
+        self, req: RenderRequest, p: Pass, scene: _Drawables, srgb_out: bool
     ) -> np.ndarray:
         m = p.render_size
         direct = p.k == 1 and p.msaa == 1
@@ -391,7 +371,7 @@ class CubeRenderer:
         self,
         req: RenderRequest,
         p: Pass,
-        scene: _SceneDraw | None,
+        scene: _Drawables,
         srgb_out: bool,
         faces: tuple[int, ...],
     ) -> np.ndarray:
@@ -428,7 +408,7 @@ class CubeRenderer:
         self,
         req: RenderRequest,
         p: Pass,
-        scene: _SceneDraw | None,
+        scene: _Drawables,
         fbo: moderngl.Framebuffer,
         faces: tuple[int, ...],
     ) -> None:
@@ -446,25 +426,31 @@ class CubeRenderer:
         ctx.enable(moderngl.DEPTH_TEST)
         sky_entry = self._sky_program(req, p)
         sky, sky_vao = sky_entry if sky_entry is not None else (None, None)
-        scene_prog = scene.vao.program if scene is not None else None
+        objects, gltf = scene.objects, scene.gltf
         eye = np.asarray(req.position, dtype=np.float64)
         for slot, face in enumerate(faces):
             x, y = 0, slot * m
             ctx.viewport = (x, y, m, m)
             ctx.scissor = (x, y, m, m)
-            if scene is not None and scene_prog is not None:
-                ctx.depth_func = "<"
-                _uniform(scene_prog, "u_viewproj").write(
-                    column_major(view_proj(face, eye, p.tan, req.near, req.far))
-                )
-                scene.draw(ctx)
+            fwd, right, down = FACE_BASIS[face]
+            vp = column_major(view_proj(face, eye, p.tan, req.near, req.far))
+            ctx.depth_func = "<"
+            if objects is not None:
+                _uniform(objects.vao.program, "u_viewproj").write(vp)
+                objects.draw(ctx)
+            planes = frustum_planes(fwd, right, down, p.tan)
+            if gltf is not None:
+                gltf.set_view(vp)
+                gltf.draw_opaque(eye, planes)
             if sky is not None and sky_vao is not None:
-                fwd, right, down = FACE_BASIS[face]
                 _set(sky, "u_origin", (float(x), float(y)))
                 for name, axis in (("u_fwd", fwd), ("u_right", right), ("u_down", down)):
                     _set(sky, name, tuple(axis))
                 ctx.depth_func = "<="
                 sky_vao.render(moderngl.TRIANGLES, vertices=3)
+            if gltf is not None and gltf.has_blend:  # over the sky, back to front
+                ctx.depth_func = "<"
+                gltf.draw_blend(eye, planes, fwd, fbo)
         ctx.scissor = None
 
     def _read(self, fbo: moderngl.Framebuffer, n: int, count: int, srgb: bool) -> np.ndarray:

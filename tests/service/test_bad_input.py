@@ -240,6 +240,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
             "run", f"{live.url}/openapi.json",
             "--url", live.url,
             "--checks", "all",
+            # Schemathesis cannot generate GLB bodies; tests/service/test_scenes.py fuzzes them.
+            "--exclude-operation-id", "uploadScene",
             "--max-examples", "30",
             "--seed", "20261212",
             "--request-timeout", "60",
