@@ -56,6 +56,17 @@ def direction_sky(n: int, seam: str) -> np.ndarray:
     return 0.5 * texel_directions(n, seam) + 0.5
 
 
+def _face_axes(face: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The table's direction at (0, 0) and its slopes along sc and tc (it is affine)."""
+    zero, one = np.zeros(()), np.ones(())
+    origin = gl_face_direction(face, zero, zero)
+    return (
+        origin,
+        gl_face_direction(face, one, zero) - origin,
+        gl_face_direction(face, zero, one) - origin,
+    )
+
+
 def direction_sky_footprint(n: int, seam: str, sub: int | None = None) -> np.ndarray:
     """Mean of 0.5*d + 0.5 over each texel's footprint, uniform in face coordinates."""
     sub = sub or max(2, min(24, 2048 // n))  # small footprints need few samples
@@ -64,9 +75,11 @@ def direction_sky_footprint(n: int, seam: str, sub: int | None = None) -> np.nda
     coords = (texel_centres(n, seam)[:, None] + offsets[None, :]).reshape(-1)
     out = np.empty((6, n, n, 3))
     for f in range(6):
-        d = gl_face_direction(f, coords[None, :], coords[:, None])
-        d /= np.linalg.norm(d, axis=-1, keepdims=True)
-        out[f] = (0.5 * d + 0.5).reshape(n, sub, n, sub, 3).mean(axis=(1, 3))
+        origin, right, down = _face_axes(f)
+        # a big grid (up to 2048^2 samples a face): broadcasting, not gl_face_direction's stack
+        d = origin + coords[None, :, None] * right + coords[:, None, None] * down
+        d /= np.sqrt(np.einsum("...k,...k->...", d, d))[..., None]
+        out[f] = 0.5 * d.reshape(n, sub, n, sub, 3).mean(axis=(1, 3)) + 0.5
     return out
 
 
