@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -166,13 +167,19 @@ def test_unknown_and_malformed_ids(batch_server: LiveServer) -> None:
         assert http.get("/batches/not-an-id").status_code == 422
 
 
-def test_pages_and_events(batch_server: LiveServer) -> None:
+def test_pages_and_events(slow_server: LiveServer) -> None:
+    # Renders sleep SLOW_RENDER_S (5 items on 2 workers: 0.3 s at least) and the exposure is
+    # new, so nothing is cached: the stream opens while items are still to finish.
+    defaults = {
+        **grid_batch((1, 1, 1))["defaults"],
+        "exposure": 1.0 + uuid.uuid4().int % 10**6 / 1e9,
+    }
     body = {
         "scene": scene(),
-        "defaults": grid_batch((1, 1, 1))["defaults"],
+        "defaults": defaults,
         "probes": [{"position": [float(i), 1.0, 0.0], "name": f"p{i}"} for i in range(5)],
     }
-    with batch_server.client() as http:
+    with slow_server.client() as http:
         created = submit(http, body)
         events: list[tuple[str, dict[str, Any]]] = []
         with http.stream("GET", created["events_url"]) as stream:
@@ -187,8 +194,13 @@ def test_pages_and_events(batch_server: LiveServer) -> None:
         assert all(n == "progress" for n, _ in events[:-1])
         dones = [d["done"] for _, d in events]
         assert dones == sorted(dones) and dones[-1] == 5
-        finished = [d["item"]["index"] for _, d in events if d["item"]]
-        assert sorted(finished) == list(range(5))  # each item reported once
+        # The stream opens with the state (item null), then reports every item that finishes
+        # after it subscribed, once; one finishing between subscribing and reading the state
+        # is in both, so at least 5 - done-at-open are reported, never one twice.
+        assert events[0][1]["item"] is None and events[0][1]["done"] < 5, "opened too late"
+        finished = [d["item"]["index"] for _, d in events[1:] if d["item"]]
+        assert len(finished) == len(set(finished)) >= 5 - events[0][1]["done"], finished
+        assert set(finished) <= set(range(5))
         page = state(http, created["id"], offset=2, limit=2)
         assert [i["name"] for i in page["items"]] == ["p2", "p3"]
         assert page["next"] == f"/batches/{created['id']}?offset=4&limit=2"
