@@ -28,3 +28,21 @@ def test_mutant_applies(mutant) -> None:
     for name in files:
         assert (ROOT / name).exists(), name
     assert Path(mutant.file).parts[0] != "tests", "mutate the code, not the tests"
+
+
+def test_a_surviving_mutant_fails_the_run(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """The runner itself: a mutant its tests cannot see is reported MISSED, exit status 1."""
+    from tests.mutants.run import main
+
+    listing = tmp_path / "list.toml"
+    listing.write_text(
+        "[[mutant]]\n"
+        'name = "invisible"\n'
+        'file = "README.md"\n'
+        'original = "# cubeprobe\\n"\n'
+        'replacement = "# cubeprobe!\\n"\n'
+        'tests = ["tests/test_mutants_list.py::test_the_list_covers_the_required_bugs"]\n'
+    )
+    assert main(["--file", str(listing)]) == 1
+    out = capsys.readouterr().out
+    assert "MISSED   invisible" in out and "0 of 1 mutants caught" in out

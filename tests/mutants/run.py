@@ -167,11 +167,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-k", dest="names", action="append", help="only these mutants")
     parser.add_argument("--list", action="store_true", help="print the mutants and exit")
+    parser.add_argument("--file", type=Path, default=LIST, help="the list (mutants.toml)")
     parser.add_argument(
         "--no-baseline", action="store_true", help="skip running each selection unmutated"
     )
     args = parser.parse_args(argv)
-    mutants = load()
+    mutants = load(args.file)
     if args.names:
         mutants = [m for m in mutants if any(n in m.name for n in args.names)]
     if args.list:
