@@ -20,7 +20,7 @@ from renderer.limits import RenderLimits
 from renderer.request import InvalidJSON, RenderRequest, parse_json
 from renderer.validate import validate_request
 
-from .validation_pool import ValidationPool, rebuild_error
+from .validation_pool import ValidationPool, rebuild_error, summarize
 
 # Past this many bytes a body is parsed off the event loop (in a process for /cubemap).
 INLINE_BYTES = 256 * 1024
@@ -140,25 +140,13 @@ class BodyReader:
         async with self.body(request) as body:
             if len(body) <= INLINE_BYTES:
                 return parse_request(body, limits)
-            status, value = await self.pool.summarize(body, limits)
+            status, value = await self.pool.run(summarize, body, limits)
         if status == "malformed":
             raise MalformedJSON(value)
         if status == "invalid":
             raise rebuild_error(value)
         summary, key = value
         return summary, key
-
-    @asynccontextmanager
-    async def document(self, request: Request) -> AsyncIterator[tuple[Any, int]]:
-        """(parsed JSON, body size), counted against the budget until the block ends, so the
-        caller's validation is inside the bound too."""
-        async with self.body(request) as body:
-            data = (
-                parse_document(body)
-                if len(body) <= INLINE_BYTES
-                else await asyncio.to_thread(parse_document, body)
-            )
-            yield data, len(body)
 
     def stop(self) -> None:
         self.pool.stop()

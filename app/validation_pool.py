@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import multiprocessing
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
@@ -27,28 +28,33 @@ from renderer.validate import validate_request
 _TASKS_PER_CHILD = 4
 
 
+def encode_failure(exc: ValueError) -> tuple[str, Any]:
+    """A child's failure as plain data: pydantic's ValidationError does not pickle."""
+    if isinstance(exc, ValidationError):
+        errors = [
+            {"type": e["type"], "loc": e["loc"], "msg": e["msg"]}
+            for e in exc.errors(include_url=False)
+        ]
+        return "invalid", (exc.title, errors)
+    return "malformed", str(exc)
+
+
 def summarize(body: bytes, limits: RenderLimits) -> tuple[str, Any]:
-    """In the child: ("ok", (summary, key)), ("invalid", errors) or ("malformed", message).
-    Errors travel as plain data: pydantic's ValidationError does not pickle."""
+    """In the child: ("ok", (summary, key)), ("invalid", errors) or ("malformed", message)."""
     try:
         req = validate_request(parse_json(body), limits)
     except ValueError as exc:
-        if isinstance(exc, ValidationError):
-            errors = [
-                {"type": e["type"], "loc": e["loc"], "msg": e["msg"], "input": None}
-                for e in exc.errors(include_url=False)
-            ]
-            return "invalid", errors
-        return "malformed", str(exc)
+        return encode_failure(exc)
     return "ok", (req.summary(body), cache_key(req))
 
 
-def rebuild_error(errors: list[dict[str, Any]]) -> ValidationError:
+def rebuild_error(value: tuple[str, list[dict[str, Any]]]) -> ValidationError:
+    title, errors = value
     details = [
         InitErrorDetails(type=PydanticCustomError(e["type"], e["msg"]), loc=e["loc"], input=None)
         for e in errors
     ]
-    return ValidationError.from_exception_data("RenderRequest", details)
+    return ValidationError.from_exception_data(title, details)
 
 
 class ValidationPool:
@@ -67,9 +73,10 @@ class ValidationPool:
             )
         return self._pool
 
-    async def summarize(self, body: bytes, limits: RenderLimits) -> tuple[str, Any]:
+    async def run(self, fn: Callable[..., tuple[str, Any]], *args: Any) -> tuple[str, Any]:
+        """fn(*args) in a child; fn is a module-level function answering (status, value)."""
         loop = asyncio.get_running_loop()
-        return await loop.run_in_executor(self._executor(), summarize, body, limits)
+        return await loop.run_in_executor(self._executor(), fn, *args)
 
     def stop(self) -> None:
         if self._pool is not None:

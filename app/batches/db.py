@@ -212,15 +212,23 @@ class BatchDB:
         return dict(json.loads(fields))
 
     # -- transitions ---------------------------------------------------------------------
-    async def create(self, batch_id: str, scene: dict[str, Any], items: list[Item]) -> BatchRow:
+    async def create(
+        self, batch_id: str, scene: dict[str, Any] | str, items: list[Item]
+    ) -> BatchRow:
+        """`scene` as submitted, or already as its JSON text."""
         return await self._call(self._create, batch_id, scene, items)
 
-    def _create(self, batch_id: str, scene: dict[str, Any], items: list[Item]) -> BatchRow:
+    def _create(self, batch_id: str, scene: dict[str, Any] | str, items: list[Item]) -> BatchRow:
         with self._tx() as conn:
             conn.execute(
                 "INSERT INTO batches (id, created_at, status, total, scene) "
                 "VALUES (?, ?, 'queued', ?, ?)",
-                (batch_id, time.time(), len(items), json.dumps(scene)),
+                (
+                    batch_id,
+                    time.time(),
+                    len(items),
+                    scene if isinstance(scene, str) else json.dumps(scene),
+                ),
             )
             conn.executemany(
                 "INSERT INTO items (batch_id, idx, name, request, key, meta, status) "

@@ -10,6 +10,7 @@ invalid item rejects the whole batch.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -18,7 +19,7 @@ from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from renderer.limits import RenderLimits
-from renderer.request import RenderRequest, Scene
+from renderer.request import RenderRequest, Scene, parse_json
 from renderer.validate import field_path, validate_request
 
 from ..output_guard import estimated_output_bytes
@@ -220,3 +221,25 @@ def item_request(
 ) -> RenderRequest:
     """An item's full request again from what db.py stored (used on resume)."""
     return validate_request(request, limits).model_copy(update={"scene": scene})
+
+
+def expand_body(
+    body: bytes,
+    limits: RenderLimits,
+    max_items: int,
+    max_output_bytes: int,
+    max_item_output_bytes: int | None,
+) -> tuple[str, Any]:
+    """In a validation process (app/validation_pool.py): parse and expand a big batch body.
+    ("ok", (scene JSON text, items)), or its failure as data: nothing big travels back (the
+    scene goes as the text the database stores, not as objects to unpickle)."""
+    from ..validation_pool import encode_failure
+
+    try:
+        expanded = expand(parse_json(body), limits, max_items, max_output_bytes,
+                          max_item_output_bytes)  # fmt: skip
+    except BatchOutputTooLarge as exc:
+        return "too-large", str(exc)
+    except ValueError as exc:  # ValidationError, InvalidJSON
+        return encode_failure(exc)
+    return "ok", (json.dumps(expanded.scene), expanded.items)

@@ -12,10 +12,12 @@ from typing import Any
 from renderer.limits import RenderLimits
 
 from ..render_service import RenderService
+from ..request_body import INLINE_BYTES, MalformedJSON, parse_document
+from ..validation_pool import ValidationPool, rebuild_error
 from .archive import archive_stream
 from .db import BatchDB, BatchRow, ItemRow
-from .errors import BatchesUnavailable, BatchNotFound
-from .expand import expand
+from .errors import BatchesUnavailable, BatchNotFound, BatchOutputTooLarge
+from .expand import Item, expand, expand_body
 from .hub import ProgressHub
 from .runner import BatchRunner
 from .settings import BatchSettings
@@ -89,9 +91,35 @@ class BatchService:
             and len(probes) <= _INLINE_ITEMS
         )
         expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
+        return await self._store(expanded.scene, expanded.items)
+
+    async def create_from_body(self, body: bytes, pool: ValidationPool) -> BatchRow:
+        """As create, from the body's bytes: a big body is parsed and expanded in one of the
+        validation processes, so neither holds the event loop's GIL."""
+        self._check()
+        if len(body) <= INLINE_BYTES:
+            return await self.create(parse_document(body), body_bytes=len(body))
+        status, value = await pool.run(
+            expand_body,
+            body,
+            self.limits,
+            self.settings.batch_max_items,
+            self.settings.batch_max_output_bytes,
+            self.max_item_output_bytes,
+        )
+        if status == "malformed":
+            raise MalformedJSON(value)
+        if status == "invalid":
+            raise rebuild_error(value)
+        if status == "too-large":
+            raise BatchOutputTooLarge(value)
+        scene_text, items = value
+        return await self._store(scene_text, items)
+
+    async def _store(self, scene: dict[str, Any] | str, items: list[Item]) -> BatchRow:
         batch_id = secrets.token_hex(16)
         try:
-            row = await self.db.create(batch_id, expanded.scene, expanded.items)
+            row = await self.db.create(batch_id, scene, items)
         except (OSError, sqlite3.Error) as exc:
             # A database that opened but cannot be written now (read-only file or directory,
             # full disk): the documented 503, not a 500; single renders still work.

@@ -102,8 +102,9 @@ _BATCH_BODY = {
 )
 async def create_batch(request: Request) -> JSONResponse:
     # Validation runs inside the reader's block, so it counts against the body budget.
-    async with body_reader(request).document(request) as (data, body_bytes):
-        row = await batches(request).create(data, body_bytes=body_bytes)
+    reader = body_reader(request)
+    async with reader.body(request) as body:
+        row = await batches(request).create_from_body(body, reader.pool)
     note(request, batch=row.id, items=row.total)
     links = views.urls(row.id)
     return JSONResponse(

@@ -14,6 +14,7 @@ import pytest
 
 from app.batches import service as service_module
 from app.batches.errors import BatchOutputTooLarge
+from app.validation_pool import ValidationPool
 from tests.service.conftest import LiveServer, asgi_app, run_server
 
 from .conftest import (
@@ -241,7 +242,8 @@ def test_deeply_nested_json_is_malformed_as_for_cubemap(batch_server: LiveServer
 
 
 def test_big_bodies_are_validated_off_the_event_loop(tmp_path: Path, monkeypatch: Any) -> None:
-    """By body size, not probe count: one probe of a big mesh is slow to validate too."""
+    """By body size, not probe count: one probe of a big mesh is slow to validate too. Small
+    bodies are expanded on the loop, big ones in a validation process."""
     on_loop: list[bool] = []
 
     def recording(*args: Any) -> Any:
@@ -252,11 +254,18 @@ def test_big_bodies_are_validated_off_the_event_loop(tmp_path: Path, monkeypatch
             on_loop.append(False)
         raise BatchOutputTooLarge("stop here: nothing to render")
 
+    in_child: list[str] = []
+
+    async def child(_: Any, fn: Any, *args: Any) -> tuple[str, Any]:
+        in_child.append(fn.__name__)  # handed to a validation process (app/validation_pool.py)
+        return "too-large", "stop here: nothing to render"
+
     monkeypatch.setattr(service_module, "expand", recording)
+    monkeypatch.setattr(ValidationPool, "run", child)
     small = {"scene": scene(), "probes": [{"position": [0.0, 1.0, 0.0]}]}
     big = {**small, "scene": mesh_scene(10_000)}
     assert len(json.dumps(big)) > 256 * 1024
     with asgi_app(tmp_path) as (_, client):
         for body in (small, big):
             assert client.post("/batches", json=body).status_code == 422
-    assert on_loop == [True, False]
+    assert on_loop == [True] and in_child == ["expand_body"]

@@ -175,3 +175,33 @@ def test_big_bodies_render_and_fail_like_small_ones(live: LiveServer) -> None:
             "/cubemap", content=text[:-1], headers={"Content-Type": "application/json"}
         )
         assert broken.status_code == 400 and broken.json()["type"].endswith("malformed-json")
+
+
+def test_big_batch_bodies_are_expanded_in_a_process_like_small_ones(live: LiveServer) -> None:
+    headers = {"Content-Type": "application/json"}
+    body = {
+        "scene": {"objects": [{"type": "sphere", "center": [0, 0, -3]}]},
+        "defaults": {"size": 8, "exposure": 1.5},
+        "probes": [{"position": [0, 0, 0], "name": "a"}, {"position": [1, 0, 0]}],
+    }
+    text = json.dumps(body)
+    padded = text[:-1] + " " * (300 * 1024) + "}"  # the same batch, past the inline limit
+    with httpx.Client(base_url=live.url, timeout=60) as http:
+        keys = []
+        for sent in (text, padded):
+            created = http.post("/batches", content=sent, headers=headers)
+            assert created.status_code == 202, created.text
+            items = http.get(created.json()["status_url"]).json()["items"]
+            keys.append([(i["name"], i["key"]) for i in items])
+        assert keys[0] == keys[1]
+        bad = json.dumps({**body, "probes": [{"position": [0, 0, 0]}, {"position": [0, 0]}]})
+        problem = http.post("/batches", content=bad + " " * (300 * 1024), headers=headers).json()
+        assert problem["type"].endswith("invalid-request")
+        assert problem["errors"][0]["field"].startswith("probes[1].position"), problem
+        broken = http.post("/batches", content=padded[:-1], headers=headers)
+        assert broken.status_code == 400 and broken.json()["type"].endswith("malformed-json")
+        huge = json.dumps({**body, "defaults": {"size": 64, "format": "ktx2", "pixel": "rgba16f"}})
+        too_large = http.post("/batches", content=huge + " " * (300 * 1024), headers=headers)
+        assert too_large.status_code in (202, 422)  # whichever the output limits say ...
+        small = http.post("/batches", content=huge, headers=headers)
+        assert small.status_code == too_large.status_code  # ... the same on both paths
