@@ -13,6 +13,7 @@ import asyncio
 
 from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 
+_LINGER_S = 1.0
 _TOO_LARGE = (
     b"HTTP/1.1 431 Request Header Fields Too Large\r\n"
     b"content-type: application/problem+json\r\nconnection: close\r\ncontent-length: %d\r\n\r\n"
@@ -26,6 +27,7 @@ _TOO_LARGE_BODY = (
 def protocol_class(header_timeout_s: float, max_header_bytes: int) -> type[HttpToolsProtocol]:
     class LimitedHttpToolsProtocol(HttpToolsProtocol):
         _head_bytes = 0
+        _refused = False
         _head_timer: asyncio.TimerHandle | None = None
 
         def _arm(self) -> None:
@@ -57,20 +59,31 @@ def protocol_class(header_timeout_s: float, max_header_bytes: int) -> type[HttpT
 
         def on_headers_complete(self) -> None:
             self._disarm()
-            super().on_headers_complete()
+            if not self._refused:
+                super().on_headers_complete()
 
         def on_url(self, url: bytes) -> None:
             self._count(len(url))
-            super().on_url(url)
+            if not self._refused:
+                super().on_url(url)
 
         def on_header(self, name: bytes, value: bytes) -> None:
             self._count(len(name) + len(value) + 4)
-            super().on_header(name, value)
+            if not self._refused:
+                super().on_header(name, value)
+
+        def data_received(self, data: bytes) -> None:
+            if not self._refused:  # after a 431 the rest is read and dropped
+                super().data_received(data)
 
         def _count(self, n: int) -> None:
             self._head_bytes += n
-            if self._head_bytes > max_header_bytes and not self.transport.is_closing():
+            if self._head_bytes > max_header_bytes and not self._refused:
+                self._refused = True
+                self._disarm()
                 self.transport.write(_TOO_LARGE % len(_TOO_LARGE_BODY) + _TOO_LARGE_BODY)
-                self.transport.close()
+                # Closing at once, with the client's input unread, would send a reset that
+                # can destroy the 431 in flight: give the client a moment to read it.
+                self.loop.call_later(_LINGER_S, self.transport.close)
 
     return LimitedHttpToolsProtocol

@@ -205,3 +205,20 @@ def test_big_batch_bodies_are_expanded_in_a_process_like_small_ones(live: LiveSe
         assert too_large.status_code in (202, 422)  # whichever the output limits say ...
         small = http.post("/batches", content=huge, headers=headers)
         assert small.status_code == too_large.status_code  # ... the same on both paths
+
+
+def test_an_oversized_head_gets_431_and_is_closed(live: LiveServer) -> None:
+    sock = _connect(live)
+    try:
+        sock.sendall(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+        for i in range(40):  # 40 x 2 KiB headers: past the 64 KiB default
+            sock.sendall(f"X-Filler-{i}: {'a' * 2048}\r\n".encode())
+        answer = _read_response(sock, 5)
+    except OSError:  # the server may close while we still send
+        answer = _read_response(sock, 5)
+    finally:
+        sock.close()
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 431"), answer[:200]
+    assert json.loads(body)["type"] == "urn:cubeprobe:problem:headers-too-large"
+    assert max(_healthz_ms(live, 3)) < 500
