@@ -10,13 +10,17 @@ from collections.abc import AsyncIterator
 from typing import Any
 
 from renderer.limits import RenderLimits
+from renderer.request import GltfRef
+from renderer.validate import triangle_count
 
 from ..render_service import RenderService
+from ..request_body import INLINE_BYTES, MalformedJSON, parse_document
 from ..scenes.service import SceneService
+from ..validation_pool import ValidationPool, rebuild_error
 from .archive import archive_stream
 from .db import BatchDB, BatchRow, ItemRow
-from .errors import BatchesUnavailable, BatchNotFound
-from .expand import expand
+from .errors import BatchesUnavailable, BatchNotFound, BatchOutputTooLarge
+from .expand import Item, expand, expand_body
 from .hub import ProgressHub
 from .runner import BatchRunner
 from .settings import BatchSettings
@@ -92,24 +96,60 @@ class BatchService:
             and len(probes) <= _INLINE_ITEMS
         )
         expanded = expand(*args) if small else await asyncio.to_thread(expand, *args)
-        ref = expanded.scene_model.gltf
-        if self.scenes is None and ref is not None:
+        gltf = expanded.scene_model.gltf
+        triangles = sum(triangle_count(obj) for obj in expanded.scene_model.objects)
+        return await self._admit(expanded.scene, expanded.items, gltf, triangles)
+
+    async def create_from_body(self, body: bytes, pool: ValidationPool) -> BatchRow:
+        """As create, from the body's bytes: a big body is parsed and expanded in one of the
+        validation processes, so neither holds the event loop's GIL."""
+        self._check()
+        if len(body) <= INLINE_BYTES:
+            return await self.create(parse_document(body), body_bytes=len(body))
+        status, value = await pool.run(
+            expand_body,
+            body,
+            self.limits,
+            self.settings.batch_max_items,
+            self.settings.batch_max_output_bytes,
+            self.max_item_output_bytes,
+        )
+        if status == "malformed":
+            raise MalformedJSON(value)
+        if status == "invalid":
+            raise rebuild_error(value)
+        if status == "too-large":
+            raise BatchOutputTooLarge(value)
+        scene_text, items, gltf, triangles = value
+        return await self._admit(scene_text, items, gltf, triangles)
+
+    async def _admit(
+        self,
+        scene: dict[str, Any] | str,
+        items: list[Item],
+        gltf: GltfRef | None,
+        request_triangles: int,
+    ) -> BatchRow:
+        """Check a batch's glTF scene and pin it, then store and start the batch."""
+        if self.scenes is None and gltf is not None:
             raise ValueError("this server has no scene store")
-        if self.scenes is None or ref is None:
-            return await self._store(expanded)
+        if self.scenes is None or gltf is None:
+            return await self._store(scene, items)
         # Checked and pinned before it is stored: from here the scene cannot be evicted
         # until the runner has taken its own pin (and the batch has ended).
-        await self.scenes.check_scene(expanded.scene_model, self.limits)
-        self.scenes.store.pin(ref.id)
+        await self.scenes.check_ref(gltf, request_triangles, self.limits)
+        self.scenes.store.pin(gltf.id)
         try:
-            return await self._store(expanded, ref.id)
+            return await self._store(scene, items, gltf.id)
         finally:
-            self.scenes.store.unpin(ref.id)
+            self.scenes.store.unpin(gltf.id)
 
-    async def _store(self, expanded: Any, scene_id: str | None = None) -> BatchRow:
+    async def _store(
+        self, scene: dict[str, Any] | str, items: list[Item], scene_id: str | None = None
+    ) -> BatchRow:
         batch_id = secrets.token_hex(16)
         try:
-            row = await self.db.create(batch_id, expanded.scene, expanded.items)
+            row = await self.db.create(batch_id, scene, items)
         except (OSError, sqlite3.Error) as exc:
             # A database that opened but cannot be written now (read-only file or directory,
             # full disk): the documented 503, not a 500; single renders still work.

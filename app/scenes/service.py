@@ -12,7 +12,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from starlette.requests import Request
 
 from renderer.limits import RenderLimits
-from renderer.request import Scene
+from renderer.request import GltfRef, Scene
 from renderer.validate import triangle_count
 
 from .inspect import SceneInspector
@@ -103,10 +103,22 @@ class SceneService:
     ) -> None:
         """A ValidationError located at `scene.gltf...` when the file is not stored, its
         `scene` index does not exist, or its triangles and the request's pass the limit."""
-        if scene.gltf is None:
+        request_triangles = sum(triangle_count(obj) for obj in scene.objects)
+        await self.check_ref(scene.gltf, request_triangles, limits, loc)
+
+    async def check_ref(
+        self,
+        ref: GltfRef | None,
+        request_triangles: int,
+        limits: RenderLimits,
+        loc: tuple[str | int, ...] = ("scene",),
+    ) -> None:
+        """check_scene for a scene known only by its reference and its own triangle count
+        (a big batch body is expanded in another process and comes back as text)."""
+        if ref is None:
             return
-        info = await self.info_or_none(scene.gltf.id)
-        errors = scene_errors(scene, info, limits, loc)
+        info = await self.info_or_none(ref.id)
+        errors = scene_errors(ref, request_triangles, info, limits, loc)
         if errors:
             raise ValidationError.from_exception_data("RenderRequest", errors)
 
@@ -116,11 +128,12 @@ def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:
 
 
 def scene_errors(
-    scene: Scene, info: dict[str, Any] | None, limits: RenderLimits, loc: tuple[str | int, ...]
+    ref: GltfRef,
+    request_triangles: int,
+    info: dict[str, Any] | None,
+    limits: RenderLimits,
+    loc: tuple[str | int, ...],
 ) -> list[InitErrorDetails]:
-    ref = scene.gltf
-    if ref is None:
-        return []
     if info is None:
         return [_err((*loc, "gltf"), UNKNOWN_ID, ref.id)]
     count = int(info.get("scenes", 1))
@@ -135,7 +148,7 @@ def scene_errors(
         ]
     index = ref.scene if ref.scene is not None else int(info.get("default_scene", 0))
     file_triangles = per_scene[index] if index < len(per_scene) else int(info["triangles"])
-    total = file_triangles + sum(triangle_count(obj) for obj in scene.objects)
+    total = file_triangles + request_triangles
     if total > limits.max_triangles:
         return [
             _err(
