@@ -142,6 +142,7 @@ def test_three_ddsloader_reads_the_rgba8_cube_with_its_mips(
         assert np.abs(got[level] - want).max() <= 1.0, level
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "cube_loader"),
     [("sky-rgba8.ktx2", False), ("sky-rgba16f.ktx2", False), ("sky-zstd.ktx2", False),
