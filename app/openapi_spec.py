@@ -57,7 +57,12 @@ def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
 
 
 def binary_responses(media_types: Iterable[str]) -> dict[str, Any]:
-    return {m: {"schema": {"type": "string", "format": "binary"}} for m in media_types}
+    """The file formats as bytes; the one JSON result (format 'sh') as a JSON object."""
+    binary = {"type": "string", "format": "binary"}
+    return {
+        m: {"schema": {"type": "object"} if m == "application/json" else binary}
+        for m in media_types
+    }
 
 
 def request_body_spec() -> dict[str, Any]:

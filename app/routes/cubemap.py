@@ -57,8 +57,8 @@ _FILE_HEADERS: dict[str, Any] = {
 
 _POST_RESPONSES: dict[int | str, dict[str, Any]] = {
     200: {
-        "description": "The rendered file: PNG image, KTX2 or DDS texture, or a ZIP of six PNG "
-        "faces (layout 'faces').",
+        "description": "The rendered file: PNG image, KTX2 or DDS texture, a ZIP of six PNG "
+        "faces (layout 'faces'), or the JSON of spherical harmonics (format 'sh').",
         "content": binary_responses(_EXTENSIONS.values()),
         "headers": _FILE_HEADERS,
     },

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, HTTPException, Path, Request
+from fastapi import APIRouter, Depends, Path, Request
 from fastapi.responses import FileResponse, JSONResponse, Response
 
 from renderer.request import SCENE_ID_PATTERN
@@ -204,13 +204,3 @@ async def head_scene_file(request: Request, scene_id: SceneId) -> Response:
 async def delete_scene(request: Request, scene_id: SceneId) -> Response:
     await scenes(request).delete(scene_id)
     return Response(status_code=204)
-
-
-@router.api_route(
-    "/scenes/{scene_id}",
-    methods=["OPTIONS", "PUT", "PATCH", "POST", "TRACE"],
-    include_in_schema=False,
-)
-async def other_scene_methods() -> Response:
-    # Starlette's own 405 names only the first route's methods (GET); this one names all.
-    raise HTTPException(405, headers={"Allow": "GET, HEAD, DELETE"})
