@@ -10,6 +10,7 @@ SECTIONS = [
     ("Service (issue 3)", "bench.service_bench"),
     ("Batches (issue 5)", "bench.batch_bench"),
     ("glTF scenes (issue 9)", "bench.gltf_bench"),
+    ("Shadows (issue 10)", "bench.shadow_bench"),
 ]
 
 

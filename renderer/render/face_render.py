@@ -11,7 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, cast
@@ -112,6 +112,7 @@ class CubeRenderer:
         self.scenes = SceneCache(self.ctx, scene_cache_bytes)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
+        self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -125,6 +126,7 @@ class CubeRenderer:
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
+        self.shadow_targets.clear()
         self.post_vao.release()
         self.post_prog.release()
 
@@ -181,6 +183,7 @@ class CubeRenderer:
                 return levels
         finally:
             self.targets.trim()
+            self.shadow_targets.trim()
             self.gltf_programs.trim()
             self.scenes.trim()
 
@@ -229,34 +232,49 @@ class CubeRenderer:
     ) -> shadow_maps.ShadowAtlas:
         """Depth of every opaque and masked surface (blended ones cast nothing) per tile."""
         prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
-        draws: list[Callable[[bytes], None]] = []
-        for vbo, ibo, stride, count in self._casters(geometry, gltf, scope):
+        draws: list[shadow_maps.Draw] = []
+        for vbo, ibo, stride, count, closed in self._casters(geometry, gltf, scope):
             vao = scope.add(
                 self.ctx.vertex_array(
-                    prog, [(vbo, f"3f {stride - 12}x", "in_pos")], index_buffer=ibo,
+                    prog,
+                    [(vbo, f"3f {stride - 12}x", "in_pos")],
+                    index_buffer=ibo,
                     index_element_size=4,
                 )
             )
 
-            def draw(vp: bytes, vao: moderngl.VertexArray = vao, count: int = count) -> None:
+            def draw(
+                vp: bytes, cull: bool, vao: Any = vao, count: int = count, closed: int = closed
+            ) -> None:
                 _uniform(prog, "u_viewproj").write(vp)
-                vao.render(moderngl.TRIANGLES, vertices=count)
+                first = closed if cull else 0
+                if first:  # closed objects: their faces turned away are hidden anyway
+                    self.ctx.enable(moderngl.CULL_FACE)
+                    vao.render(moderngl.TRIANGLES, vertices=first)
+                    self.ctx.disable(moderngl.CULL_FACE)
+                vao.render(moderngl.TRIANGLES, vertices=count - first, first=first)
 
             draws.append(draw)
-        return scope.add(shadow_maps.ShadowAtlas(self.ctx, plan, draws))
+        w, h = plan.size
+        target = self.shadow_targets.get(
+            plan.size, lambda: shadow_maps.make_target(self.ctx, plan.size), nbytes=4 * w * h
+        )
+        return shadow_maps.ShadowAtlas(self.ctx, plan, draws, target)
 
     def _casters(
         self, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
-    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int]]:
+    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int, int]]:
+        """(vertices, indices, stride, index count, leading indices of closed objects)."""
         out = []
         if geometry.triangle_count:
             vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
             ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
-            out.append((vbo, ibo, 4 * geometry.vertices.shape[1], len(geometry.indices)))
+            stride = 4 * geometry.vertices.shape[1]
+            out.append((vbo, ibo, stride, len(geometry.indices), geometry.one_sided))
         if gltf is not None and gltf.opaque:
             # Opaque and masked ranges come first in the index buffer, back to back.
             count = sum(r.count for r in gltf.opaque)
-            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count))
+            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count, 0))
         return out
 
     # -- programs -----------------------------------------------------------------------

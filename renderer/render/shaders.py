@@ -130,9 +130,12 @@ def light_code(
     vis = {"dir_vis": "", "point_vis": "", "spot_vis": ""}
     if shadows:
         vis = {
-            "dir_vis": " * shadow_dir(i, u_dir_to_light[i], v_pos, v_normal)",
-            "point_vis": " * shadow_point(i, toL * inversesqrt(d2), v_pos, v_normal, d2)",
-            "spot_vis": " * shadow_spot(i, L, v_pos, v_normal, d2)",
+            # Surfaces turned away from a light need no lookup (their term is 0 anyway).
+            "dir_vis": " * (dot(N, u_dir_to_light[i]) > 0.0"
+            " ? shadow_dir(i, u_dir_to_light[i], v_pos, v_normal) : 0.0)",
+            "point_vis": " * (dot(N, toL) > 0.0"
+            " ? shadow_point(i, toL * inversesqrt(d2), v_pos, v_normal, d2) : 0.0)",
+            "spot_vis": " * (dot(N, L) > 0.0 ? shadow_spot(i, L, v_pos, v_normal, d2) : 0.0)",
         }
     if n_directional:
         uniforms += [

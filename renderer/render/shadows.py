@@ -31,16 +31,19 @@ MAX_SPOT_HALF_ANGLE = math.radians(80.0)
 PCF_MARGIN = 3.0  # texels of a cube face rendered beyond 90 degrees, for the filter taps
 NEAR_RATIO = 1e-3  # near = far * NEAR_RATIO for perspective tiles
 
-# One tile: where it sits in the atlas (texels) and the clip matrix that renders it.
-Draw = Callable[[bytes], None]
+# Draws every caster with this clip matrix; `cull`: closed objects may drop back faces.
+Draw = Callable[[bytes, bool], None]
 
 
 @dataclass(frozen=True)
 class Tile:
+    """Where a tile sits in the atlas (texels) and the clip matrix that renders it."""
+
     x: int
     y: int
     size: int
     viewproj: np.ndarray  # world -> clip
+    cull: bool = False  # a directional light is outside every closed object
 
 
 @dataclass
@@ -152,7 +155,7 @@ def plan(
         if light.shadows:
             x, y = single()
             mat, ext = _ortho(np.asarray(light.direction, dtype=np.float64), lo, hi)
-            tiles.append(Tile(x, y, tile, mat))
+            tiles.append(Tile(x, y, tile, mat, cull=True))
             mat, r = _to_atlas(x, y, tile, w, h) @ mat, rect(x, y)
         u.setdefault("u_dir_smat", []).append(list(mat.T.reshape(-1)))
         u.setdefault("u_dir_srect", []).append(r)
@@ -197,7 +200,8 @@ def scene_bounds(
     """World bounds of everything that can cast (request objects and glTF items)."""
     boxes = []
     if positions is not None and len(positions):
-        boxes.append((positions.min(axis=0), positions.max(axis=0)))
+        cols = [np.ascontiguousarray(positions[:, k]) for k in range(3)]  # fast reductions
+        boxes.append((np.array([c.min() for c in cols]), np.array([c.max() for c in cols])))
     if gltf is not None and np.all(np.asarray(gltf[1]) >= np.asarray(gltf[0])):
         boxes.append((np.asarray(gltf[0]), np.asarray(gltf[1])))
     if not boxes:
@@ -207,32 +211,48 @@ def scene_bounds(
     return lo, hi
 
 
-class ShadowAtlas:
-    """The depth texture of one render, drawn by `draw(viewproj)` callbacks per tile."""
+def make_target(ctx: moderngl.Context, size: tuple[int, int]) -> tuple[Any, ...]:
+    """(depth texture, framebuffer) of an atlas, kept between renders of the same size
+    (allocating one costs about as much as drawing it on llvmpipe)."""
+    texture = ctx.depth_texture(size)
+    try:
+        fbo = ctx.framebuffer(depth_attachment=texture)
+    except Exception:
+        texture.release()
+        raise
+    texture.filter = (moderngl.LINEAR, moderngl.LINEAR)  # 2x2 PCF per tap
+    texture.repeat_x = texture.repeat_y = False
+    return texture, fbo
 
-    def __init__(self, ctx: moderngl.Context, p: ShadowPlan, draws: Sequence[Draw]) -> None:
+
+class ShadowAtlas:
+    """The depth atlas of one render (a reused target), drawn by `draw` callbacks per tile."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        p: ShadowPlan,
+        draws: Sequence[Draw],
+        target: tuple[Any, ...],
+    ) -> None:
         self.ctx, self.plan = ctx, p
-        self.texture = ctx.depth_texture(p.size)
-        self.fbo = ctx.framebuffer(depth_attachment=self.texture)
+        self.texture, self.fbo = target[0], target[1]
+        self.texture.compare_func = ""  # plain depth while it is drawn into
+        self.fbo.use()
+        ctx.scissor = None
+        self.fbo.clear(depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<"
         try:
-            self.fbo.use()
-            ctx.scissor = None
-            self.fbo.clear(depth=1.0)
-            ctx.enable(moderngl.DEPTH_TEST)
-            ctx.disable(moderngl.CULL_FACE)  # every surface casts, from either side
-            ctx.depth_func = "<"
             for t in p.tiles:
                 ctx.viewport = ctx.scissor = (t.x, t.y, t.size, t.size)
                 vp = column_major(t.viewproj)
                 for draw in draws:
-                    draw(vp)
+                    draw(vp, t.cull)
+        finally:  # the context outlives this render
             ctx.scissor = None
-        except Exception:
-            self.release()
-            raise
+            ctx.disable(moderngl.CULL_FACE)
         self.texture.compare_func = "<="  # 1 where the receiver is at or before the caster
-        self.texture.filter = (moderngl.LINEAR, moderngl.LINEAR)  # 2x2 PCF per tap
-        self.texture.repeat_x = self.texture.repeat_y = False
 
     def bind(self) -> None:
         self.texture.use(SHADOW_UNIT)
@@ -247,7 +267,3 @@ class ShadowAtlas:
             if name in prog:
                 data = np.asarray(rows, dtype="f4").tobytes()
                 cast(moderngl.Uniform, prog[name]).write(data)
-
-    def release(self) -> None:
-        self.fbo.release()
-        self.texture.release()

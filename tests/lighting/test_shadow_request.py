@@ -51,9 +51,9 @@ def test_one_atlas_per_probe(monkeypatch: pytest.MonkeyPatch, samples: int) -> N
     made: list[shadows.ShadowPlan] = []
     real = shadows.ShadowAtlas.__init__
 
-    def counting(self: shadows.ShadowAtlas, ctx, p, draws) -> None:  # type: ignore[no-untyped-def]
+    def counting(self: shadows.ShadowAtlas, ctx, p, draws, target) -> None:  # type: ignore[no-untyped-def]
         made.append(p)
-        real(self, ctx, p, draws)
+        real(self, ctx, p, draws, target)
 
     monkeypatch.setattr(shadows.ShadowAtlas, "__init__", counting)
     body = {"size": 32, "format": "ktx2", "mipmaps": True, "samples": samples,

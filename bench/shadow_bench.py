@@ -1,0 +1,73 @@
+"""Issue 10 speed table: what shadows cost. The bench scene (renderer.demo) with 1, 4 and
+16 lights of one kind, rendered with and without shadows in turns on the same context; the
+ratio is shadowed / unshadowed time of the whole probe render (faces drawn, read back).
+
+Goal on llvmpipe: one shadowed directional light at most 1.5x the unshadowed probe at
+N = 256."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from bench.render_bench import interleaved_best, timed
+from renderer.demo import bench_scene
+from renderer.render.face_render import get_renderer
+from renderer.validate import validate_request
+
+GOAL = 1.5
+
+
+def _lights(kind: str, count: int, shadows: bool) -> list[dict[str, Any]]:
+    out = []
+    for i in range(count):
+        a = 2 * math.pi * i / count
+        if kind == "directional":
+            light = {"direction": [math.cos(a), -1.5, math.sin(a)], "intensity": 3.0 / count}
+        else:
+            light = {"position": [4 * math.cos(a), 3.0, 4 * math.sin(a) - 2], "intensity": 20.0}
+        out.append({"type": kind, **light, "shadows": shadows})
+    return out
+
+
+def _request(n: int, kind: str, count: int, shadows: bool) -> Any:
+    scene = {**bench_scene(), "lights": _lights(kind, count, shadows)}
+    return validate_request({"size": n, "position": [0, 1.5, 0], "scene": scene})
+
+
+def rows(sizes: tuple[int, ...], counts: tuple[int, ...], kinds: tuple[str, ...], repeat: int):
+    renderer = get_renderer()
+    for kind in kinds:
+        for n in sizes:
+            for count in counts:
+                on, off = _request(n, kind, count, True), _request(n, kind, count, False)
+                best = interleaved_best(
+                    {"on": timed(lambda r=on: renderer.render(r)),
+                     "off": timed(lambda r=off: renderer.render(r))},
+                    repeat,
+                )
+                yield kind, n, count, best["off"], best["on"]
+
+
+def run(quick: bool = False) -> str:
+    repeat = 2 if quick else 5
+    kinds = ("directional",) if quick else ("directional", "point")
+    counts = (1, 4) if quick else (1, 4, 16)
+    lines = [
+        "light        N  lights  no shadows ms  shadows ms  ratio",
+        "-----------  ----  ------  -------------  ----------  -----",
+    ]
+    goal = None
+    for kind, n, count, off, on in rows((256, 1024), counts, kinds, repeat):
+        lines.append(f"{kind:<11}  {n:>4}  {count:>6}  {off:>13.1f}  {on:>10.1f}  {on / off:>5.2f}")
+        if (kind, n, count) == ("directional", 256, 1):
+            goal = on / off
+    if goal is not None:
+        met = "met" if goal <= GOAL else "NOT met"
+        lines.append(f"goal: 1 shadowed directional light at N=256 <= {GOAL}x: {goal:.2f}x ({met})")
+    lines.append("shadow maps 1024^2 (scene.shadow_map_size default); a point light is 6 tiles")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(run())
