@@ -8,6 +8,8 @@ N = 256."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from functools import partial
 from typing import Any
 
 from bench.render_bench import interleaved_best, timed
@@ -35,21 +37,25 @@ def _request(n: int, kind: str, count: int, shadows: bool) -> Any:
     return validate_request({"size": n, "position": [0, 1.5, 0], "scene": scene})
 
 
-def rows(sizes: tuple[int, ...], counts: tuple[int, ...], kinds: tuple[str, ...], repeat: int):
+def rows(
+    sizes: tuple[int, ...], counts: tuple[int, ...], kinds: tuple[str, ...], repeat: int
+) -> Iterator[tuple[str, int, int, float, float]]:
     renderer = get_renderer()
     for kind in kinds:
         for n in sizes:
             for count in counts:
                 on, off = _request(n, kind, count, True), _request(n, kind, count, False)
                 best = interleaved_best(
-                    {"on": timed(lambda r=on: renderer.render(r)),
-                     "off": timed(lambda r=off: renderer.render(r))},
+                    {
+                        "on": timed(partial(renderer.render, on)),
+                        "off": timed(partial(renderer.render, off)),
+                    },
                     repeat,
                 )
                 yield kind, n, count, best["off"], best["on"]
 
 
-def run(quick: bool = False) -> str:
+def run(quick: bool = False, sizes: tuple[int, ...] = (256, 1024)) -> str:
     repeat = 2 if quick else 5
     kinds = ("directional",) if quick else ("directional", "point")
     counts = (1, 4) if quick else (1, 4, 16)
@@ -58,7 +64,7 @@ def run(quick: bool = False) -> str:
         "-----------  ----  ------  -------------  ----------  -----",
     ]
     goal = None
-    for kind, n, count, off, on in rows((256, 1024), counts, kinds, repeat):
+    for kind, n, count, off, on in rows(sizes, counts, kinds, repeat):
         lines.append(f"{kind:<11}  {n:>4}  {count:>6}  {off:>13.1f}  {on:>10.1f}  {on / off:>5.2f}")
         if (kind, n, count) == ("directional", 256, 1):
             goal = on / off

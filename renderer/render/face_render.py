@@ -23,14 +23,12 @@ from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
 from ..request import ColorBackground, GradientBackground, RenderRequest
 from . import lights as light_uniforms
-from . import shaders
-from . import shadows as shadow_maps
+from . import shaders, shadow_pass
 from .geometry import SceneGeometry, build_geometry
 from .gl_cache import GLCache, Scope
 from .gl_context import get_context
 from .gltf_draw import GltfDraw, frustum_planes
 from .gltf_scene import GpuScene, SceneCache
-from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
 from .passes import Pass, column_major, face_groups, plan_passes, texel_bytes, view_proj
 from .seams import average_edges
 
@@ -156,7 +154,7 @@ class CubeRenderer:
                     gltf.imported.lights if gltf is not None and ref and ref.lights else (),
                     shadows=ref.shadows if ref is not None else True,
                 )
-                plan = self._shadow_plan(req, geometry, gltf, lights)
+                plan = shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
                 scene_prog = self._scene_program(req, lights, plan is not None)
                 scene = _Drawables(
                     self._upload(geometry, scene_prog, scope),
@@ -165,7 +163,10 @@ class CubeRenderer:
                     else None,
                 )
                 if plan is not None:
-                    atlas = self._shadow_atlas(plan, geometry, gltf, scope)
+                    depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+                    atlas = shadow_pass.draw_atlas(
+                        self.ctx, depth_prog, self.shadow_targets, plan, geometry, gltf, scope
+                    )
                     atlas.write_uniforms(scene_prog)
                     if scene.gltf is not None:
                         for vao in scene.gltf.vaos.values():
@@ -206,76 +207,6 @@ class CubeRenderer:
             lights,
             shadows=shadows,
         )
-
-    # -- shadows ------------------------------------------------------------------------
-
-    def _shadow_plan(
-        self,
-        req: RenderRequest,
-        geometry: SceneGeometry,
-        gltf: GpuScene | None,
-        lights: list[Any],
-    ) -> shadow_maps.ShadowPlan | None:
-        box = None
-        if gltf is not None and gltf.opaque:
-            box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
-        pts = geometry.vertices[:, :3] if geometry.triangle_count else None
-        bounds = shadow_maps.scene_bounds(pts, box)
-        return shadow_maps.plan(lights, bounds, req.scene.shadow_map_size, self.max_dim)
-
-    def _shadow_atlas(
-        self,
-        plan: shadow_maps.ShadowPlan,
-        geometry: SceneGeometry,
-        gltf: GpuScene | None,
-        scope: Scope,
-    ) -> shadow_maps.ShadowAtlas:
-        """Depth of every opaque and masked surface (blended ones cast nothing) per tile."""
-        prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
-        draws: list[shadow_maps.Draw] = []
-        for vbo, ibo, stride, count, closed in self._casters(geometry, gltf, scope):
-            vao = scope.add(
-                self.ctx.vertex_array(
-                    prog,
-                    [(vbo, f"3f {stride - 12}x", "in_pos")],
-                    index_buffer=ibo,
-                    index_element_size=4,
-                )
-            )
-
-            def draw(
-                vp: bytes, cull: bool, vao: Any = vao, count: int = count, closed: int = closed
-            ) -> None:
-                _uniform(prog, "u_viewproj").write(vp)
-                first = closed if cull else 0
-                if first:  # closed objects: their faces turned away are hidden anyway
-                    self.ctx.enable(moderngl.CULL_FACE)
-                    vao.render(moderngl.TRIANGLES, vertices=first)
-                    self.ctx.disable(moderngl.CULL_FACE)
-                vao.render(moderngl.TRIANGLES, vertices=count - first, first=first)
-
-            draws.append(draw)
-        w, h = plan.size
-        target = self.shadow_targets.get(
-            plan.size, lambda: shadow_maps.make_target(self.ctx, plan.size), nbytes=4 * w * h
-        )
-        return shadow_maps.ShadowAtlas(self.ctx, plan, draws, target)
-
-    def _casters(
-        self, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
-    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int, int]]:
-        """(vertices, indices, stride, index count, leading indices of closed objects)."""
-        out = []
-        if geometry.triangle_count:
-            vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
-            ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
-            stride = 4 * geometry.vertices.shape[1]
-            out.append((vbo, ibo, stride, len(geometry.indices), geometry.one_sided))
-        if gltf is not None and gltf.opaque:
-            # Opaque and masked ranges come first in the index buffer, back to back.
-            count = sum(r.count for r in gltf.opaque)
-            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count, 0))
-        return out
 
     # -- programs -----------------------------------------------------------------------
 

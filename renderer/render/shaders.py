@@ -1,8 +1,9 @@
 """GLSL sources.
 
 Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF:
-height-correlated Smith visibility, Schlick Fresnel), punctual lights (shadowed by shadow maps, see shadows.py), a
-constant ambient term times the base colour, and emissive on top. Surfaces are two-sided.
+height-correlated Smith visibility, Schlick Fresnel), punctual lights (each shadowed by its
+shadow map, see shadows.py), a constant ambient term times the base colour, and emissive
+on top. Surfaces are two-sided.
 
 Programs are specialised per light count and sky kind: on llvmpipe every uniform branch
 and dynamic loop costs per fragment, so generated straight-line code is much faster.
@@ -91,7 +92,8 @@ void main() {{
 # The light loops read N, V, NdotV, gv, a2, f0, diffuse and v_pos, and add to lo.
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
-        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i]{dir_vis};
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse)
+            * u_dir_radiance[i]{dir_vis};
 """
 
 _POINT = """

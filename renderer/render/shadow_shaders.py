@@ -1,8 +1,9 @@
 """GLSL of the shadow lookups (uniforms laid out by shadows.plan).
 
 Each lookup offsets the receiver in world units of one shadow texel there, along the
-surface normal (turned towards the light) by a slope-scaled amount, then takes four bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint),
-clamped inside the light's tile.
+surface normal (turned towards the light) by a slope-scaled amount, then takes four
+bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint), clamped inside
+the light's tile.
 """
 
 from __future__ import annotations
@@ -93,7 +94,8 @@ float shadow_point(int i, vec3 L, vec3 p, vec3 n, float d2) {{
         st = d.z > 0.0 ? vec2(d.x, -d.y) : vec2(-d.x, -d.y);
     }}
     vec2 f = 0.5 + 0.5 * st / (ma * z.z);
-    vec4 rect = vec4(info.x + face * info.z, info.y, info.x + (face + 1.0) * info.z, info.y + info.w);
+    float x0 = info.x + face * info.z;
+    vec4 rect = vec4(x0, info.y, x0 + info.z, info.y + info.w);
     vec3 c = vec3(rect.xy + f * info.zw, z.x - z.y / max(ma, 1e-6));
     return shadow_pcf(c, rect);
 }}
@@ -101,9 +103,7 @@ float shadow_point(int i, vec3 L, vec3 p, vec3 n, float d2) {{
 
 
 def shadow_glsl(n_directional: int, n_point: int, n_spot: int) -> str:
-    parts = [
-_COMMON.format(slope=SLOPE_BIAS, const=CONST_BIAS)
-    ]
+    parts = [_COMMON.format(slope=SLOPE_BIAS, const=CONST_BIAS)]
     if n_directional:
         parts.append(_DIRECTIONAL.format(n=n_directional))
     if n_point:

@@ -160,14 +160,14 @@ def plan(
         u.setdefault("u_dir_smat", []).append(list(mat.T.reshape(-1)))
         u.setdefault("u_dir_srect", []).append(r)
         u.setdefault("u_dir_sbias", []).append([ext / tile, 0.0])
-    for light in spots:
+    for spot in spots:
         mat, r, k = np.eye(4), [0.0, 0.0, 0.0, 0.0], 0.0
-        if light.shadows:
+        if spot.shadows:
             x, y = single()
-            pos = np.asarray(light.position, dtype=np.float64)
-            tan = math.tan(min(light.outer_cone_angle + 2.0 / tile, MAX_SPOT_HALF_ANGLE))
-            far = _far(pos, lo, hi, light.range)
-            fwd = np.asarray(light.direction, dtype=np.float64)
+            pos = np.asarray(spot.position, dtype=np.float64)
+            tan = math.tan(min(spot.outer_cone_angle + 2.0 / tile, MAX_SPOT_HALF_ANGLE))
+            far = _far(pos, lo, hi, spot.range)
+            fwd = np.asarray(spot.direction, dtype=np.float64)
             mat = _perspective(pos, fwd, tan, far * NEAR_RATIO, far)
             tiles.append(Tile(x, y, tile, mat))
             mat, r, k = _to_atlas(x, y, tile, w, h) @ mat, rect(x, y), 2.0 * tan / tile
@@ -175,14 +175,14 @@ def plan(
         u.setdefault("u_spot_srect", []).append(r)
         u.setdefault("u_spot_sbias", []).append([0.0, k])
     cube = iter(slot)
-    for light in points:
+    for point in points:
         info, z = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
-        if light.shadows:
+        if point.shadows:
             first = next(cube)
             x0, y0 = (first % cols) * tile, (first // cols) * tile
-            pos = np.asarray(light.position, dtype=np.float64)
+            pos = np.asarray(point.position, dtype=np.float64)
             tan = tile / (tile - 2.0 * PCF_MARGIN)
-            far = _far(pos, lo, hi, light.range)
+            far = _far(pos, lo, hi, point.range)
             near = far * NEAR_RATIO
             for face in range(6):
                 tiles.append(Tile(x0 + face * tile, y0, tile, view_proj(face, pos, tan, near, far)))

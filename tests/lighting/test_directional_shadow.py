@@ -36,14 +36,25 @@ def request(n: int, samples: int, shadows: bool) -> dict:
             "background": {"type": "color", "color": [0, 0, 0]},
             "ambient": [AMBIENT] * 3,
             "lights": [
-                {"type": "directional", "direction": TRAVEL.tolist(), "intensity": 2.0,
-                 "shadows": shadows}
+                {
+                    "type": "directional",
+                    "direction": TRAVEL.tolist(),
+                    "intensity": 2.0,
+                    "shadows": shadows,
+                }
             ],
             "objects": [
-                {"type": "sphere", "center": CENTRE.tolist(), "radius": RADIUS,
-                 "segments": [128, 64]},
-                {"type": "plane", "size": [2 * HALF, 2 * HALF],
-                 "material": {"color": [ALBEDO] * 3, "roughness": 1.0}},
+                {
+                    "type": "sphere",
+                    "center": CENTRE.tolist(),
+                    "radius": RADIUS,
+                    "segments": [128, 64],
+                },
+                {
+                    "type": "plane",
+                    "size": [2 * HALF, 2 * HALF],
+                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
+                },
             ],
         },
     }

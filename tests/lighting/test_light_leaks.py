@@ -36,8 +36,13 @@ def slabs() -> list[tuple[np.ndarray, np.ndarray]]:
             out.append((centre, size))
     return out
 
-BALL = {"type": "sphere", "center": [1.0, 0.6, -0.5], "radius": 0.5,
-        "material": {"color": [0, 0, 0], "emissive": list(EMISSIVE)}}
+
+BALL = {
+    "type": "sphere",
+    "center": [1.0, 0.6, -0.5],
+    "radius": 0.5,
+    "material": {"color": [0, 0, 0], "emissive": list(EMISSIVE)},
+}
 
 
 def expected_values() -> np.ndarray:
@@ -62,14 +67,22 @@ def room_request(shadows: bool, samples: int, n: int = 64) -> dict:
             "background": {"type": "color", "color": [20.0, 20.0, 20.0]},
             "ambient": [AMBIENT] * 3,
             "lights": [
-                {"type": "directional", "direction": s.tolist(), "intensity": 50.0,
-                 "shadows": shadows}
+                {
+                    "type": "directional",
+                    "direction": s.tolist(),
+                    "intensity": 50.0,
+                    "shadows": shadows,
+                }
                 for s in SUNS
             ],
             "objects": [
                 *(
-                    {"type": "box", "center": c.tolist(), "size": z.tolist(),
-                     "material": {"color": [ALBEDO] * 3}}
+                    {
+                        "type": "box",
+                        "center": c.tolist(),
+                        "size": z.tolist(),
+                        "material": {"color": [ALBEDO] * 3},
+                    }
                     for c, z in slabs()
                 ),
                 BALL,

@@ -1,8 +1,8 @@
-"""Issue 10, shadows: a point light (and a spot light) in a closed box room with a sphere between it and the
-floor. Floor texels inside the analytic shadow (the segment from the floor point to the
-light crosses the sphere) read the unlit value, the others the lit value of the same probe
-without shadows, but within 2 texels of the shadow's edge. The light's cube map is looked
-up across all six of its faces: the probe looks at floor under several of them."""
+"""Issue 10, shadows: a point light (and a spot light) in a closed box room with a sphere
+between it and the floor. Floor texels inside the analytic shadow (the segment from the
+floor point to the light crosses the sphere) read the unlit value, the others the lit value
+of the same probe without shadows, but within 2 texels of the shadow's edge. The light's
+cube map is looked up across all six of its faces: the probe sees floor under several."""
 
 from __future__ import annotations
 
@@ -45,10 +45,18 @@ def request(n: int, samples: int, shadows: bool, kind: str = "point") -> dict:
             "ambient": [AMBIENT] * 3,
             "lights": [light(kind, shadows)],
             "objects": [
-                {"type": "box", "center": [0, HALF / 2, 0], "size": [2 * HALF, HALF, 2 * HALF],
-                 "material": {"color": [ALBEDO] * 3, "roughness": 1.0}},
-                {"type": "sphere", "center": CENTRE.tolist(), "radius": RADIUS,
-                 "segments": [128, 64]},
+                {
+                    "type": "box",
+                    "center": [0, HALF / 2, 0],
+                    "size": [2 * HALF, HALF, 2 * HALF],
+                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
+                },
+                {
+                    "type": "sphere",
+                    "center": CENTRE.tolist(),
+                    "radius": RADIUS,
+                    "segments": [128, 64],
+                },
             ],
         },
     }
@@ -77,8 +85,9 @@ def stable_classes(n: int) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize(("n", "samples", "kind"), [(64, 1, "point"), (128, 4, "point"),
-                                                    (64, 1, "spot")])
+@pytest.mark.parametrize(
+    ("n", "samples", "kind"), [(64, 1, "point"), (128, 4, "point"), (64, 1, "spot")]
+)
 def test_floor_in_the_light_s_shadow_reads_ambient(n: int, samples: int, kind: str) -> None:
     lit = faces(request(n, samples, False, kind))
     shadowed = faces(request(n, samples, True, kind))

@@ -56,8 +56,13 @@ def test_one_atlas_per_probe(monkeypatch: pytest.MonkeyPatch, samples: int) -> N
         real(self, ctx, p, draws, target)
 
     monkeypatch.setattr(shadows.ShadowAtlas, "__init__", counting)
-    body = {"size": 32, "format": "ktx2", "mipmaps": True, "samples": samples,
-            "scene": {"lights": LIGHTS, "objects": OBJECTS}}
+    body = {
+        "size": 32,
+        "format": "ktx2",
+        "mipmaps": True,
+        "samples": samples,
+        "scene": {"lights": LIGHTS, "objects": OBJECTS},
+    }
     render_request(validate_request(body))
     assert len(made) == 1
     assert len(made[0].tiles) == 1 + 6 + 1  # directional, point (a cube), spot

@@ -21,8 +21,13 @@ def shadowed_scene(shadows: bool) -> dict[str, Any]:
     scene["lights"] = [
         {"type": "directional", "direction": [-0.3, -1, -0.5], "intensity": 3.0},
         {"type": "point", "position": [0.5, 1.0, 0.4], "intensity": 15.0, "range": 12.0},
-        {"type": "spot", "position": [-0.5, 2.0, 0.3], "direction": [0.2, -1.0, 0.1],
-         "intensity": 30.0, "outer_cone_angle": 1.0},
+        {
+            "type": "spot",
+            "position": [-0.5, 2.0, 0.3],
+            "direction": [0.2, -1.0, 0.1],
+            "intensity": 30.0,
+            "outer_cone_angle": 1.0,
+        },
     ]
     for light in scene["lights"]:
         light["shadows"] = shadows

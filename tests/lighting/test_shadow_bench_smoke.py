@@ -1,0 +1,16 @@
+"""The shadow bench keeps working end to end (small sizes; no timing is asserted)."""
+
+from __future__ import annotations
+
+from bench import shadow_bench
+
+
+def test_shadow_table_has_a_row_per_size_and_count() -> None:
+    lines = shadow_bench.run(quick=True, sizes=(16,)).splitlines()
+    rows = [line.split() for line in lines[2:4]]
+    assert [(r[0], r[1], r[2]) for r in rows] == [
+        ("directional", "16", "1"),
+        ("directional", "16", "4"),
+    ]
+    assert all(float(r[5]) > 0 for r in rows)
+    assert lines[4].startswith("goal:") is False  # the goal is about N=256 only
