@@ -13,6 +13,7 @@ SECTIONS = [
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
+    ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
 ]
 
 

@@ -11,7 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, cast
@@ -23,14 +23,12 @@ from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
 from ..request import ColorBackground, GradientBackground, RenderRequest
 from . import lights as light_uniforms
-from . import shaders
-from . import shadows as shadow_maps
+from . import shaders, shadow_pass
 from .geometry import SceneGeometry, build_geometry
 from .gl_cache import GLCache, Scope
 from .gl_context import get_context
 from .gltf_draw import GltfDraw, frustum_planes
 from .gltf_scene import GpuScene, SceneCache
-from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
 from .passes import Pass, column_major, face_groups, plan_passes, texel_bytes, view_proj
 from .seams import average_edges
 
@@ -112,6 +110,7 @@ class CubeRenderer:
         self.scenes = SceneCache(self.ctx, scene_cache_bytes)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
+        self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -125,6 +124,7 @@ class CubeRenderer:
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
+        self.shadow_targets.clear()
         self.post_vao.release()
         self.post_prog.release()
 
@@ -154,7 +154,7 @@ class CubeRenderer:
                     gltf.imported.lights if gltf is not None and ref and ref.lights else (),
                     shadows=ref.shadows if ref is not None else True,
                 )
-                plan = self._shadow_plan(req, geometry, gltf, lights)
+                plan = shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
                 scene_prog = self._scene_program(req, lights, plan is not None)
                 scene = _Drawables(
                     self._upload(geometry, scene_prog, scope),
@@ -163,7 +163,10 @@ class CubeRenderer:
                     else None,
                 )
                 if plan is not None:
-                    atlas = self._shadow_atlas(plan, geometry, gltf, scope)
+                    depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+                    atlas = shadow_pass.draw_atlas(
+                        self.ctx, depth_prog, self.shadow_targets, plan, geometry, gltf, scope
+                    )
                     atlas.write_uniforms(scene_prog)
                     if scene.gltf is not None:
                         for vao in scene.gltf.vaos.values():
@@ -181,6 +184,7 @@ class CubeRenderer:
                 return levels
         finally:
             self.targets.trim()
+            self.shadow_targets.trim()
             self.gltf_programs.trim()
             self.scenes.trim()
 
@@ -203,61 +207,6 @@ class CubeRenderer:
             lights,
             shadows=shadows,
         )
-
-    # -- shadows ------------------------------------------------------------------------
-
-    def _shadow_plan(
-        self,
-        req: RenderRequest,
-        geometry: SceneGeometry,
-        gltf: GpuScene | None,
-        lights: list[Any],
-    ) -> shadow_maps.ShadowPlan | None:
-        box = None
-        if gltf is not None and gltf.opaque:
-            box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
-        pts = geometry.vertices[:, :3] if geometry.triangle_count else None
-        bounds = shadow_maps.scene_bounds(pts, box)
-        return shadow_maps.plan(lights, bounds, req.scene.shadow_map_size, self.max_dim)
-
-    def _shadow_atlas(
-        self,
-        plan: shadow_maps.ShadowPlan,
-        geometry: SceneGeometry,
-        gltf: GpuScene | None,
-        scope: Scope,
-    ) -> shadow_maps.ShadowAtlas:
-        """Depth of every opaque and masked surface (blended ones cast nothing) per tile."""
-        prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
-        draws: list[Callable[[bytes], None]] = []
-        for vbo, ibo, stride, count in self._casters(geometry, gltf, scope):
-            vao = scope.add(
-                self.ctx.vertex_array(
-                    prog, [(vbo, f"3f {stride - 12}x", "in_pos")], index_buffer=ibo,
-                    index_element_size=4,
-                )
-            )
-
-            def draw(vp: bytes, vao: moderngl.VertexArray = vao, count: int = count) -> None:
-                _uniform(prog, "u_viewproj").write(vp)
-                vao.render(moderngl.TRIANGLES, vertices=count)
-
-            draws.append(draw)
-        return scope.add(shadow_maps.ShadowAtlas(self.ctx, plan, draws))
-
-    def _casters(
-        self, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
-    ) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int]]:
-        out = []
-        if geometry.triangle_count:
-            vbo = scope.add(self.ctx.buffer(geometry.vertices.astype("f4").tobytes()))
-            ibo = scope.add(self.ctx.buffer(geometry.indices.astype("u4").tobytes()))
-            out.append((vbo, ibo, 4 * geometry.vertices.shape[1], len(geometry.indices)))
-        if gltf is not None and gltf.opaque:
-            # Opaque and masked ranges come first in the index buffer, back to back.
-            count = sum(r.count for r in gltf.opaque)
-            out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count))
-        return out
 
     # -- programs -----------------------------------------------------------------------
 

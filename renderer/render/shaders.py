@@ -1,8 +1,9 @@
 """GLSL sources.
 
 Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF:
-height-correlated Smith visibility, Schlick Fresnel), punctual lights (shadowed by shadow maps, see shadows.py), a
-constant ambient term times the base colour, and emissive on top. Surfaces are two-sided.
+height-correlated Smith visibility, Schlick Fresnel), punctual lights (each shadowed by its
+shadow map, see shadows.py), a constant ambient term times the base colour, and emissive
+on top. Surfaces are two-sided.
 
 Programs are specialised per light count and sky kind: on llvmpipe every uniform branch
 and dynamic loop costs per fragment, so generated straight-line code is much faster.
@@ -91,7 +92,8 @@ void main() {{
 # The light loops read N, V, NdotV, gv, a2, f0, diffuse and v_pos, and add to lo.
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
-        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse) * u_dir_radiance[i]{dir_vis};
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse)
+            * u_dir_radiance[i]{dir_vis};
 """
 
 _POINT = """
@@ -130,9 +132,12 @@ def light_code(
     vis = {"dir_vis": "", "point_vis": "", "spot_vis": ""}
     if shadows:
         vis = {
-            "dir_vis": " * shadow_dir(i, u_dir_to_light[i], v_pos, v_normal)",
-            "point_vis": " * shadow_point(i, toL * inversesqrt(d2), v_pos, v_normal, d2)",
-            "spot_vis": " * shadow_spot(i, L, v_pos, v_normal, d2)",
+            # Surfaces turned away from a light need no lookup (their term is 0 anyway).
+            "dir_vis": " * (dot(N, u_dir_to_light[i]) > 0.0"
+            " ? shadow_dir(i, u_dir_to_light[i], v_pos, v_normal) : 0.0)",
+            "point_vis": " * (dot(N, toL) > 0.0"
+            " ? shadow_point(i, toL * inversesqrt(d2), v_pos, v_normal, d2) : 0.0)",
+            "spot_vis": " * (dot(N, L) > 0.0 ? shadow_spot(i, L, v_pos, v_normal, d2) : 0.0)",
         }
     if n_directional:
         uniforms += [
