@@ -14,6 +14,7 @@ from pydantic import ValidationError
 from renderer.cli import add_render_parser, run_render
 
 from .batches.cli import add_batch_parser
+from .scaleout.worker_cli import add_worker_parser
 
 EXIT_INVALID = 2
 
@@ -111,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--log-level", choices=["debug", "info", "warning", "error"], help="CUBEPROBE_LOG_LEVEL"
     )
     serve.set_defaults(func=_serve)
+    add_worker_parser(sub)
 
     demo = sub.add_parser("demo-request", help="print the demo render request as JSON")
     demo.set_defaults(func=_demo_request)

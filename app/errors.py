@@ -28,6 +28,7 @@ from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import BodyTooLarge, MalformedJSON, UnsupportedMediaType
 from .workers import (
+    BrokerUnavailable,
     QueueFull,
     RendererUnavailable,
     RenderFailed,
@@ -81,6 +82,9 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(WorkerCrashed, 503, "worker-crashed", "Render worker died",
               "the worker rendering this request died; a replacement is starting, retry",
               retry_after=True),
+    ErrorRule(BrokerUnavailable, 503, "broker-unavailable", "Render broker unavailable",
+              "the queue of the render workers (Redis) cannot be reached; retry after "
+              "Retry-After seconds", retry_after=True),
     ErrorRule(RendererUnavailable, 503, "renderer-unavailable", "Renderer unavailable",
               "no render worker is available (GL context failed, or the service is stopping)",
               retry_after=True),

@@ -68,7 +68,13 @@ def create_app(
     + disk tiers under data_dir) when given."""
     settings = settings or ServiceSettings()
     metrics_ = Metrics()
-    if executor is None:
+    scale = None
+    if settings.broker_url or settings.shared_cache_url:  # README "Scale-out"; else untouched
+        from .scaleout.wiring import build_scaleout
+
+        scale = build_scaleout(settings)
+        store = store or scale.store
+    if executor is None and settings.workers > 0:
         executor = ProcessPool(
             workers=settings.workers,
             queue_size=settings.queue_size,
@@ -81,10 +87,15 @@ def create_app(
             options=WorkerOptions(test_render_delay_s=settings.test_render_delay_s),
             on_render=metrics_.observe_render,
         )
+    if scale is not None and settings.broker_url:
+        from .scaleout.wiring import remote_executor
+
+        executor = remote_executor(settings, scale.tier, executor, metrics_)
+    assert executor is not None  # settings refuse workers=0 without a broker
     store = store or build_store(
         settings.data_dir, settings.memory_cache_bytes, settings.disk_cache_bytes
     )
-    service = RenderService(executor, store)
+    service = RenderService(executor, store, scale.replicas if scale is not None else None)
     metrics_.bind(service)
 
     @asynccontextmanager

@@ -48,6 +48,21 @@ class Metrics:
             registry=self.registry,
         )
 
+        self.remote_seconds: Histogram | None = None  # with remote workers only
+
+    def enable_remote(self) -> None:
+        self.remote_seconds = Histogram(
+            "cubeprobe_remote_render_duration_seconds",
+            "Time from sending a render to a remote worker to having its result (queueing "
+            "and the shared-tier read included).",
+            buckets=(0.002, 0.005, *_RENDER_BUCKETS),
+            registry=self.registry,
+        )
+
+    def observe_remote(self, seconds: float) -> None:
+        if self.remote_seconds is not None:
+            self.remote_seconds.observe(seconds)
+
     def observe_render(self, req: RenderRequest, seconds: float, outcome: str) -> None:
         if outcome == "ok":
             self.render_seconds.labels(size_label(req.size)).observe(seconds)

@@ -126,6 +126,12 @@ class Readiness(_Model):
         description="Every worker slot.",
         examples=[[{"index": 0, "state": "ready", "pid": 4242, "renderer": _GL, "renders": 12}]],
     )
+    dependencies: dict[str, str] | None = Field(
+        None,
+        description="Only with scale-out settings: `broker` and `shared_cache`, each `up` or "
+        "`down` (README, 'Scale-out').",
+        examples=[{"broker": "up", "shared_cache": "up"}],
+    )
     queue: QueueState = Field(
         description="Queue depth and capacity.",
         examples=[

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 from renderer.cache_key import cache_key
 from renderer.request import RenderRequest
@@ -18,6 +18,9 @@ from .respond import download_name
 from .singleflight import SingleFlight
 from .store import ResultStore, StoredResult
 from .workers import Executor, Priority
+
+if TYPE_CHECKING:
+    from .scaleout.lease import ReplicaFlights
 
 log = logging.getLogger("cubeprobe.service")
 
@@ -41,9 +44,12 @@ class Outcome:
 
 
 class RenderService:
-    def __init__(self, executor: Executor, store: ResultStore) -> None:
+    def __init__(
+        self, executor: Executor, store: ResultStore, replicas: ReplicaFlights | None = None
+    ) -> None:
         self.executor = executor
         self.store = store
+        self.replicas = replicas  # single flight across API replicas (app/scaleout/lease.py)
         self.flights: SingleFlight[tuple[StoredResult, bool]] = SingleFlight()
         self._flights: dict[str, _Flight] = {}
         self.hits = 0
@@ -105,10 +111,15 @@ class RenderService:
     async def _render_and_store_once(
         self, req: RenderRequest, key: str
     ) -> tuple[StoredResult, bool]:
+        if self.replicas is not None:  # it looks again once it holds the key's lease
+            return await self.replicas.run(key, self.lookup, lambda: self._render_now(req, key))
         # A flight for this key may have finished while our first lookup was on disk.
         found = await self.lookup(key)
         if found is not None:
             return found, False
+        return await self._render_now(req, key)
+
+    async def _render_now(self, req: RenderRequest, key: str) -> tuple[StoredResult, bool]:
         flight = self._flights[key]
         flight.queued = True  # from here on a joiner promotes the queued job instead
         out = await self.executor.render(req, flight.priority)  # errors propagate

@@ -46,9 +46,10 @@ class ServiceSettings(RenderLimits):
     port: int = Field(8000, ge=1, le=65535, description="TCP port uvicorn listens on.")
     workers: int = Field(
         default_factory=default_workers,
-        ge=1,
+        ge=0,
         le=256,
-        description="Render worker processes, each with its own GL context (default: cores).",
+        description="Render worker processes, each with its own GL context (default: cores; "
+        "0: none, only with CUBEPROBE_BROKER_URL).",
     )
     queue_size: int = Field(
         16,
@@ -109,6 +110,27 @@ class ServiceSettings(RenderLimits):
         description="Testing only: workers sleep this long before each render.",
     )
 
+    # Scale-out (README "Scale-out"); all unset: the embedded default, nothing imported.
+    broker_url: str | None = Field(
+        None, description="Celery broker (redis://...): renders go to `cubeprobe worker`s."
+    )
+    shared_cache_url: str | None = Field(
+        None, description="Redis of the shared result tier and leases (default: the broker)."
+    )
+    shared_cache_bytes: int = Field(
+        1024 * MiB, ge=1, description="Byte budget of the shared tier (LRU), on every replica."
+    )
+    lease_s: float = Field(
+        10.0, gt=0, description="Lease on a key being rendered; renewed every third of it."
+    )
+
+    @field_validator("broker_url", "shared_cache_url")
+    @classmethod
+    def _redis_url(cls, url: str | None) -> str | None:
+        if url is not None and not url.startswith(("redis://", "rediss://", "unix://")):
+            raise ValueError(f"{url!r} is not a redis:// URL")
+        return url or None
+
     @field_validator("api_keys", "cors_origins", mode="before")
     @classmethod
     def _lists(cls, value: Any) -> Any:
@@ -134,6 +156,8 @@ class ServiceSettings(RenderLimits):
     def _consistent(self) -> ServiceSettings:
         if self.protect_reads and not self.api_keys:
             raise ValueError("protect_reads needs api_keys")
+        if self.workers == 0 and not self.broker_url:
+            raise ValueError("workers=0 needs broker_url (remote workers)")
         return self
 
     def render_limits(self) -> RenderLimits:

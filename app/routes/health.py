@@ -38,10 +38,15 @@ async def readyz(request: Request) -> JSONResponse:
     status = context(request).service.executor.status()
     workers = [WorkerState(**vars(w)) for w in status.workers]
     renderer = next((w.renderer for w in workers if w.renderer), None)
+    dependencies = dict(status.dependencies)
+    shared = getattr(context(request).service.store, "shared", None)
+    if shared is not None:  # the shared tier's state after its last operation
+        dependencies["shared_cache"] = "down" if shared.down else "up"
     body = Readiness(
         status="ready" if status.ready else "not ready",
         renderer=renderer,
         workers=workers,
+        dependencies=dependencies or None,
         queue=QueueState(
             interactive=status.queued["interactive"],
             batch=status.queued["batch"],
@@ -50,7 +55,7 @@ async def readyz(request: Request) -> JSONResponse:
         ),
     )
     return JSONResponse(
-        body.model_dump(),
+        body.model_dump(exclude={"dependencies"} if not dependencies else None),
         status_code=200 if status.ready else 503,
         headers={"Cache-Control": "no-store"},
     )

@@ -1,6 +1,7 @@
 """Render workers: the Executor interface (base.py) and its local process pool (pool.py)."""
 
 from .base import (
+    BrokerUnavailable,
     Executor,
     ExecutorError,
     ExecutorStatus,
@@ -16,6 +17,7 @@ from .base import (
 from .pool import ProcessPool
 
 __all__ = [
+    "BrokerUnavailable",
     "Executor",
     "ExecutorError",
     "ExecutorStatus",

@@ -44,6 +44,8 @@ class ExecutorStatus:
     queued: dict[str, int]  # priority name -> jobs waiting
     capacity: dict[str, int]  # priority name -> most jobs that may wait
     counters: dict[str, int] = field(default_factory=dict)  # see ProcessPool.stats
+    # services a remote executor depends on -> "up" | "down" (CeleryExecutor: the broker)
+    dependencies: dict[str, str] = field(default_factory=dict)
 
     @property
     def ready(self) -> bool:
@@ -72,6 +74,10 @@ class WorkerCrashed(ExecutorError):
 
 class RendererUnavailable(ExecutorError):
     """No worker could create a GL context, or the executor is stopping."""
+
+
+class BrokerUnavailable(RendererUnavailable):
+    """The broker of remote workers (Redis) cannot be reached; renders resume when it is."""
 
 
 class RenderFailed(ExecutorError):

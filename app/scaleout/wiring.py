@@ -1,0 +1,60 @@
+"""Builds the scale-out parts from settings (only called when one of them is set)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..settings import ServiceSettings
+from ..store import DiskStore, MemoryStore, TieredStore
+from ..store.redis_tier import RedisTier
+from ..workers import Executor
+from .lease import ReplicaFlights
+
+
+@dataclass
+class ScaleOut:
+    store: TieredStore
+    replicas: ReplicaFlights
+    tier: RedisTier
+
+
+def shared_url(settings: ServiceSettings) -> str | None:
+    """The shared tier lives on the broker's Redis unless given its own."""
+    return settings.shared_cache_url or settings.broker_url
+
+
+def build_scaleout(settings: ServiceSettings) -> ScaleOut:
+    import redis.asyncio
+
+    url = shared_url(settings)
+    assert url is not None
+    client = redis.asyncio.Redis.from_url(url, socket_connect_timeout=1, socket_timeout=10)
+    tier = RedisTier(client, settings.shared_cache_bytes)
+    store = TieredStore(
+        MemoryStore(settings.memory_cache_bytes),
+        DiskStore(settings.data_dir / "cache", settings.disk_cache_bytes),
+        shared=tier,
+    )
+    replicas = ReplicaFlights(client, settings.lease_s, settings.retry_after_s)
+    return ScaleOut(store, replicas, tier)
+
+
+def remote_executor(
+    settings: ServiceSettings, tier: RedisTier, local: Executor | None, metrics: object
+) -> Executor:
+    from ..metrics import Metrics
+    from ..workers.celery_executor import CeleryExecutor
+
+    assert settings.broker_url is not None and isinstance(metrics, Metrics)
+    metrics.enable_remote()
+    return CeleryExecutor(
+        settings.broker_url,
+        tier,
+        queue_size=settings.queue_size,
+        batch_queue_size=settings.batch_queue_size,
+        deadline_s=settings.render_deadline_s,
+        retry_after_s=settings.retry_after_s,
+        fallback=local,
+        on_render=metrics.observe_render,
+        on_remote=metrics.observe_remote,
+    )

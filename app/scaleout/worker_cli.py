@@ -1,0 +1,79 @@
+"""`cubeprobe worker`: a Celery worker (prefork pool) that renders for `cubeprobe serve`."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import sys
+from typing import Any
+
+from pydantic import ValidationError
+
+
+def add_worker_parser(sub: Any) -> None:
+    worker = sub.add_parser(
+        "worker",
+        help="run render workers for remote `cubeprobe serve` replicas (Celery + Redis)",
+        description="A Celery worker: --concurrency processes, each with its own GL context, "
+        "taking interactive renders before batch ones. Also reads CUBEPROBE_RENDER_DEADLINE_S, "
+        "CUBEPROBE_RECYCLE_AFTER and CUBEPROBE_SHARED_CACHE_BYTES (README, 'Scale-out').",
+    )
+    worker.add_argument("--broker", help="redis://host:port/db (CUBEPROBE_BROKER_URL)")
+    worker.add_argument(
+        "--shared-cache", help="Redis of the shared result tier (default: the broker)"
+    )
+    worker.add_argument(
+        "--concurrency", type=int, default=0, help="render processes (default: cores)"
+    )
+    worker.add_argument("--name", help="Celery node name (default: cubeprobe@HOSTNAME-PID)")
+    worker.add_argument(
+        "--log-level", default="info", choices=["debug", "info", "warning", "error"]
+    )
+    worker.set_defaults(func=run_worker)
+
+
+def run_worker(args: argparse.Namespace) -> int:
+    from ..settings import ServiceSettings, default_workers, setting_errors
+
+    overrides: dict[str, Any] = {"workers": 1}
+    if args.broker:
+        overrides["broker_url"] = args.broker
+    if args.shared_cache:
+        overrides["shared_cache_url"] = args.shared_cache
+    try:
+        settings = ServiceSettings(**overrides)
+    except ValidationError as exc:
+        for line in setting_errors(exc):
+            print(f"cubeprobe worker: invalid setting {line}", file=sys.stderr)
+        return 2
+    if not settings.broker_url:
+        print("cubeprobe worker: --broker or CUBEPROBE_BROKER_URL is required", file=sys.stderr)
+        return 2
+    try:
+        from ..workers.celery_app import QUEUES, WorkerConfig, install_worker, make_celery
+    except ImportError as exc:
+        print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
+        return 2
+    kill_on = os.environ.get("CUBEPROBE_TEST_KILL_ON_EXPOSURE")
+    config = WorkerConfig(
+        shared_url=settings.shared_cache_url or settings.broker_url,
+        shared_bytes=settings.shared_cache_bytes,
+        test_render_delay_s=settings.test_render_delay_s,
+        test_kill_on_exposure=float(kill_on) if kill_on else None,
+    )
+    app = make_celery(settings.broker_url, settings.render_deadline_s, settings.recycle_after)
+    install_worker(app, config)
+    name = args.name or f"cubeprobe@{socket.gethostname()}-{os.getpid()}"
+    argv = [
+        "worker",
+        "--pool=prefork",
+        f"--concurrency={args.concurrency or default_workers()}",
+        f"--queues={','.join(QUEUES)}",
+        f"--hostname={name}",
+        f"--loglevel={args.log_level.upper()}",
+        "--without-gossip",
+        "--without-mingle",
+    ]
+    app.worker_main(argv)
+    return 0

@@ -1,0 +1,217 @@
+"""The Celery app both sides share, and the render task that `cubeprobe worker` runs.
+
+Workers consume `interactive` before `batch` (kombu's "priority" queue order: each fetch
+tries the queues in the order given), hold one task per process (prefetch 1), acknowledge
+late and requeue a task whose process died (so it is delivered again), kill a render that
+passes its hard time limit (the render deadline), and replace a process after
+`recycle_after` tasks. Each pool process creates its GL context when it starts
+(worker_process_init), never in the parent, which forks them.
+
+The task never returns result bytes: it writes the entry into the shared Redis tier under
+the cache key and returns metadata. It counts its deliveries in Redis, so a request that
+killed the process on both of its deliveries is refused on the third instead of being
+retried forever.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from kombu import Queue
+
+if TYPE_CHECKING:
+    from celery import Celery
+
+    from ..store.redis_tier import SharedTierWriter
+
+log = logging.getLogger("cubeprobe.worker")
+
+TASK = "cubeprobe.render"
+QUEUES = ("interactive", "batch")  # the order workers take them in
+MAX_DELIVERIES = 2
+DELIVERIES = "cubeprobe:deliveries:"
+REGISTRY = "cubeprobe:worker:"  # one key per live pool process, refreshed by a heartbeat
+HEARTBEAT_S = 1.0
+REGISTRY_TTL_MS = 5000
+
+
+def make_celery(broker_url: str, deadline_s: float, recycle_after: int = 1000) -> Celery:
+    from celery import Celery
+
+    app = Celery("cubeprobe", broker=broker_url, backend=broker_url, set_as_current=False)
+    app.conf.update(
+        task_queues=[Queue(name, routing_key=name) for name in QUEUES],
+        task_default_queue="interactive",
+        task_serializer="json",
+        result_serializer="json",
+        accept_content=["json"],
+        result_accept_content=["json"],
+        result_expires=600,
+        task_acks_late=True,
+        task_reject_on_worker_lost=True,
+        worker_prefetch_multiplier=1,
+        task_time_limit=deadline_s,
+        worker_max_tasks_per_child=recycle_after,
+        worker_hijack_root_logger=False,
+        broker_connection_retry_on_startup=True,
+        broker_connection_timeout=2,
+        task_publish_retry=False,
+        broker_transport_options={
+            "queue_order_strategy": "priority",
+            # a task unacknowledged this long (its whole worker host died) is delivered again;
+            # longer than any render can run, as it is killed at the deadline
+            "visibility_timeout": int(deadline_s * 2 + 60),
+            "socket_connect_timeout": 2,
+        },
+        redis_socket_connect_timeout=2,
+        worker_send_task_events=False,
+    )
+    return app
+
+
+@dataclass
+class WorkerConfig:
+    shared_url: str
+    shared_bytes: int
+    test_render_delay_s: float = 0.0
+    test_kill_on_exposure: float | None = None  # tests: a request with it kills its process
+
+
+class _ProcessState:
+    """What one pool process holds: its GL renderer string, Redis clients, its counters."""
+
+    def __init__(self, config: WorkerConfig) -> None:
+        import redis
+
+        from ..store.redis_tier import SharedTierWriter
+
+        self.config = config
+        self.redis = redis.Redis.from_url(config.shared_url, socket_connect_timeout=2)
+        self.tier: SharedTierWriter = SharedTierWriter(self.redis, config.shared_bytes)
+        self.host = socket.gethostname()
+        self.pid = os.getpid()
+        self.renders = 0
+        self.state = "starting"
+        self.renderer: str | None = None
+        self.error: str | None = None
+        try:
+            from renderer.pipeline import render_request
+            from renderer.render.gl_context import renderer_string
+            from renderer.request import RenderRequest
+
+            self.renderer = renderer_string()
+            render_request(RenderRequest(size=2))  # compile shaders now, not on a request
+            self.state = "ready"
+        except Exception as exc:  # GLUnavailable, a missing driver
+            self.state, self.error = "failed", f"{type(exc).__name__}: {exc}"
+            log.error("worker process %d has no GL context: %s", self.pid, self.error)
+        threading.Thread(target=self._beat, name="cubeprobe-heartbeat", daemon=True).start()
+
+    def _beat(self) -> None:
+        from redis.exceptions import RedisError
+
+        while True:
+            try:
+                self.publish()
+            except RedisError:
+                pass  # Redis is down: the key expires, the replicas see no worker
+            time.sleep(HEARTBEAT_S)
+
+    def publish(self) -> None:
+        info = {
+            "host": self.host,
+            "pid": self.pid,
+            "state": self.state,
+            "renderer": self.renderer,
+            "renders": self.renders,
+            "error": self.error,
+        }
+        self.redis.set(f"{REGISTRY}{self.host}:{self.pid}", json.dumps(info), px=REGISTRY_TTL_MS)
+
+
+_config: WorkerConfig | None = None
+_state: _ProcessState | None = None
+
+
+def install_worker(app: Celery, config: WorkerConfig) -> None:
+    """Register the render task and the per-process start-up on `app` (worker side)."""
+    from celery.signals import worker_process_init, worker_process_shutdown
+
+    global _config
+    _config = config
+
+    @worker_process_init.connect(weak=False)
+    def _init(**_: Any) -> None:
+        global _state
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process decides when to stop
+        assert _config is not None
+        _state = _ProcessState(_config)
+
+    @worker_process_shutdown.connect(weak=False)
+    def _shutdown(**_: Any) -> None:
+        if _state is not None:
+            try:
+                _state.redis.delete(f"{REGISTRY}{_state.host}:{_state.pid}")
+            except Exception:
+                pass
+
+    app.task(name=TASK, bind=True)(render_task)
+
+
+def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
+    """Render one request and store it in the shared tier; returns metadata only."""
+    state = _state
+    if state is None:  # worker_process_init did not run (a solo pool)
+        return {"status": "unavailable", "message": "this worker process has no GL context"}
+    delivery = int(state.redis.incr(DELIVERIES + self.request.id))
+    state.redis.expire(DELIVERIES + self.request.id, 3600)
+    if delivery > MAX_DELIVERIES:
+        log.error("task %s killed its worker on every delivery; refusing it", self.request.id)
+        return {"status": "poison", "deliveries": delivery - 1}
+    if state.state == "failed":
+        return {"status": "unavailable", "message": state.error}
+    if state.tier.contains(key):  # another replica's render finished meanwhile
+        return {"status": "ok", "key": key, "render_ms": 0.0, "encode_ms": 0.0,
+                "pid": state.pid, "delivery": delivery, "cached": True}  # fmt: skip
+    from renderer.request import RenderRequest
+
+    from ..respond import download_name
+    from ..store.base import StoredResult
+
+    state.state = "busy"
+    state.publish()
+    try:
+        req = RenderRequest.model_validate_json(request_json)
+        if state.config.test_render_delay_s:
+            time.sleep(state.config.test_render_delay_s)
+        if state.config.test_kill_on_exposure == req.exposure:
+            os.kill(os.getpid(), signal.SIGKILL)
+        from renderer.pipeline import render_request
+
+        try:
+            out = render_request(req)
+        except Exception as exc:
+            return {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+        result = StoredResult(
+            data=out.data,
+            media_type=req.media_type,
+            extension=req.extension,
+            render_ms=out.render_ms,
+            encode_ms=out.encode_ms,
+            filename=download_name(req, key),
+        )
+        state.tier.put(key, result)
+        state.renders += 1
+        return {"status": "ok", "key": key, "render_ms": out.render_ms,
+                "encode_ms": out.encode_ms, "pid": state.pid, "delivery": delivery}  # fmt: skip
+    finally:
+        state.state = "ready"
+        state.publish()
