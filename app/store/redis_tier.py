@@ -111,8 +111,11 @@ class RedisTier(ResultStore):
         return time.monotonic() < self._skip_until
 
     def _error(self, op: str, exc: Exception) -> None:
+        from redis.exceptions import ConnectionError, TimeoutError
+
         self._stats.errors += 1
-        self._skip_until = time.monotonic() + _SKIP_AFTER_ERROR_S
+        if isinstance(exc, ConnectionError | TimeoutError):  # not for a refused command
+            self._skip_until = time.monotonic() + _SKIP_AFTER_ERROR_S
         if self._stats.errors <= 5 or self._stats.errors % 100 == 0:
             log.warning("shared cache %s failed (%s): %s", op, type(exc).__name__, exc)
 
@@ -155,7 +158,9 @@ class RedisTier(ResultStore):
     async def put(self, key: str, result: StoredResult) -> None:
         if self._fresh.pop(key, None) == len(result.data):
             return  # the worker's write is already there and was just marked recently used
-        reply = await self._call("write", self._put, key, encode_entry(result), self.max_bytes)
+        reply = await self._call(
+            "write", self._put, key, encode_entry(result), self.max_bytes, PREFIX
+        )
         if reply is not None:
             evicted, total, entries = (int(v) for v in reply)
             self._stats.evictions += evicted

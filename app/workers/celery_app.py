@@ -40,7 +40,7 @@ MAX_DELIVERIES = 2
 DELIVERIES = "cubeprobe:deliveries:"
 REGISTRY = "cubeprobe:worker:"  # one key per live pool process, refreshed by a heartbeat
 HEARTBEAT_S = 1.0
-REGISTRY_TTL_MS = 5000
+REGISTRY_TTL_MS = 3000  # a killed process drops out of /readyz within this
 
 
 def make_celery(broker_url: str, deadline_s: float, recycle_after: int = 1000) -> Celery:

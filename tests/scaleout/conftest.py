@@ -122,12 +122,17 @@ def run_worker(
 
 
 def wait_for_processes(r: RedisServer, n: int, worker: Worker | None = None) -> None:
+    """Until exactly n processes are listed, all with a GL context (a killed one's record
+    lingers until its heartbeat key expires)."""
     deadline = time.monotonic() + START_S
-    while sum(p["state"] in ("ready", "busy") for p in worker_processes(r)) < n:
+    while True:
+        found = worker_processes(r)
+        if len(found) == n and all(p["state"] in ("ready", "busy") for p in found):
+            return
         if worker is not None and worker.proc.poll() is not None:
             pytest.fail(f"worker exited:\n{worker.log()[-3000:]}")
         if time.monotonic() > deadline:
-            pytest.fail(f"{n} worker processes not ready in {START_S} s")
+            pytest.fail(f"{n} worker processes not ready in {START_S} s: {found}")
         time.sleep(0.1)
 
 
