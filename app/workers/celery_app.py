@@ -107,6 +107,8 @@ class _ProcessState:
             from renderer.render.gl_context import renderer_string
             from renderer.request import RenderRequest
 
+            from ..respond import download_name  # noqa: F401 - imported now, not on a task
+
             self.renderer = renderer_string()
             render_request(RenderRequest(size=2))  # compile shaders now, not on a request
             self.state = "ready"
@@ -171,8 +173,9 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
     state = _state
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
-    delivery = int(state.redis.incr(DELIVERIES + self.request.id))
-    state.redis.expire(DELIVERIES + self.request.id, 3600)
+    with state.redis.pipeline(transaction=False) as pipe:
+        pipe.incr(DELIVERIES + self.request.id).expire(DELIVERIES + self.request.id, 3600)
+        delivery = int(pipe.execute()[0])
     if delivery > MAX_DELIVERIES:
         log.error("task %s killed its worker on every delivery; refusing it", self.request.id)
         return {"status": "poison", "deliveries": delivery - 1}

@@ -104,7 +104,8 @@ def run_worker(
     log_path = tmp / f"worker-{time.monotonic_ns()}.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
-            [CUBEPROBE, "worker", "--broker", r.url, "--concurrency", str(concurrency)],
+            [CUBEPROBE, "worker", "--broker", r.url, "--concurrency", str(concurrency),
+             "--log-level", "warning"],
             env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
         )  # fmt: skip
     worker = Worker(proc, log_path)

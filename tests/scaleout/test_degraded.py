@@ -1,0 +1,115 @@
+"""Redis stopped and restarted under load; the shared tier's byte budget (LRU)."""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from app.store.base import StoredResult
+from app.store.redis_tier import RedisTier
+from tests.service.conftest import run_server, unique_request
+
+from .conftest import run_redis, run_worker, wait_for_processes
+
+pytestmark = pytest.mark.slow
+
+
+def test_redis_down_gives_only_503_with_retry_after_then_full_service(tmp_path: Path) -> None:
+    with (
+        run_redis(tmp_path) as r,
+        run_worker(r, tmp_path, concurrency=1),
+        run_server(tmp_path, broker_url=r.url, workers=0, retry_after_s=1) as api,
+    ):
+        stored = unique_request(size=8)
+        assert httpx.post(f"{api.url}/cubemap", json=stored, timeout=30).status_code == 200
+        phase = ["up"]
+        seen: list[tuple[str, int, str | None]] = []
+        stop = threading.Event()
+
+        def load() -> None:
+            with httpx.Client(base_url=api.url, timeout=30) as http:
+                while not stop.is_set():
+                    now = phase[0]
+                    answer = http.post("/cubemap", json=unique_request(size=8))
+                    seen.append((now, answer.status_code, answer.headers.get("retry-after")))
+                    if answer.status_code == 503:
+                        assert answer.json()["type"].startswith("urn:cubeprobe:problem:")
+                        time.sleep(0.05)
+
+        thread = threading.Thread(target=load)
+        thread.start()
+        try:
+            time.sleep(1.0)
+            phase[0] = "stopping"
+            r.stop()
+            time.sleep(0.5)
+            phase[0] = "down"
+            time.sleep(2.0)
+            # a result the replica holds itself still serves while Redis is down
+            hit = httpx.post(f"{api.url}/cubemap", json=stored, timeout=30)
+            assert hit.status_code == 200 and hit.headers["x-cache"] == "hit"
+            ready = httpx.get(f"{api.url}/readyz", timeout=10)
+            assert ready.status_code == 503 and ready.json()["dependencies"]["broker"] == "down"
+            phase[0] = "restarting"
+            r.start()
+            wait_for_processes(r, 1)  # the worker reconnects and heartbeats again
+            phase[0] = "back"
+            deadline = time.monotonic() + 60
+            while sum(1 for p, s, _ in seen[-5:] if p == "back" and s == 200) < 5:
+                assert time.monotonic() < deadline, seen[-10:]
+                time.sleep(0.1)
+        finally:
+            stop.set()
+            thread.join(timeout=60)
+    statuses = {s for _, s, _ in seen}
+    assert statuses <= {200, 503}, seen
+    down = [(s, ra) for p, s, ra in seen if p == "down"]
+    assert down and all(s == 503 and ra == "1" for s, ra in down), down
+    assert any(p == "up" and s == 200 for p, s, _ in seen)
+
+
+def _result(n: int) -> StoredResult:
+    return StoredResult(bytes([n]) * 1000, "image/png", "png", 1.0, 1.0, f"p{n}.png")
+
+
+def test_shared_tier_keeps_its_byte_budget_least_recently_used_first(tmp_path: Path) -> None:
+    import redis.asyncio
+
+    keys = [f"{n:064x}" for n in range(4)]
+
+    async def scenario(url: str) -> None:
+        client = redis.asyncio.Redis.from_url(url)
+        tier = RedisTier(client, max_bytes=3 * 1200)  # three entries of ~1.1 kB
+        for n in range(3):
+            await tier.put(keys[n], _result(n))
+        assert await tier.get(keys[0]) == _result(0)  # 0 is now the most recently used
+        await tier.put(keys[3], _result(3))  # evicts 1, the least recently used
+        assert await tier.get(keys[1]) is None
+        for n in (0, 2, 3):
+            assert await tier.get(keys[n]) == _result(n)
+        stats = tier.stats()["shared"]
+        assert stats.entries == 3 and stats.evictions == 1 and stats.bytes <= 3 * 1200
+        # a corrupt entry is a miss and is deleted, never served
+        await client.set("cubeprobe:result:" + keys[0], b"garbage")
+        assert await tier.get(keys[0]) is None
+        assert tier.stats()["shared"].corrupt == 1
+        assert not await client.exists("cubeprobe:result:" + keys[0])
+        await client.aclose()
+
+    with run_redis(tmp_path) as r:
+        asyncio.run(scenario(r.url))
+        r.stop()
+
+        # Redis gone: a miss counted as an error, never an exception
+        async def down() -> None:
+            tier = RedisTier(redis.asyncio.Redis.from_url(r.url, socket_connect_timeout=1), 10**6)
+            assert await tier.get(keys[2]) is None
+            await tier.put(keys[2], _result(2))
+            assert tier.stats()["shared"].errors >= 1 and tier.down
+
+        asyncio.run(down())
