@@ -174,7 +174,8 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
     with state.redis.pipeline(transaction=False) as pipe:
-        pipe.incr(DELIVERIES + self.request.id).expire(DELIVERIES + self.request.id, 3600)
+        pipe.incr(DELIVERIES + self.request.id)
+        pipe.expire(DELIVERIES + self.request.id, 3600)
         delivery = int(pipe.execute()[0])
     if delivery > MAX_DELIVERIES:
         log.error("task %s killed its worker on every delivery; refusing it", self.request.id)
