@@ -19,7 +19,9 @@ WORKDIR /opt/cubeprobe
 COPY pyproject.toml README.md ./
 COPY renderer ./renderer
 COPY app ./app
-RUN pip install .
+# `--build-arg CUBEPROBE_EXTRAS=[scale]` adds Celery and Redis (compose.yaml does).
+ARG CUBEPROBE_EXTRAS=
+RUN pip install ".${CUBEPROBE_EXTRAS}"
 
 RUN useradd --system --uid 10001 --home-dir /var/lib/cubeprobe --create-home cubeprobe
 USER cubeprobe

@@ -26,6 +26,11 @@ def add_worker_parser(sub: Any) -> None:
     worker.add_argument(
         "--concurrency", type=int, default=0, help="render processes (default: cores)"
     )
+    worker.add_argument(
+        "--egl-device",
+        type=int,
+        help="EGL device index every process renders on (sets GLCONTEXT_DEVICE_INDEX)",
+    )
     worker.add_argument("--name", help="Celery node name (default: cubeprobe@HOSTNAME-PID)")
     worker.add_argument(
         "--log-level", default="info", choices=["debug", "info", "warning", "error"]
@@ -55,6 +60,8 @@ def run_worker(args: argparse.Namespace) -> int:
     except ImportError as exc:
         print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
         return 2
+    if args.egl_device is not None:  # glcontext reads it when each process creates its context
+        os.environ["GLCONTEXT_DEVICE_INDEX"] = str(args.egl_device)
     kill_on = os.environ.get("CUBEPROBE_TEST_KILL_ON_EXPOSURE")
     config = WorkerConfig(
         shared_url=settings.shared_cache_url or settings.broker_url,
