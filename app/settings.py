@@ -157,7 +157,7 @@ class ServiceSettings(RenderLimits):
         if self.protect_reads and not self.api_keys:
             raise ValueError("protect_reads needs api_keys")
         if self.workers == 0 and not self.broker_url:
-            raise ValueError("workers=0 needs broker_url (remote workers)")
+            raise ValueError("CUBEPROBE_WORKERS=0 needs CUBEPROBE_BROKER_URL (remote workers)")
         return self
 
     def render_limits(self) -> RenderLimits:

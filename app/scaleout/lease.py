@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 from ..store import StoredResult
 from ..workers import (
+    BrokerUnavailable,
     ExecutorError,
     QueueFull,
     RendererUnavailable,
@@ -50,7 +51,8 @@ if redis.call('GET', KEYS[1]) == ARGV[1] then return redis.call('DEL', KEYS[1]) 
 return 0
 """
 _ERRORS: dict[str, type[ExecutorError]] = {
-    cls.__name__: cls for cls in (RenderFailed, RenderTimeout, WorkerCrashed, RendererUnavailable)
+    cls.__name__: cls
+    for cls in (RenderFailed, RenderTimeout, WorkerCrashed, BrokerUnavailable, RendererUnavailable)
 }
 
 Lookup = Callable[[str], Awaitable[StoredResult | None]]
@@ -139,7 +141,7 @@ class ReplicaFlights:
             try:
                 value = await self.client.get(LEASE + key)
             except RedisError as exc:
-                raise RendererUnavailable(f"the shared cache is unreachable ({exc})") from exc
+                raise BrokerUnavailable(f"the shared cache is unreachable ({exc})") from exc
             if value is None:
                 return holder
             holder = value.decode() if isinstance(value, bytes) else str(value)
