@@ -9,6 +9,7 @@ SECTIONS = [
     ("Renderer (issue 2)", "bench.render_bench"),
     ("Service (issue 3)", "bench.service_bench"),
     ("Batches (issue 5)", "bench.batch_bench"),
+    ("Scale-out (issue 12)", "bench.scaleout_bench"),
 ]
 
 

@@ -19,6 +19,7 @@ from collections.abc import Awaitable, Callable
 from typing import TYPE_CHECKING
 
 from ..store import StoredResult
+from ..store.redis_tier import PREFIX
 from ..workers import (
     BrokerUnavailable,
     ExecutorError,
@@ -46,6 +47,13 @@ if redis.call('GET', KEYS[1]) == ARGV[1] then
 end
 return 0
 """
+# One round trip for "take the lease, unless the result is already in the shared tier":
+# 1: taken (nothing stored); 0: stored, not taken; else the current holder's token.
+_ACQUIRE_LUA = """
+if redis.call('EXISTS', KEYS[2]) == 1 then return 0 end
+if redis.call('SET', KEYS[1], ARGV[1], 'NX', 'PX', ARGV[2]) then return 1 end
+return redis.call('GET', KEYS[1]) or 0
+"""
 _RELEASE_LUA = """
 if redis.call('GET', KEYS[1]) == ARGV[1] then return redis.call('DEL', KEYS[1]) end
 return 0
@@ -66,6 +74,8 @@ class ReplicaFlights:
         self.retry_after_s = retry_after_s
         self._renew = client.register_script(_RENEW_LUA)
         self._release = client.register_script(_RELEASE_LUA)
+        self._acquire = client.register_script(_ACQUIRE_LUA)
+        self._releasing: set[asyncio.Task[None]] = set()
         self.waited = 0  # renders this replica waited for on another one
         self.taken_over = 0  # leases found expired and taken
         self.unleased = 0  # renders run without a lease (Redis unreachable)
@@ -78,30 +88,28 @@ class ReplicaFlights:
         holder: str | None = None
         while True:
             try:
-                taken = await self.client.set(LEASE + key, token, nx=True, px=self.lease_ms)
+                state = await self._acquire(
+                    keys=[LEASE + key, PREFIX + key], args=[token, self.lease_ms]
+                )
             except RedisError as exc:
                 self.unleased += 1
                 log.warning("no lease for %s (%s): rendering without one", key[:16], exc)
                 return await render()
-            if taken:
+            if state == 1:
                 self.taken_over += holder is not None
-                # Under the lease, look again: a holder may have finished since our miss.
-                found = await lookup(key)
-                if found is not None:
-                    await self._free(key, token)
-                    return found, False
                 return await self._lead(key, token, render)
-            holder = await self._wait(key)
-            if holder is None:
-                continue  # released between SET and GET: try again
-            self.waited += 1
-            error = await self._error_of(holder)
-            if error is not None:
-                raise error
-            found = await lookup(key)
+            if state != 0:  # another replica holds it: wait until it lets go
+                holder = await self._wait(key)
+                if holder is None:
+                    continue  # released between our two reads: try again
+                self.waited += 1
+                error = await self._error_of(holder)
+                if error is not None:
+                    raise error
+            found = await lookup(key)  # through the tiers: a hit is copied into memory
             if found is not None:
                 return found, False
-            # The holder died (or its result is gone already): take the lease over.
+            # The holder died, or its result is gone already: take the lease over.
 
     async def _lead(self, key: str, token: str, render: Render) -> tuple[StoredResult, bool]:
         renewer = asyncio.ensure_future(self._keep(key, token))
@@ -112,7 +120,10 @@ class ReplicaFlights:
             raise
         finally:
             renewer.cancel()
-            await self._free(key, token)
+            # Not awaited: the answer need not wait for it; waiters see it a moment later.
+            release = asyncio.ensure_future(self._free(key, token))
+            self._releasing.add(release)
+            release.add_done_callback(self._releasing.discard)
 
     async def _keep(self, key: str, token: str) -> None:
         from redis.exceptions import RedisError

@@ -83,11 +83,13 @@ class SharedTierWriter:
         self.max_bytes = max_bytes
         self._put = client.register_script(PUT_LUA)
 
-    def put(self, key: str, result: StoredResult) -> None:
-        self._put(keys=_KEYS, args=[check_key(key), encode_entry(result), self.max_bytes, PREFIX])
-
-    def contains(self, key: str) -> bool:
-        return bool(self.client.exists(PREFIX + check_key(key)))
+    def put(self, key: str, result: StoredResult, pipe: Any = None) -> None:
+        """Store `result` (queued on `pipe` when given: the caller executes it)."""
+        args: list[Any] = [check_key(key), encode_entry(result), self.max_bytes, PREFIX]
+        if pipe is None:
+            self._put(keys=_KEYS, args=args)
+        else:  # EVAL, not a registered script: a pipeline would first ask SCRIPT EXISTS
+            pipe.eval(PUT_LUA, len(_KEYS), *_KEYS, *args)
 
 
 class RedisTier(ResultStore):

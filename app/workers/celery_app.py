@@ -127,7 +127,8 @@ class _ProcessState:
                 pass  # Redis is down: the key expires, the replicas see no worker
             time.sleep(HEARTBEAT_S)
 
-    def publish(self) -> None:
+    def publish(self, pipe: Any = None) -> None:
+        """Write this process's heartbeat record (into `pipe` when given)."""
         info = {
             "host": self.host,
             "pid": self.pid,
@@ -136,7 +137,8 @@ class _ProcessState:
             "renders": self.renders,
             "error": self.error,
         }
-        self.redis.set(f"{REGISTRY}{self.host}:{self.pid}", json.dumps(info), px=REGISTRY_TTL_MS)
+        target = self.redis if pipe is None else pipe
+        target.set(f"{REGISTRY}{self.host}:{self.pid}", json.dumps(info), px=REGISTRY_TTL_MS)
 
 
 _config: WorkerConfig | None = None
@@ -169,41 +171,44 @@ def install_worker(app: Celery, config: WorkerConfig) -> None:
 
 
 def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
-    """Render one request and store it in the shared tier; returns metadata only."""
+    """Render one request and store it in the shared tier; returns metadata only.
+
+    Two Redis round trips per task (each one a pipeline): count the delivery and mark the
+    process busy; store the result and mark it ready."""
     state = _state
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
-    with state.redis.pipeline(transaction=False) as pipe:
-        pipe.incr(DELIVERIES + self.request.id)
-        pipe.expire(DELIVERIES + self.request.id, 3600)
-        delivery = int(pipe.execute()[0])
-    if delivery > MAX_DELIVERIES:
-        log.error("task %s killed its worker on every delivery; refusing it", self.request.id)
-        return {"status": "poison", "deliveries": delivery - 1}
     if state.state == "failed":
         return {"status": "unavailable", "message": state.error}
-    if state.tier.contains(key):  # another replica's render finished meanwhile
-        return {"status": "ok", "key": key, "render_ms": 0.0, "encode_ms": 0.0,
-                "pid": state.pid, "delivery": delivery, "cached": True}  # fmt: skip
+    from renderer.pipeline import render_request
     from renderer.request import RenderRequest
 
     from ..respond import download_name
     from ..store.base import StoredResult
 
     state.state = "busy"
-    state.publish()
+    with state.redis.pipeline(transaction=False) as pipe:
+        pipe.incr(DELIVERIES + self.request.id)
+        pipe.expire(DELIVERIES + self.request.id, 3600)
+        state.publish(pipe)
+        delivery = int(pipe.execute()[0])
+    done: dict[str, Any] = {"status": "error", "message": "the render did not finish"}
+    result: StoredResult | None = None
     try:
+        if delivery > MAX_DELIVERIES:
+            log.error("task %s killed its worker on every delivery; refused", self.request.id)
+            done = {"status": "poison", "deliveries": delivery - 1}
+            return done
         req = RenderRequest.model_validate_json(request_json)
         if state.config.test_render_delay_s:
             time.sleep(state.config.test_render_delay_s)
         if state.config.test_kill_on_exposure == req.exposure:
             os.kill(os.getpid(), signal.SIGKILL)
-        from renderer.pipeline import render_request
-
         try:
             out = render_request(req)
         except Exception as exc:
-            return {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+            done = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
+            return done
         result = StoredResult(
             data=out.data,
             media_type=req.media_type,
@@ -212,10 +217,14 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
             encode_ms=out.encode_ms,
             filename=download_name(req, key),
         )
-        state.tier.put(key, result)
         state.renders += 1
-        return {"status": "ok", "key": key, "render_ms": out.render_ms,
+        done = {"status": "ok", "key": key, "render_ms": out.render_ms,
                 "encode_ms": out.encode_ms, "pid": state.pid, "delivery": delivery}  # fmt: skip
+        return done
     finally:
         state.state = "ready"
-        state.publish()
+        with state.redis.pipeline(transaction=False) as pipe:
+            if result is not None:
+                state.tier.put(key, result, pipe)
+            state.publish(pipe)
+            pipe.execute()

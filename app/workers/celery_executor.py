@@ -79,6 +79,14 @@ class CeleryExecutor:
         self._on_render = on_render
         self._on_remote = on_remote
         self.celery = make_celery(broker_url, deadline_s)
+        # Publishing must fail fast when Redis is gone (kombu would retry connecting forever)
+        self.celery.conf.broker_transport_options = {
+            **self.celery.conf.broker_transport_options,
+            "max_retries": 1,
+            "interval_start": 0,
+            "interval_step": 0.2,
+            "interval_max": 0.2,
+        }
         self.redis: redis.asyncio.Redis = redis.asyncio.Redis.from_url(
             broker_url, socket_connect_timeout=1, socket_timeout=5
         )
@@ -86,6 +94,7 @@ class CeleryExecutor:
         self._pubsub: Any = None
         self._tasks: list[asyncio.Task[None]] = []
         self._counts: Counter[str] = Counter()
+        self._sent: Counter[str] = Counter()  # tasks sent since the last refresh, per queue
         self._snapshot = ExecutorStatus(
             workers=[], queued={p.name.lower(): 0 for p in Priority},
             capacity={p.name.lower(): n for p, n in self.capacity.items()},
@@ -157,15 +166,20 @@ class CeleryExecutor:
         fut: asyncio.Future[dict[str, Any]] = asyncio.get_running_loop().create_future()
         self._waiters[task_id] = fut
         try:
+            # The depth Redis had at the last refresh plus what this replica sent since: a
+            # bound without a round trip per render (other replicas' sends show within 1 s).
+            if not self.broker_up:  # seen down by the listener or the refresher (<= 1 s ago)
+                raise BrokerUnavailable("the broker is unreachable")
+            depth = self._snapshot.queued[queue] + self._sent[queue]
+            if depth >= self.capacity[priority]:
+                self._counts["rejected"] += 1
+                raise QueueFull(self.retry_after_s)
             try:
-                depth = int(await self.redis.llen(queue))
-                if depth >= self.capacity[priority]:
-                    self._counts["rejected"] += 1
-                    raise QueueFull(self.retry_after_s)
                 if self._pubsub is not None:
                     await self._pubsub.subscribe(_META + task_id)
                 body = req.model_dump_json()
                 await asyncio.to_thread(self._send, task_id, body, key, queue)
+                self._sent[queue] += 1
             except (RedisError, OSError) as exc:
                 self._broker_down(exc)
                 raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
@@ -193,8 +207,8 @@ class CeleryExecutor:
             TASK,
             args=[body, key],
             task_id=task_id,
-            queue=queue,
-            routing_key=queue,
+            exchange="",  # the default exchange: kombu pushes to the list `queue` directly,
+            routing_key=queue,  # without reading the exchange's bindings from Redis first
             time_limit=self.deadline_s,
             retry=False,
         )
@@ -303,10 +317,12 @@ class CeleryExecutor:
                 ):
                     if raw is not None:
                         self._deliver(task_id, raw)
+            sent = Counter(self._sent)
             async with self.redis.pipeline(transaction=False) as pipe:
                 for name in QUEUES:
                     pipe.llen(name)
                 queued = [int(n) for n in await pipe.execute()]
+            self._sent -= sent  # those are in `queued` now (or already taken)
             names = [k async for k in self.redis.scan_iter(match=REGISTRY + "*", count=1000)]
             infos = [json.loads(v) for v in await self.redis.mget(names) if v] if names else []
         except (RedisError, OSError) as exc:
