@@ -14,7 +14,7 @@ from app.store.base import StoredResult
 from app.store.redis_tier import RedisTier
 from tests.service.conftest import run_server, unique_request
 
-from .conftest import run_redis, run_worker, wait_for_processes
+from .conftest import RedisServer, run_redis, run_worker, wait_for_processes, worker_processes
 
 pytestmark = pytest.mark.slow
 
@@ -113,3 +113,40 @@ def test_shared_tier_keeps_its_byte_budget_least_recently_used_first(tmp_path: P
             assert tier.stats()["shared"].errors >= 1 and tier.down
 
         asyncio.run(down())
+
+
+def remote(r: RedisServer) -> dict[str, object]:
+    return {"broker_url": r.url, "workers": 0}
+
+
+def test_the_deadline_kills_the_render_504_and_processes_recycle(tmp_path: Path) -> None:
+    (tmp_path / "strict").mkdir()
+    (tmp_path / "patient").mkdir()
+    with (
+        run_redis(tmp_path) as r,
+        run_worker(r, tmp_path, concurrency=1, test_render_delay_s=1.5, recycle_after=2),
+        run_server(tmp_path / "strict", render_deadline_s=0.5, **remote(r)) as strict,
+        run_server(tmp_path / "patient", render_deadline_s=30, **remote(r)) as patient,
+    ):
+
+        def replaced(old: int) -> int:
+            """The pid of the one process that took `old`'s place."""
+            deadline = time.monotonic() + 30
+            while True:
+                found = worker_processes(r)
+                if len(found) == 1 and found[0]["pid"] != old and found[0]["state"] == "ready":
+                    return int(found[0]["pid"])
+                assert time.monotonic() < deadline, found
+                time.sleep(0.05)
+
+        pid = worker_processes(r)[0]["pid"]
+        late = httpx.post(f"{strict.url}/cubemap", json=unique_request(size=8), timeout=60)
+        assert late.status_code == 504, late.text
+        assert late.json()["type"] == "urn:cubeprobe:problem:render-timeout"
+        fresh = replaced(pid)  # the process past its deadline was killed and replaced
+        for _ in range(2):
+            ok = httpx.post(f"{patient.url}/cubemap", json=unique_request(size=8), timeout=60)
+            assert ok.status_code == 200, ok.text
+        replaced(fresh)  # recycle_after=2: that process is replaced after two renders
+        ok = httpx.post(f"{patient.url}/cubemap", json=unique_request(size=8), timeout=60)
+        assert ok.status_code == 200, ok.text
