@@ -38,7 +38,8 @@ log = logging.getLogger("cubeprobe.lease")
 LEASE = "cubeprobe:lease:"
 _ERROR = "cubeprobe:lease-error:"
 _ERROR_TTL_MS = 5000
-_POLL_S = 0.01
+_POLL_S = 0.005
+_MAX_POLL_S = 0.05
 
 # Compare-and-set on the holder's token: never extend or free somebody else's lease.
 _RENEW_LUA = """
@@ -109,7 +110,9 @@ class ReplicaFlights:
             found = await lookup(key)  # through the tiers: a hit is copied into memory
             if found is not None:
                 return found, False
-            # The holder died, or its result is gone already: take the lease over.
+            # The holder died, or its result is gone already: take the lease over (after a
+            # pause, should the shared tier be skipping reads after an error meanwhile).
+            await asyncio.sleep(_POLL_S)
 
     async def _lead(self, key: str, token: str, render: Render) -> tuple[StoredResult, bool]:
         renewer = asyncio.ensure_future(self._keep(key, token))
@@ -148,6 +151,7 @@ class ReplicaFlights:
         from redis.exceptions import RedisError
 
         holder: str | None = None
+        pause = _POLL_S
         while True:
             try:
                 value = await self.client.get(LEASE + key)
@@ -156,7 +160,8 @@ class ReplicaFlights:
             if value is None:
                 return holder
             holder = value.decode() if isinstance(value, bytes) else str(value)
-            await asyncio.sleep(_POLL_S)
+            await asyncio.sleep(pause)
+            pause = min(pause * 1.5, _MAX_POLL_S)  # quick for short renders, light for long
 
     async def _leave_error(self, token: str, exc: ExecutorError) -> None:
         from redis.exceptions import RedisError

@@ -157,19 +157,20 @@ class CeleryExecutor:
 
     # -- the remote path ---------------------------------------------------------------
     async def _render_remote(self, req: RenderRequest, priority: Priority) -> RenderOutput:
+        from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
         queue = QUEUES[int(priority)]
-        key = cache_key(req)
+        key = cache_key(req)  # the worker stores the result under it
         task_id = uuid.uuid4().hex
         started = time.monotonic()
         fut: asyncio.Future[dict[str, Any]] = asyncio.get_running_loop().create_future()
         self._waiters[task_id] = fut
         try:
-            # The depth Redis had at the last refresh plus what this replica sent since: a
-            # bound without a round trip per render (other replicas' sends show within 1 s).
             if not self.broker_up:  # seen down by the listener or the refresher (<= 1 s ago)
                 raise BrokerUnavailable("the broker is unreachable")
+            # The depth Redis had at the last refresh plus what this replica sent since: a
+            # bound without a round trip per render (other replicas' sends show within 1 s).
             depth = self._snapshot.queued[queue] + self._sent[queue]
             if depth >= self.capacity[priority]:
                 self._counts["rejected"] += 1
@@ -180,14 +181,9 @@ class CeleryExecutor:
                 body = req.model_dump_json()
                 await asyncio.to_thread(self._send, task_id, body, key, queue)
                 self._sent[queue] += 1
-            except (RedisError, OSError) as exc:
+            except (RedisError, OSError, OperationalError) as exc:
                 self._broker_down(exc)
                 raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
-            except Exception as exc:  # kombu's OperationalError and friends
-                if type(exc).__name__ in ("OperationalError", "ConnectionError"):
-                    self._broker_down(exc)
-                    raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
-                raise
             try:
                 meta = await asyncio.wait_for(asyncio.shield(fut), self.wait_s)
             except TimeoutError:
