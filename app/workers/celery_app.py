@@ -38,6 +38,7 @@ TASK = "cubeprobe.render"
 QUEUES = ("interactive", "batch")  # the order workers take them in
 MAX_DELIVERIES = 2
 DELIVERIES = "cubeprobe:deliveries:"
+DONE = "cubeprobe:done:"  # pub/sub channel per task: its metadata, once it is stored
 REGISTRY = "cubeprobe:worker:"  # one key per live pool process, refreshed by a heartbeat
 HEARTBEAT_S = 1.0
 REGISTRY_TTL_MS = 3000  # a killed process drops out of /readyz within this
@@ -174,7 +175,7 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
     """Render one request and store it in the shared tier; returns metadata only.
 
     Two Redis round trips per task (each one a pipeline): count the delivery and mark the
-    process busy; store the result and mark it ready."""
+    process busy; store the result, mark the process ready and announce the metadata."""
     state = _state
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
@@ -192,7 +193,7 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
         pipe.expire(DELIVERIES + self.request.id, 3600)
         state.publish(pipe)
         delivery = int(pipe.execute()[0])
-    done: dict[str, Any] = {"status": "error", "message": "the render did not finish"}
+    done: dict[str, Any] | None = None  # what the task returns; None while it raises
     result: StoredResult | None = None
     try:
         if delivery > MAX_DELIVERIES:
@@ -227,4 +228,7 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
             if result is not None:
                 state.tier.put(key, result, pipe)
             state.publish(pipe)
+            if done is not None:  # interrupted (time limit, shutdown): Celery's record says
+                # the waiting replica hears of it now, before Celery stores the same metadata
+                pipe.publish(DONE + self.request.id, json.dumps(done))
             pipe.execute()

@@ -1,10 +1,11 @@
 """CeleryExecutor: the Executor that sends renders to `cubeprobe worker`s through Redis.
 
 A render is a Celery task on the `interactive` or `batch` queue (see celery_app.py). The
-replica waits for Celery's result record (metadata only; the bytes are in the shared tier)
-on one Redis pub/sub connection: Celery's Redis backend publishes each record on a channel
-named after its key, and a sweep every second reads the records of all waiting tasks, which
-covers a message published before our subscription. Failures map onto the Executor errors:
+replica hears of its end on one Redis pub/sub connection: the task announces its metadata
+(the bytes are in the shared tier) on `cubeprobe:done:<id>` as it stores the result, and a
+sweep every second reads Celery's result records of all waiting tasks, which covers what
+the task could not announce (its process was killed at the time limit) and a message
+published before our subscription. Failures map onto the Executor errors:
 Celery's time limit -> RenderTimeout (504), a request that killed its worker twice ->
 RenderFailed (500), Redis unreachable -> BrokerUnavailable (503 + Retry-After), or the local
 pool when the replica has one (`fallback`).
@@ -40,7 +41,7 @@ from .base import (
     WorkerCrashed,
     WorkerInfo,
 )
-from .celery_app import QUEUES, REGISTRY, TASK, make_celery
+from .celery_app import DONE, QUEUES, REGISTRY, TASK, make_celery
 
 if TYPE_CHECKING:
     import redis.asyncio
@@ -177,7 +178,7 @@ class CeleryExecutor:
                 raise QueueFull(self.retry_after_s)
             try:
                 if self._pubsub is not None:
-                    await self._pubsub.subscribe(_META + task_id)
+                    await self._pubsub.subscribe(DONE + task_id)
                 body = req.model_dump_json()
                 await asyncio.to_thread(self._send, task_id, body, key, queue)
                 self._sent[queue] += 1
@@ -194,7 +195,7 @@ class CeleryExecutor:
             self._waiters.pop(task_id, None)
             if self._pubsub is not None:
                 try:
-                    await self._pubsub.unsubscribe(_META + task_id)
+                    await self._pubsub.unsubscribe(DONE + task_id)
                 except (RedisError, OSError):
                     pass
 
@@ -255,11 +256,10 @@ class CeleryExecutor:
             log.error("broker unreachable: %s", exc)
         self.broker_up = False
 
-    def _deliver(self, task_id: str, raw: bytes | str) -> None:
+    def _deliver(self, task_id: str, meta: dict[str, Any]) -> None:
         fut = self._waiters.get(task_id)
         if fut is None or fut.done():
             return
-        meta = json.loads(raw)
         if meta.get("status") in ("SUCCESS", "FAILURE"):
             fut.set_result(meta)
 
@@ -277,14 +277,15 @@ class CeleryExecutor:
                 await pubsub.subscribe("cubeprobe:executor")  # a channel, so listen() blocks
                 self._pubsub = pubsub
                 for task_id in list(self._waiters):  # subscribed before this connection
-                    await pubsub.subscribe(_META + task_id)
+                    await pubsub.subscribe(DONE + task_id)
                 async for message in pubsub.listen():
                     if message["type"] != "message":
                         continue
                     channel = message["channel"]
                     channel = channel.decode() if isinstance(channel, bytes) else channel
-                    if channel.startswith(_META):
-                        self._deliver(channel[len(_META) :], message["data"])
+                    if channel.startswith(DONE):  # the task's own return value, as Celery's
+                        result = json.loads(message["data"])  # record would hold it
+                        self._deliver(channel[len(DONE) :], {"status": "SUCCESS", "result": result})
             except (RedisError, OSError) as exc:
                 self._pubsub = None
                 self._broker_down(exc)
@@ -312,7 +313,7 @@ class CeleryExecutor:
                     pending, await self.redis.mget([_META + t for t in pending]), strict=True
                 ):
                     if raw is not None:
-                        self._deliver(task_id, raw)
+                        self._deliver(task_id, json.loads(raw))
             sent = Counter(self._sent)
             async with self.redis.pipeline(transaction=False) as pipe:
                 for name in QUEUES:
