@@ -18,7 +18,7 @@ from .conftest import run_redis, run_worker
 pytestmark = pytest.mark.slow
 
 DELAY_S = 0.2
-RENDERS = 48
+RENDERS = 64  # enough that the ramp at start and end weighs little
 
 
 def _renders_per_s(url: str, processes: int) -> float:
