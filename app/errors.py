@@ -39,6 +39,7 @@ from .request_body import (
 from .scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
 from .scenes.upload import SceneTooLarge, UnsupportedSceneType
 from .workers import (
+    BrokerUnavailable,
     QueueFull,
     RendererUnavailable,
     RenderFailed,
@@ -105,6 +106,9 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(WorkerCrashed, 503, "worker-crashed", "Render worker died",
               "the worker rendering this request died; a replacement is starting, retry",
               retry_after=True),
+    ErrorRule(BrokerUnavailable, 503, "broker-unavailable", "Render broker unavailable",
+              "the queue of the render workers (Redis) cannot be reached; retry after "
+              "Retry-After seconds", retry_after=True),
     ErrorRule(RendererUnavailable, 503, "renderer-unavailable", "Renderer unavailable",
               "no render worker is available (GL context failed, or the service is stopping)",
               retry_after=True),

@@ -1,6 +1,7 @@
 """Render workers: the Executor interface (base.py) and its local process pool (pool.py)."""
 
 from .base import (
+    BrokerUnavailable,
     Executor,
     ExecutorError,
     ExecutorStatus,
@@ -17,6 +18,7 @@ from .base import (
 from .pool import ProcessPool
 
 __all__ = [
+    "BrokerUnavailable",
     "Executor",
     "ExecutorError",
     "ExecutorStatus",
