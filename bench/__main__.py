@@ -14,7 +14,7 @@ SECTIONS = [
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
     ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
-    ("Scale-out: the remote path and the shared tier against the local pool", "bench.scaleout_bench"),
+    ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
 ]
 
 
