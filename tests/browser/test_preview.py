@@ -91,7 +91,7 @@ def test_example_and_render_show_cross_key_and_facts(preview: PreviewPage) -> No
     assert size == [True, 256, 192]
     # Download links: this result directly, the other formats on demand.
     hrefs = page.eval_on_selector_all("#downloads a", "as => as.map(a => a.getAttribute('href'))")
-    assert info["url"] in hrefs and len(hrefs) == 6
+    assert info["url"] in hrefs and len(hrefs) == 8  # downloads.js FORMATS: 8 lines
     # An on-demand link renders that format, then downloads it.
     with page.expect_download(timeout=30_000) as download:
         page.click('#downloads a:text("KTX2 · RGBA8 sRGB")')

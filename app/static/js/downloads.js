@@ -14,6 +14,8 @@ export const FORMATS = [
     label: 'KTX2 · RGBA16F, mips, zstd',
     patch: { format: 'ktx2', pixel: 'rgba16f', mipmaps: true, supercompression: 'zstd' },
   },
+  { label: 'DDS · RGBA16F, mips', patch: { format: 'dds', pixel: 'rgba16f', mipmaps: true } },
+  { label: 'SH · 9 coefficients (JSON)', patch: { format: 'sh' } },
 ];
 
 // A link that renders `docFor` on its first click, then downloads the result.

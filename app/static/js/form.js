@@ -32,9 +32,18 @@ export class RequestForm {
     } else {
       d[path] = value;
     }
+    if (path === 'filter') {
+      if (value === DEFAULTS.filter) delete d.filter;
+      // The ggx chain is a KTX2 (all levels in one file): switch the format with it.
+      if (value === 'ggx' && d.format !== 'ktx2') {
+        d.format = 'ktx2';
+        for (const k of PNG_ONLY) delete d[k];
+      }
+    }
     if (path === 'format') {
       // Fields that do not apply to a format must keep their defaults: leave them out.
       for (const k of value === 'ktx2' ? PNG_ONLY : KTX2_ONLY) delete d[k];
+      if (value !== 'ktx2' && d.filter === 'ggx') delete d.filter;
     }
     this.writeDoc(d);
   }

@@ -2,13 +2,16 @@
 import { relabel, setSplit } from './seam.js';
 import { state } from './state.js';
 import { $ } from './util.js';
+import { loadSh, setMode, setRoughness } from './viewpanel.js';
 
 export function installHooks(form) {
   const viewer = () => state.viewer;
   window.cubeprobeViewer = {
     lookAt: (d) => viewer().lookAt(d),
     setFov: (deg) => viewer().set({ fov: deg }),
-    setMode: (mode) => viewer().set({ mode }),
+    setMode: (mode) => setMode(mode),
+    setRoughness: (r) => setRoughness(r),
+    loadSh: () => loadSh(),
     setError: (on) => {
       $('#opt-error').checked = on;
       viewer().set({ error: on });
@@ -49,7 +52,9 @@ export function installHooks(form) {
         frames: v.frames,
         width: v.canvas.width,
         height: v.canvas.height,
-        busy: state.viewerBusy || state.split.busy,
+        busy: state.viewerBusy || state.split.busy || state.sh.busy,
+        roughness: v.roughness,
+        sh: { loaded: Boolean(v.sh), key: state.sh.key, forKey: state.sh.forKey, error: state.sh.error },
         error: state.viewerError,
         split: state.split.on && v.views.length === 2,
         key: state.viewerKey ?? null,
@@ -59,6 +64,7 @@ export function installHooks(form) {
           pixel: view.probe.pixel,
           levels: view.probe.levels.length,
           source: view.probe.source,
+          filter: view.probe.filter?.filter ?? null,
         })),
       };
     },

@@ -3,7 +3,8 @@
 // KTX2 file (ktx-parse, vendored) or sliced out of a PNG cross or strip.
 //
 // A probe is { size, pixel: 'rgba8' | 'rgba16f', seam: 'fov' | 'none', source,
-//              levels: [{ size, faces: [6 x Uint8Array | Uint16Array] }] }
+//              levels: [{ size, faces: [6 x Uint8Array | Uint16Array] }],
+//              filter: the KTX2's cubeprobe.filter record, or null }
 // rgba8 faces hold sRGB-encoded bytes; rgba16f faces hold linear half floats.
 import {
   KHR_SUPERCOMPRESSION_NONE,
@@ -55,6 +56,12 @@ export function probeFromKtx2(bytes, source = 'ktx2') {
   if (c.keyValue['cubeprobe.seam'] !== undefined) {
     seam = JSON.parse(text(c.keyValue['cubeprobe.seam'])).mode;
   }
+  // The prefilter record (README, "Image-based lighting"): which filter, and per level the
+  // roughness it holds; the viewer's roughness slider reads its mapping from here.
+  let filter = null;
+  if (c.keyValue['cubeprobe.filter'] !== undefined) {
+    filter = JSON.parse(text(c.keyValue['cubeprobe.filter']));
+  }
   const levels = c.levels.map((level, l) => {
     let data = level.levelData;
     if (c.supercompressionScheme === KHR_SUPERCOMPRESSION_ZSTD) data = zstdDecompress(data);
@@ -71,7 +78,7 @@ export function probeFromKtx2(bytes, source = 'ktx2') {
     }
     return { size: n, faces };
   });
-  return { size: c.pixelWidth, pixel, seam, source, levels };
+  return { size: c.pixelWidth, pixel, seam, source, levels, filter };
 }
 
 // PNG cross or strip -> faces. The decoded bitmap keeps the file's bytes (no colour-space
@@ -110,7 +117,7 @@ export async function probeFromImage(blob, layout, seam, source = 'png') {
     }
     faces.push(face);
   }
-  return { size: n, pixel: 'rgba8', seam, source, levels: [{ size: n, faces }] };
+  return { size: n, pixel: 'rgba8', seam, source, levels: [{ size: n, faces }], filter: null };
 }
 
 // IEEE half -> float.

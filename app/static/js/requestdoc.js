@@ -11,6 +11,7 @@ export const DEFAULTS = {
   pixel: 'rgba8',
   mipmaps: false,
   supercompression: 'none',
+  filter: 'none',
   samples: 1,
   exposure: 1,
 };
@@ -18,13 +19,23 @@ export const PNG_ONLY = ['layout'];
 export const KTX2_ONLY = ['pixel', 'mipmaps', 'supercompression'];
 const FORMAT_FIELDS = ['format', 'layout', 'pixel', 'mipmaps', 'supercompression'];
 const KEY_ORDER = ['size', 'position', 'near', 'far', 'seam', 'format', 'layout', 'pixel',
-  'mipmaps', 'supercompression', 'samples', 'exposure', 'scene'];
+  'mipmaps', 'supercompression', 'filter', 'samples', 'exposure', 'scene'];
 
-// A copy of `doc` delivered another way: format fields replaced by `patch`.
+// The service's own limit on SH probes (CUBEPROBE_MAX_SH_SIZE's default): SH needs no big cube.
+export const MAX_SH_SIZE = 256;
+
+// A copy of `doc` delivered another way: format fields replaced by `patch`, and the request
+// kept valid for that format: "ggx" is a KTX2 chain only, "sh" takes no filter and has its
+// own size limit (the coefficients barely change with the cube's size).
 export function variant(doc, patch) {
   const d = structuredClone(doc);
   for (const k of FORMAT_FIELDS) delete d[k];
-  return ordered({ ...d, ...patch });
+  const out = { ...d, ...patch };
+  if (out.format === 'sh') {
+    delete out.filter;
+    if (typeof out.size === 'number' && out.size > MAX_SH_SIZE) out.size = MAX_SH_SIZE;
+  } else if (out.filter === 'ggx' && out.format !== 'ktx2') delete out.filter;
+  return ordered(out);
 }
 
 function formatOf(doc) {
@@ -48,6 +59,8 @@ export function ordered(doc) {
 
 export function downloadName(info, doc) {
   const f = formatOf(doc);
-  const kind = f.format === 'png' ? f.layout : `${f.pixel}${f.mipmaps ? '-mips' : ''}`;
-  return `probe-${info.size}-${kind}-${info.key.slice(0, 12)}.${info.extension}`;
+  let kind = f.format === 'png' ? f.layout : `${f.pixel}${f.mipmaps ? '-mips' : ''}`;
+  if (f.format === 'sh') kind = 'sh';
+  const filter = doc.filter && doc.filter !== 'none' && f.format !== 'sh' ? `-${doc.filter}` : '';
+  return `probe-${info.size}-${kind}${filter}-${info.key.slice(0, 12)}.${info.extension}`;
 }

@@ -11,6 +11,9 @@ export const state = {
   viewerKey: null,
   split: { on: false, size: 8, busy: false, key: null },
   mainProbe: null,
+  viewerDoc: null, // the request of the probe the viewer shows
+  sh: { busy: false, error: null, key: null, forKey: null }, // the diffuse sphere's SH
+  roughness: 0,
   upload: { busy: false, done: 0, info: null, error: null }, // the glTF panel
   renders: 0, // finished render attempts (ok, refused or failed)
 };

@@ -12,8 +12,11 @@
 // the two minor components of the lookup vector by (N_L-1)/N_L on level L (README,
 // "Conventions"); mip levels are blended by hand so each gets its own factor.
 //
-// Views: 'sky' (look around from inside), 'mirror' (a chrome ball in front of the camera),
-// and a split of two probes side by side (seam fov | seam none) under one camera.
+// Views: 'sky' (look around from inside), 'mirror' (a chrome ball in front of the camera;
+// on a ggx chain it samples the level of the chosen roughness), 'diffuse' (a white
+// Lambertian ball lit by the probe's spherical harmonics, see ibl.js), and a split of two probes side by side (seam fov | seam none) under one camera.
+
+import { lodForRoughness, SH_GLSL } from './ibl.js';
 
 const VS = `#version 300 es
 out vec2 vNdc;
@@ -32,7 +35,9 @@ uniform samplerCube uCube;
 uniform sampler2DArray uFaces;
 uniform vec3 uRight, uUp, uFwd;
 uniform vec2 uTan;          // tan of half the field of view, x and y
-uniform int uMode;          // 0 sky, 1 mirror sphere
+uniform int uMode;          // 0 sky, 1 mirror sphere, 2 diffuse sphere (SH)
+uniform float uRoughLod;    // >= 0: the mirror sphere samples this level (a ggx chain)
+uniform bool uHasSh;        // uSh holds the probe's coefficients
 uniform bool uPerFace;      // emulate non-seamless (per-face, edge-clamped) filtering
 uniform bool uError;        // show |per-face - seamless| * uErrorGain instead of the probe
 uniform float uErrorGain;
@@ -87,6 +92,7 @@ float lodFor(vec3 d) {
   return log2(max(length(w) * uSize * 0.5, 1e-8)) + uLodBias;
 }
 
+${SH_GLSL}
 vec3 srgb(vec3 c) {
   c = clamp(c, 0.0, 1.0);
   return mix(c * 12.92, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(0.0031308, c));
@@ -95,15 +101,16 @@ vec3 srgb(vec3 c) {
 void main() {
   vec3 ray = normalize(uFwd + vNdc.x * uTan.x * uRight + vNdc.y * uTan.y * uUp);
   vec3 color;
-  if (uMode == 1) {
-    // A unit mirror sphere at the origin, seen from 3 units back along -uFwd.
+  if (uMode >= 1) {
+    // A unit sphere at the origin, seen from 3 units back along -uFwd.
     vec3 eye = -3.0 * uFwd;
     float b = dot(eye, ray);
     float disc = b * b - (dot(eye, eye) - 1.0);
     if (disc >= 0.0) {
-      vec3 p = eye + ray * (-b - sqrt(disc));
-      vec3 r = reflect(ray, normalize(p));
-      color = probe(r, lodFor(r));
+      vec3 n = normalize(eye + ray * (-b - sqrt(disc)));
+      vec3 r = reflect(ray, n);
+      if (uMode == 2) color = uHasSh ? shDiffuse(n) : vec3(0.0);
+      else color = probe(r, uRoughLod >= 0.0 ? uRoughLod : lodFor(r));
     } else {
       color = 0.35 * probe(ray, lodFor(ray));
     }
@@ -116,7 +123,7 @@ void main() {
 const UNIFORMS = [
   'uCube', 'uFaces', 'uRight', 'uUp', 'uFwd', 'uTan', 'uMode', 'uPerFace', 'uError',
   'uErrorGain', 'uFovSeam',
-  'uCorrect', 'uSize', 'uMaxLevel', 'uExposure', 'uLodBias',
+  'uCorrect', 'uSize', 'uMaxLevel', 'uExposure', 'uLodBias', 'uRoughLod', 'uHasSh', 'uSh',
 ];
 
 const AXES = [
@@ -176,6 +183,8 @@ export class Viewer {
     this.nearest = false;
     this.exposure = 1;
     this.labels = true;
+    this.roughness = 0; // mirror sphere on a ggx chain
+    this.sh = null; // Float32Array(27): the shown probe's SH, three.js order
     this.views = []; // [{ probe, label, textures }]
     this.frames = 0;
     this.pending = false;
@@ -343,7 +352,11 @@ export class Viewer {
       gl.uniform3fv(u.uUp, up);
       gl.uniform3fv(u.uFwd, fwd);
       gl.uniform2f(u.uTan, (ty * r.w) / r.h, ty);
-      gl.uniform1i(u.uMode, this.mode === 'mirror' ? 1 : 0);
+      gl.uniform1i(u.uMode, { sky: 0, mirror: 1, diffuse: 2 }[this.mode] ?? 0);
+      const ggx = view.probe.filter?.filter === 'ggx';
+      gl.uniform1f(u.uRoughLod, ggx ? lodForRoughness(view.probe.filter, this.roughness) : -1);
+      gl.uniform1i(u.uHasSh, this.sh ? 1 : 0);
+      if (this.sh) gl.uniform3fv(u.uSh, this.sh);
       gl.uniform1i(u.uPerFace, this.perFace ? 1 : 0);
       gl.uniform1i(u.uError, this.error ? 1 : 0);
       gl.uniform1f(u.uErrorGain, this.errorGain);
@@ -473,7 +486,7 @@ export class Viewer {
       if (!drag) return;
       // Grab the sky: a drag moves the picture with the pointer, at the view's scale.
       const perPixel = this.fov / Math.max(1, c.clientHeight);
-      const sign = this.mode === 'mirror' ? -1 : 1;
+      const sign = this.mode === 'sky' ? 1 : -1;
       this.yaw = drag.yaw - sign * (e.clientX - drag.x) * perPixel;
       this.pitch = clampN(drag.pitch + sign * (e.clientY - drag.y) * perPixel, -90, 90);
       this.request();

@@ -10,7 +10,8 @@ export function setViewerStatus(text, kind = 'idle') {
 
 function describeProbe(p) {
   const levels = p.levels.length;
-  return `${p.size}² ${p.pixel} · seam ${p.seam} · ${levels} level${levels > 1 ? 's' : ''} · from ${p.source}`;
+  const filter = p.filter ? ` · filter ${p.filter.filter}` : '';
+  return `${p.size}² ${p.pixel} · seam ${p.seam} · ${levels} level${levels > 1 ? 's' : ''}${filter} · from ${p.source}`;
 }
 
 export function showMain() {
