@@ -49,6 +49,7 @@ export async function loadSh() {
   if (!state.viewerDoc || sh.busy || sh.forKey === key) return;
   sh.busy = true;
   sh.error = null;
+  state.viewer.set({ sh: null }); // not the last probe's light while this one's loads
   setViewerStatus('Loading the spherical harmonics…', 'busy');
   try {
     const got = await fetchSh(state.viewerDoc);
