@@ -13,6 +13,8 @@ import httpx
 import numpy as np
 import pytest
 
+from tests.readers import ktx_parse, levels_from_ktx2
+
 from .conftest import PreviewPage, Server
 
 # three.js SphericalHarmonics3.getIrradianceAt, constant for constant (three/src/math/
@@ -89,7 +91,7 @@ def test_filter_selector_keeps_the_request_valid(preview: PreviewPage) -> None:
     assert_clean(preview)
 
 
-def test_roughness_slider_samples_the_ggx_chain(preview: PreviewPage) -> None:
+def test_roughness_slider_samples_the_ggx_chain(preview: PreviewPage, server: Server) -> None:
     page = preview.page
     preview.pick("direction")  # L = 0.5 + 0.5 d, 64 texels, seam fov
     page.select_option("#ctl-filter", "ggx")
@@ -121,6 +123,29 @@ def test_roughness_slider_samples_the_ggx_chain(preview: PreviewPage) -> None:
     # Rougher is blurrier, level by level, and roughness 1 is flat.
     assert spread[0.0] > spread[0.25] > spread[0.5] > spread[1.0], spread
     assert spread[1.0] < 0.01 * spread[0.0] and spread[1.0] < 2.0, spread
+    # The slider picks the level the file records for that roughness: with nearest texels, the
+    # sphere's centre shows exactly one texel of it (read here with ktx-parse). The look is
+    # chosen so that the mirrored direction, with the 7/8 seam lookup correction of the 8x8
+    # level, falls on the centre of texel (row 2, column 5) of face +Z.
+    data = httpx.get(server.url + info["url"], timeout=30).content
+    record = json.loads(
+        next(e["value"] for e in ktx_parse(data)["keyValue"] if e["key"] == "cubeprobe.filter")
+    )
+    level = next(lev["level"] for lev in record["levels"] if lev["roughness"] == 0.5)
+    texels = levels_from_ktx2(data)[level].astype(np.float64)
+    n = texels.shape[1]
+    assert n == 8
+    t = (2 * (5 + 0.5) / n - 1) / ((n - 1) / n)  # sc / ma for column 5; tc / ma = -t, row 2
+    mirrored = np.array([t, t, 1.0])  # face +Z: sc = x, tc = -y
+    page.check("#opt-nearest")
+    page.evaluate(f"cubeprobeViewer.lookAt({(-mirrored).tolist()})")
+    page.evaluate("cubeprobeViewer.setRoughness(0.5)")
+    got = centre_block(preview, 1).mean(axis=0)
+    want = srgb8(texels[4, 2, 5, :3])
+    assert np.abs(got - want).max() < 1.5, (got, want)
+    page.uncheck("#opt-nearest")
+    page.evaluate("cubeprobeViewer.lookAt([0.3, -0.2, -1])")
+    preview.screenshot("ibl-mirror-ggx-roughness-0.5")  # for a person to look at
     # A plain probe has no chain: the slider does not apply.
     page.select_option("#ctl-filter", "none")
     preview.render()
@@ -166,6 +191,7 @@ def test_diffuse_sphere_shows_three_js_irradiance_of_the_served_sh(
         if example == "direction":
             # The direction sky's irradiance is known in closed form: 0.5 + n / 3.
             assert np.abs(got - srgb8(0.5 + n / 3)).max() < 4, (look, got)
+    preview.screenshot(f"ibl-diffuse-sh-{example}")
     assert_clean(preview)
 
 
