@@ -24,7 +24,7 @@ from ..store import StoredResult
 router = APIRouter(tags=["ibl"])
 
 LUT_VERSION = "brdf-lut/1"
-LUT_SIZES = (16, 32, 64, 128, 256)  # numpy time grows with the area: about 1 s at 128
+LUT_SIZES = (16, 32, 64, 128)  # numpy time grows with the area: 0.5 s at 128 (3 s under load)
 
 
 def _lut_size(value: int) -> int:
@@ -37,7 +37,7 @@ LutSize = Annotated[
     int,
     AfterValidator(_lut_size),
     Query(
-        description="Edge in texels: 16, 32, 64, 128 or 256.",
+        description="Edge in texels: 16, 32, 64 or 128.",
         examples=[128],
         json_schema_extra={"enum": list(LUT_SIZES)},
     ),

@@ -37,21 +37,22 @@ def _dfg_row(roughness: float, n_dot_v: np.ndarray, count: int) -> np.ndarray:
     offers the table."""
     alpha = max(roughness * roughness, 1e-4)
     a2 = alpha * alpha
-    u1, u2 = (hammersley(count).T)[:, None, :]  # (1, count) each
-    nv = n_dot_v[:, None]
+    # float32 halves the time; the table is stored as 16-bit anyway.
+    u1, u2 = (hammersley(count).T.astype(np.float32))[:, None, :]  # (1, count) each
+    nv = n_dot_v.astype(np.float32)[:, None]
     vx, vz = np.sqrt(1.0 - nv * nv), nv  # v = (vx, 0, vz)
     # Stretch the view into the hemisphere configuration, sample the projected area.
     hx, hz = alpha * vx, vz
     norm = np.sqrt(hx * hx + hz * hz)
     hx, hz = hx / norm, hz / norm  # Vh = (hx, 0, hz); T1 = (0, 1, 0), T2 = Vh x T1
-    r, phi = np.sqrt(u1), 2.0 * math.pi * u2
+    r, phi = np.sqrt(u1), np.float32(2.0 * math.pi) * u2
     t1, t2 = r * np.cos(phi), r * np.sin(phi)
     s = 0.5 * (1.0 + hz)
     t2 = (1.0 - s) * np.sqrt(np.maximum(0.0, 1.0 - t1 * t1)) + s * t2
     tz = np.sqrt(np.maximum(0.0, 1.0 - t1 * t1 - t2 * t2))
     # Nh = t1 * T1 + t2 * T2 + tz * Vh, with T2 = (-hz, 0, hx).
-    nx, ny, nz = -t2 * hz + tz * hx, t1 + 0.0 * hx, t2 * hx + tz * hz
-    mx, my, mz = alpha * nx, alpha * ny, np.maximum(nz, 0.0)
+    nx, nz = -t2 * hz + tz * hx, t2 * hx + tz * hz  # ny = t1
+    mx, my, mz = alpha * nx, alpha * t1, np.maximum(nz, 0.0)
     mlen = np.sqrt(mx * mx + my * my + mz * mz)
     mx, mz = mx / mlen, mz / mlen
     v_dot_h = np.clip(vx * mx + vz * mz, 0.0, 1.0)

@@ -239,7 +239,8 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
         assert generated > 500 and passed == generated and "fail" not in rest, out[-3000:]
-        assert "Tested: 5" in out, out[-3000:]  # POST /cubemap, GET cubemap/healthz/readyz/metrics
+        # POST /cubemap, GET cubemap/healthz/readyz/metrics/brdf-lut
+        assert "Tested: 6" in out, out[-3000:]
         lines = [_json_or_none(line) for line in live.log()[log_start:].splitlines()]
     served = [line for line in lines if line and line.get("event") == "request"]
     assert len(served) >= 500
