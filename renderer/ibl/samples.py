@@ -18,8 +18,8 @@ import numpy as np
 
 # GPU Gems 3 adds one level to hide the fixed sample pattern; that blur is a bias that grows
 # with the footprint (a box-filtered linear sky shrinks toward its mean): against quadrature
-# on the direction sky, bias 1 costs 3x the worst error of bias 0 at every sample count
-# (bench/ibl_bench.py), so no bias is added.
+# on the direction sky (N = 64, 16 to 256 samples) bias 1 tripled the worst error of bias 0
+# at every count, and bias 0.5 doubled it, so no bias is added.
 LOD_BIAS = 0.0
 
 
