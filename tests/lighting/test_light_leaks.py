@@ -115,10 +115,10 @@ def test_room_with_suns_reads_as_the_room_without_lights(samples: int) -> None:
 def room_glb(travel: np.ndarray) -> bytes:
     """The room's six slabs as box meshes, with a sun shining along `travel`."""
     b = GltfBuilder()
-    mat = b.add_material(base_color=(ALBEDO, ALBEDO, ALBEDO, 1.0), metallic=0.0, double_sided=True)
+    mat = b.add_material(base_color=(ALBEDO, ALBEDO, ALBEDO, 1.0), metallic=0.0)
     unit = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
     quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tris = [t for a, b_, c, d in quads for t in ((a, c, b_), (a, d, c))]
+    tris = [t for a, b_, c, d in quads for t in ((a, b_, c), (a, c, d))]
     for centre, size in slabs():
         pos = (unit * size + centre)[np.array(tris).ravel()]
         fn = np.cross(pos[1::3] - pos[0::3], pos[2::3] - pos[0::3])
