@@ -166,6 +166,7 @@ async def drain(request: Request, seen: int) -> None:
     to read the answer instead of seeing its upload reset."""
     await _drain(request, seen)
 
+
 async def _drain(request: Request, seen: int) -> None:
     try:
         async for chunk in request.stream():

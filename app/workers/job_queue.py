@@ -132,6 +132,11 @@ class JobQueue:
                 return job
         return None
 
+    def idle_slots(self) -> int:
+        """Slots waiting for work now (a slot that just delivered a result is not yet one)."""
+        with self._cond:
+            return len(self._idle)
+
     def depth(self, priority: Priority) -> int:
         with self._cond:
             return len(self._queues[priority])

@@ -77,8 +77,19 @@ def test_the_next_probe_of_a_scene_goes_to_the_worker_that_holds_it(tmp_path: Pa
             while sum(w.state == "ready" for w in pool.status().workers) < 2:
                 assert time.monotonic() < deadline, pool.status()
                 await asyncio.sleep(0.05)
+            async def both_free() -> None:
+                # Affinity applies among free workers: a slot that has just delivered its
+                # result is back in the queue's idle list a moment later.
+                while pool.queue.idle_slots() < 2:
+                    assert time.monotonic() < deadline, pool.status()
+                    await asyncio.sleep(0.01)
+
+            await both_free()
             cold = await pool.render(probe(0.0))
-            warm = [await pool.render(probe(0.1 * i)) for i in range(1, 5)]
+            warm = []
+            for i in range(1, 5):
+                await both_free()
+                warm.append(await pool.render(probe(0.1 * i)))
             # Every later probe went to the worker that imported the scene, although the
             # other one was idle too (without affinity the other slot, waiting longer, wins).
             assert {out.worker_pid for out in warm} == {cold.worker_pid}
