@@ -16,8 +16,11 @@ help:
 	@echo "make demo    - render the demo scene to demo.png"
 	@echo "make openapi - regenerate openapi/openapi.json from the app"
 
+# A package counts as present when dpkg has it or its program is on PATH: a machine whose
+# Node comes from elsewhere (NodeSource's nodejs bundles npm) must not get Debian's npm,
+# which conflicts with it.
 system-deps:
-	@missing=$$(for p in $(SYSTEM_PACKAGES) $(EXTRA_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	@missing=$$(for p in $(SYSTEM_PACKAGES) $(EXTRA_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || command -v $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing Debian packages: $$missing"; \
 	  (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing) \
