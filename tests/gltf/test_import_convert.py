@@ -83,6 +83,21 @@ def test_trs_is_translate_rotate_scale_and_parents_apply_last() -> None:
     assert scene.items[0].positions[2] == pytest.approx((11, 2, 5), abs=1e-6)
 
 
+def test_trs_scales_along_the_node_axes_before_rotating() -> None:
+    # A non-uniform scale shows the order: S before R stretches the mesh's own X (which then
+    # turns to Y); R before S would stretch the parent's X. The parent's own non-uniform
+    # scale applies after the child's whole matrix.
+    tri = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
+    b = GltfBuilder()
+    mesh = b.add_mesh([b.primitive(tri, normals=np.tile([0, 0, 1], (3, 1)))])
+    s = math.sqrt(0.5)
+    child = b.add_node(mesh=mesh, rotation=(0, 0, s, s), scale=(3, 1, 1))
+    b.add_node(children=[child], scale=(1, 2, 1))
+    positions = import_gltf(b.glb()).items[0].positions
+    # (1,0,0) -> (3,0,0) -> (0,3,0) -> (0,6,0); (0,1,0) -> (-1,0,0); (0,0,1) stays
+    assert np.allclose(positions, [[0, 6, 0], [-1, 0, 0], [0, 0, 1]], atol=1e-6)
+
+
 def test_matrix_node_equals_its_trs_and_is_read_column_major() -> None:
     tri = np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
     m = np.array([[0, -2, 0, 1], [2, 0, 0, 2], [0, 0, 2, 3], [0, 0, 0, 1]], float)

@@ -69,6 +69,23 @@ def test_conventions_version_is_part_of_the_key(monkeypatch: Any) -> None:
     assert cache_key(req) != before
 
 
+def test_scene_id_and_its_fields_are_part_of_the_key() -> None:
+    a, b = "ab" * 32, "cd" * 32
+    keys = [
+        key_of({}),
+        key_of({"scene": {"gltf": a}}),
+        key_of({"scene": {"gltf": b}}),
+        key_of({"scene": {"gltf": {"id": a, "scene": 1}}}),
+        key_of({"scene": {"gltf": {"id": a, "lights": False}}}),
+        key_of({"scene": {"gltf": {"id": a, "shadows": False}}}),
+    ]
+    assert len(set(keys)) == len(keys)  # two files (or two views of one) never share a key
+    spelled_out = {"id": a, "scene": None, "lights": True, "shadows": True}
+    assert key_of({"scene": {"gltf": spelled_out}}) == keys[1]
+    # No glTF: the canonical text has no gltf field, so keys from before glTF stay valid.
+    assert '"gltf"' not in canonical_json(validate_request({}))
+
+
 # -- generated requests -----------------------------------------------------------------
 
 finite = st.floats(min_value=-100, max_value=100, allow_nan=False)
