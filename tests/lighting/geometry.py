@@ -3,6 +3,8 @@ numpy from the documented conventions (README, "Conventions"), independent of th
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 # Per face (+X, -X, +Y, -Y, +Z, -Z): forward, right and down axes of the GL cube-map table.
@@ -63,3 +65,16 @@ def srgb8(linear: np.ndarray | float) -> np.ndarray:
     v = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
     enc = np.where(v <= 0.0031308, 12.92 * v, 1.055 * np.power(v, 1 / 2.4) - 0.055)
     return np.floor(enc * 255.0 + 0.5).astype(np.int64)
+
+
+def stable_classes(
+    classify: Callable[[int, tuple[float, float]], np.ndarray], n: int
+) -> np.ndarray:
+    """The class `classify(n, offset)` gives each texel where every sub-texel offset up to 2
+    texels agrees, else -1: texels near a shadow edge are not judged."""
+    ref = classify(n, (0.0, 0.0))
+    out = ref.copy()
+    for dx in np.linspace(-2, 2, 9):
+        for dy in np.linspace(-2, 2, 9):
+            out[classify(n, (dx, dy)) != ref] = -1
+    return out

@@ -8,16 +8,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from renderer.pipeline import render_request
-from renderer.validate import validate_request
 from tests.lighting.geometry import (
     hit_plane_y,
     hit_sphere,
     segment_hits_sphere,
     srgb8,
+    stable_classes,
     texel_directions,
 )
-from tests.readers import levels_from_output
+from tests.lighting.probe import rgb
 
 EYE = np.array([-2.0, 2.5, 2.5])
 CENTRE, RADIUS = np.array([0.0, 1.0, 0.0]), 1.0  # touching the plane at the origin
@@ -60,11 +59,6 @@ def request(n: int, samples: int, shadows: bool) -> dict:
     }
 
 
-def faces(req: dict) -> np.ndarray:
-    (level,) = levels_from_output("png", "faces", render_request(validate_request(req)).data)
-    return level[..., :3].astype(np.int64)
-
-
 def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
     """Per texel: 0 not the plane, 1 plane in sunlight, 2 plane in the sphere's shadow."""
     d = texel_directions(n, offset)
@@ -75,21 +69,11 @@ def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
     return np.where(on_plane, np.where(shadowed, 2, 1), 0)
 
 
-def stable_classes(n: int) -> np.ndarray:
-    """The class where every sub-texel offset up to 2 texels agrees, else -1."""
-    ref = classify(n, (0.0, 0.0))
-    out = ref.copy()
-    for dx in np.linspace(-2, 2, 9):
-        for dy in np.linspace(-2, 2, 9):
-            out[classify(n, (dx, dy)) != ref] = -1
-    return out
-
-
 @pytest.mark.parametrize(("n", "samples"), [(64, 1), (128, 1), (128, 4)])
 def test_plane_in_the_shadow_ellipse_reads_ambient(n: int, samples: int) -> None:
-    lit = faces(request(n, samples, shadows=False))
-    shadowed = faces(request(n, samples, shadows=True))
-    cls = stable_classes(n)
+    lit = rgb(request(n, samples, shadows=False))
+    shadowed = rgb(request(n, samples, shadows=True))
+    cls = stable_classes(classify, n)
     inside, outside = cls == 2, cls == 1
     assert inside.sum() > 40 and outside.sum() > 200  # the check has something to check
     unlit = srgb8(AMBIENT * ALBEDO)

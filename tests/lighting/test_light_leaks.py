@@ -9,12 +9,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from renderer.pipeline import render_request
-from renderer.validate import validate_request
 from tests.gltf.builder import GltfBuilder
 from tests.gltf.render_probe import MemoryScenes
 from tests.lighting.geometry import srgb8
-from tests.readers import levels_from_output
+from tests.lighting.probe import faces, rgb
 
 AMBIENT, ALBEDO, EMISSIVE = 0.04, 0.7, (0.6, 0.3, 0.1)
 SUNS = [np.array([0.4, -1.0, 0.3]), np.array([-1.0, -0.35, 0.2]), np.array([0.2, -0.5, -1.0])]
@@ -91,12 +89,6 @@ def room_request(shadows: bool, samples: int, n: int = 64) -> dict:
     }
 
 
-def faces(req: dict, scenes: MemoryScenes | None = None) -> np.ndarray:
-    result = render_request(validate_request(req), scenes)
-    (level,) = levels_from_output("png", "faces", result.data)
-    return level
-
-
 def test_sun_outside_a_closed_room_does_not_leak() -> None:
     assert leaks(faces(room_request(True, 1))) == 0
     assert leaks(faces(room_request(False, 1))) > 1000
@@ -107,8 +99,8 @@ def test_room_with_suns_reads_as_the_room_without_lights(samples: int) -> None:
     """Anti-aliased texels mix the ball and the walls: compare with no lights at all."""
     dark = room_request(True, samples)
     dark["scene"]["lights"] = []
-    reference = faces(dark)[..., :3].astype(np.int64)
-    sunny = faces(room_request(True, samples))[..., :3].astype(np.int64)
+    reference = rgb(dark)
+    sunny = rgb(room_request(True, samples))
     assert np.abs(sunny - reference).max() <= 1
 
 
@@ -145,9 +137,9 @@ def test_glTF_room_with_its_own_sun(file_shadows: bool) -> None:
     req["scene"]["lights"] = []
     req["scene"]["objects"] = [BALL]
     req["scene"]["gltf"] = {"id": scene_id, "lights": False}
-    reference = faces(req, scenes)[..., :3].astype(np.int64)
+    reference = rgb(req, scenes)
     req["scene"]["gltf"] = {"id": scene_id, "shadows": file_shadows}
-    diff = np.abs(faces(req, scenes)[..., :3].astype(np.int64) - reference).max(axis=-1)
+    diff = np.abs(rgb(req, scenes) - reference).max(axis=-1)
     if file_shadows:
         assert diff.max() <= 1
     else:

@@ -9,16 +9,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from renderer.pipeline import render_request
-from renderer.validate import validate_request
 from tests.lighting.geometry import (
     hit_plane_y,
     hit_sphere,
     segment_hits_sphere,
     srgb8,
+    stable_classes,
     texel_directions,
 )
-from tests.readers import levels_from_output
+from tests.lighting.probe import rgb
 
 EYE = np.array([2.5, 1.8, 2.0])
 LIGHT = np.array([-0.6, 3.2, 0.4])
@@ -62,11 +61,6 @@ def request(n: int, samples: int, shadows: bool, kind: str = "point") -> dict:
     }
 
 
-def faces(req: dict) -> np.ndarray:
-    (level,) = levels_from_output("png", "faces", render_request(validate_request(req)).data)
-    return level[..., :3].astype(np.int64)
-
-
 def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
     """0 not the floor, 1 floor the light reaches, 2 floor in the sphere's shadow."""
     d = texel_directions(n, offset)
@@ -76,22 +70,13 @@ def classify(n: int, offset: tuple[float, float]) -> np.ndarray:
     return np.where(on_floor, np.where(shadowed, 2, 1), 0)
 
 
-def stable_classes(n: int) -> np.ndarray:
-    ref = classify(n, (0.0, 0.0))
-    out = ref.copy()
-    for dx in np.linspace(-2, 2, 9):
-        for dy in np.linspace(-2, 2, 9):
-            out[classify(n, (dx, dy)) != ref] = -1
-    return out
-
-
 @pytest.mark.parametrize(
     ("n", "samples", "kind"), [(64, 1, "point"), (128, 4, "point"), (64, 1, "spot")]
 )
 def test_floor_in_the_light_s_shadow_reads_ambient(n: int, samples: int, kind: str) -> None:
-    lit = faces(request(n, samples, False, kind))
-    shadowed = faces(request(n, samples, True, kind))
-    cls = stable_classes(n)
+    lit = rgb(request(n, samples, False, kind))
+    shadowed = rgb(request(n, samples, True, kind))
+    cls = stable_classes(classify, n)
     inside, outside = cls == 2, cls == 1
     assert inside.sum() > 40 and outside.sum() > 200
     unlit = srgb8(AMBIENT * ALBEDO)
