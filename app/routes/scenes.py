@@ -14,6 +14,7 @@ from renderer.request import SCENE_ID_PATTERN
 
 from ..auth import require_key, require_read_key
 from ..context import note
+from ..negotiation import etag_matches
 from ..openapi_spec import binary_responses, problem_responses
 from ..scenes.service import SceneService
 from ..scenes.store import MEDIA_TYPES
@@ -171,7 +172,7 @@ def _file(request: Request, scene_id: str, info: dict[str, Any]) -> FileResponse
 )
 async def get_scene_file(request: Request, scene_id: SceneId) -> Response:
     info = await scenes(request).info(scene_id)
-    if request.headers.get("if-none-match", "").strip() in (f'"{scene_id}"', "*"):
+    if etag_matches(request.headers.get("if-none-match"), scene_id, any_ok=True):
         return Response(status_code=304, headers={"ETag": f'"{scene_id}"'})
     return _file(request, scene_id, info)
 
