@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import statistics
 import subprocess
 import sys
@@ -26,6 +25,7 @@ from pathlib import Path
 import httpx
 
 from bench.processes import free_port, wait_until
+from bench.processes import stop as stop_server
 
 BIN = Path(sys.executable).parent
 MiB = 1 << 20
@@ -146,12 +146,7 @@ def run(quick: bool = False) -> str:
             server_after = _kib(proc.pid, "VmRSS")
             tree_after = sum(_kib(p, "VmRSS") for p in _tree(proc.pid))
         finally:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=10)
+            stop_server(proc)
     p99_idle, p99_load = _p(idle, 0.99), _p(loaded, 0.99)
     answers = ", ".join(f"{n} x {c}" for c, n in sorted(codes.items()))
     lines = [

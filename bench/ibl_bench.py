@@ -12,12 +12,11 @@ irradiance map (0.5 + n/3) by sample count.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from functools import partial
 
 import numpy as np
 
+from bench.render_bench import best_ms
 from renderer.conventions import face_directions, level_sizes
 from renderer.demo import bench_scene
 from renderer.ibl import GGX_SAMPLES, RadianceCube, irradiance, prefilter_ggx, sh9
@@ -27,16 +26,6 @@ from renderer.pipeline import render_request
 from renderer.render.face_render import get_renderer
 from renderer.validate import validate_request
 from tests.ibl.quadrature import k_linear
-
-
-def best_ms(fn: Callable[[], object], repeat: int) -> float:
-    fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best * 1e3
 
 
 def cost_table(sizes: tuple[int, ...], repeat: int) -> list[str]:
