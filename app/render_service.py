@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Literal
 from renderer.cache_key import cache_key
 from renderer.request import RenderRequest
 
-from .respond import download_name
+from .respond import rendered_result
 from .singleflight import SingleFlight
 from .store import ResultStore, StoredResult
 from .workers import Executor, Priority
@@ -123,14 +123,7 @@ class RenderService:
         flight = self._flights[key]
         flight.queued = True  # from here on a joiner promotes the queued job instead
         out = await self.executor.render(req, flight.priority)  # errors propagate
-        result = StoredResult(
-            data=out.data,
-            media_type=req.media_type,
-            extension=req.extension,
-            render_ms=out.render_ms,
-            encode_ms=out.encode_ms,
-            filename=download_name(req, key),
-        )
+        result = rendered_result(req, key, out.data, out.render_ms, out.encode_ms)
         try:
             await self.store.put(key, result)
         except Exception:

@@ -24,6 +24,20 @@ def download_name(req: RenderRequest, key: str) -> str:
     return f"probe-{req.size}-{kind}-{key[:12]}.{req.extension}"
 
 
+def rendered_result(
+    req: RenderRequest, key: str, data: bytes, render_ms: float, encode_ms: float
+) -> StoredResult:
+    """What a finished render is stored as, wherever it ran (local pool or remote worker)."""
+    return StoredResult(
+        data=data,
+        media_type=req.media_type,
+        extension=req.extension,
+        render_ms=render_ms,
+        encode_ms=encode_ms,
+        filename=download_name(req, key),
+    )
+
+
 def _common(key: str, extension: str) -> dict[str, str]:
     return {"ETag": f'"{key}"', "Cache-Control": IMMUTABLE, "Location": location(key, extension)}
 

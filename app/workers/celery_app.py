@@ -108,7 +108,7 @@ class _ProcessState:
             from renderer.render.gl_context import renderer_string
             from renderer.request import RenderRequest
 
-            from ..respond import download_name  # noqa: F401 - imported now, not on a task
+            from ..respond import rendered_result  # noqa: F401 - imported now, not on a task
 
             self.renderer = renderer_string()
             render_request(RenderRequest(size=2))  # compile shaders now, not on a request
@@ -184,7 +184,7 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
     from renderer.pipeline import render_request
     from renderer.request import RenderRequest
 
-    from ..respond import download_name
+    from ..respond import rendered_result
     from ..store.base import StoredResult
 
     state.state = "busy"
@@ -210,14 +210,7 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
         except Exception as exc:
             done = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
             return done
-        result = StoredResult(
-            data=out.data,
-            media_type=req.media_type,
-            extension=req.extension,
-            render_ms=out.render_ms,
-            encode_ms=out.encode_ms,
-            filename=download_name(req, key),
-        )
+        result = rendered_result(req, key, out.data, out.render_ms, out.encode_ms)
         state.renders += 1
         done = {"status": "ok", "key": key, "render_ms": out.render_ms,
                 "encode_ms": out.encode_ms, "pid": state.pid, "delivery": delivery}  # fmt: skip
