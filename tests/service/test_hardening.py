@@ -106,11 +106,16 @@ def test_an_unwritable_batch_database_is_503_batches_unavailable(tmp_path: Any) 
     with asgi_app(tmp_path, test_render_delay_s=0.5) as (app, client):
         batch = _batch(client)  # still running when the database turns read-only
         db = app.state.batches.db
-        # Unwritable at run time (root ignores file modes): reopen the connection read-only.
-        db._conn.close()
-        db._conn = sqlite3.connect(
-            f"file:{db.path}?mode=ro", uri=True, isolation_level=None, check_same_thread=False
-        )
+        # Unwritable at run time (root ignores file modes): reopen the connection read-only,
+        # on the database's own thread: closing it from here while the runner is in a
+        # transaction on that thread crashes sqlite (a segfault in CI).
+        def reopen_read_only() -> None:
+            db._conn.close()
+            db._conn = sqlite3.connect(
+                f"file:{db.path}?mode=ro", uri=True, isolation_level=None, check_same_thread=False
+            )
+
+        db._pool.submit(reopen_read_only).result()
         body = {"scene": {}, "defaults": {"size": 4}, "grid": GRID}
         problem = _problem(client.post("/batches", json=body), 503)
         assert problem["type"] == "urn:cubeprobe:problem:batches-unavailable"
