@@ -22,9 +22,9 @@ EXIT_INVALID = 2
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from .http.server_protocol import protocol_class
     from .logs import configure_logging
     from .main import create_app
-    from .server_protocol import protocol_class
     from .settings import ServiceSettings, setting_errors
 
     overrides: dict[str, Any] = {

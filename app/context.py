@@ -8,7 +8,7 @@ from starlette.requests import Request
 
 from renderer.limits import RenderLimits
 
-from .auth import ApiKeys
+from .http.auth import ApiKeys
 from .metrics import Metrics
 from .render_service import RenderService
 from .scenes.service import SceneService

@@ -20,21 +20,21 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from starlette.types import ASGIApp
 
-from .access_log import AccessLog
-from .auth import ApiKeys
 from .batches.wiring import install as install_batches
 from .context import AppContext
-from .errors import install_error_handlers
-from .fast_reads import FastReads
+from .http.access_log import AccessLog
+from .http.auth import ApiKeys
+from .http.errors import install_error_handlers
+from .http.fast_reads import FastReads
+from .http.request_body import BodyReader
+from .http.security_headers import SecurityHeaders
 from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
-from .request_body import BodyReader
 from .routes import brdf_lut, cubemap, docs, health, metrics, preview, scenes
 from .scenes.inspect import SceneInspector
 from .scenes.service import SceneService
 from .scenes.store import SceneStore
-from .security_headers import SecurityHeaders
 from .settings import ServiceSettings
 from .store import ResultStore, build_store
 from .workers import Executor, ProcessPool

@@ -50,7 +50,7 @@ class Metrics:
         )
         self.fast_reads = Counter(
             "cubeprobe_fast_reads",
-            "Plain GET/HEAD of an in-memory result answered by app/fast_reads.py, before routing.",
+            "Plain GET/HEAD of an in-memory result, answered before routing (app/http/fast_reads).",
             registry=self.registry,
         )
 

@@ -17,7 +17,7 @@ from renderer.demo import demo_request
 from renderer.limits import RenderLimits
 from renderer.request import RenderRequest
 
-from .auth import ApiKeys
+from .http.auth import ApiKeys
 from .models import Problem
 
 BEARER = "ApiKey"  # auth.bearer_scheme's scheme_name

@@ -6,8 +6,8 @@ from starlette.responses import JSONResponse, Response
 
 from renderer.request import RenderRequest
 
+from .http.negotiation import parse_range
 from .models import RenderInfo
-from .negotiation import parse_range
 from .store import StoredResult
 
 IMMUTABLE = "public, max-age=31536000, immutable"  # a key names its bytes forever

@@ -1,9 +1,9 @@
-"""Batch exceptions. app/errors.py maps them (and the ValidationErrors expand.py raises) to
+"""Batch exceptions. app/http/errors.py maps them (and the ValidationErrors expand.py raises) to
 problem+json answers; nothing here knows about HTTP."""
 
 from __future__ import annotations
 
-from ..output_guard import OutputTooLarge
+from ..http.output_guard import OutputTooLarge
 
 
 class BatchNotFound(Exception):

@@ -22,14 +22,14 @@ from renderer.limits import RenderLimits
 from renderer.request import RenderRequest, Scene, parse_json
 from renderer.validate import field_path, triangle_count, validate_request
 
-from ..output_guard import estimated_output_bytes
+from ..http.output_guard import estimated_output_bytes
 from .errors import BatchOutputTooLarge
 from .keys import SceneKeys
 from .manifest import NAME_RE, item_meta
 from .spec import BatchBody, GridSpec
 
 Loc = tuple[str | int, ...]
-MAX_ERRORS = 50  # as app/errors.py reports at most
+MAX_ERRORS = 50  # as app/http/errors.py reports at most
 GRID: Loc = ("grid",)
 _NOT_DEFAULTS = {
     "scene": "'scene' is set once per batch, beside defaults",

@@ -26,7 +26,7 @@ from renderer.limits import RenderLimits
 from renderer.request import RenderRequest, Scene
 from renderer.validate import error_lines, validate_request
 
-from ..errors import rule_for
+from ..http.errors import rule_for
 from ..render_service import RenderService
 from ..scenes.store import SceneStore
 from ..workers import ExecutorError, Priority, QueueFull, RendererUnavailable, WorkerCrashed

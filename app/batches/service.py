@@ -13,8 +13,8 @@ from renderer.limits import RenderLimits
 from renderer.request import GltfRef
 from renderer.validate import triangle_count
 
+from ..http.request_body import INLINE_BYTES, MalformedJSON, parse_document
 from ..render_service import RenderService
-from ..request_body import INLINE_BYTES, MalformedJSON, parse_document
 from ..scenes.service import SceneService
 from ..validation_pool import ValidationPool, rebuild_error
 from .archive import archive_stream

@@ -1,7 +1,7 @@
 """POST /batches, GET /batches/{id}, GET .../events (SSE), GET .../archive (ZIP), DELETE.
 
 Thin: the work is in app/batches/ (see its package docstring). Failures are exceptions that
-app/errors.py's table turns into problem+json, as for POST /cubemap.
+app/http/errors.py's table turns into problem+json, as for POST /cubemap.
 """
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Path, Query, Request
 from fastapi.responses import JSONResponse, StreamingResponse
 
-from ..auth import require_key
 from ..batches import views
 from ..batches.models import BatchCounts, BatchLinks, BatchPage
 from ..batches.service import BatchService
 from ..context import note
+from ..http.auth import require_key
+from ..http.request_body import body_reader
 from ..openapi_spec import problem_responses
-from ..request_body import body_reader
 
 router = APIRouter(tags=["batches"], dependencies=[Depends(require_key)])
 

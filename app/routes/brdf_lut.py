@@ -14,9 +14,9 @@ from pydantic import AfterValidator
 
 from renderer.conventions import CONVENTIONS_VERSION
 
-from ..auth import require_read_key
 from ..context import context, note
-from ..negotiation import etag_matches
+from ..http.auth import require_read_key
+from ..http.negotiation import etag_matches
 from ..openapi_spec import binary_responses, problem_responses
 from ..respond import file_response, not_modified
 from ..store import StoredResult

@@ -10,14 +10,14 @@ from fastapi.responses import Response
 
 from renderer.request import MEDIA_TYPES
 
-from ..auth import require_key, require_read_key
 from ..context import context, note
-from ..errors import NotFound
+from ..http.auth import require_key, require_read_key
+from ..http.errors import NotFound
+from ..http.negotiation import etag_matches, wants_json
+from ..http.output_guard import check_output_size
+from ..http.request_body import body_reader
 from ..models import RenderInfo
-from ..negotiation import etag_matches, wants_json
 from ..openapi_spec import binary_responses, problem_responses, request_body_spec
-from ..output_guard import check_output_size
-from ..request_body import body_reader
 from ..respond import file_response, info_response, not_modified
 from ..store import KEY_RE
 

@@ -1,7 +1,7 @@
 """POST /scenes (upload a glTF file), GET/HEAD /scenes/{id}[/file], DELETE /scenes/{id}.
 
 Thin: the work is in app/scenes/ (upload -> validate in a process -> store). Failures are
-exceptions that app/errors.py's table turns into problem+json."""
+exceptions that app/http/errors.py's table turns into problem+json."""
 
 from __future__ import annotations
 
@@ -12,9 +12,9 @@ from fastapi.responses import FileResponse, JSONResponse, Response
 
 from renderer.request import SCENE_ID_PATTERN
 
-from ..auth import require_key, require_read_key
 from ..context import note
-from ..negotiation import etag_matches
+from ..http.auth import require_key, require_read_key
+from ..http.negotiation import etag_matches
 from ..openapi_spec import binary_responses, problem_responses
 from ..scenes.service import SceneService
 from ..scenes.store import MEDIA_TYPES

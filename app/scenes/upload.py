@@ -12,7 +12,7 @@ from starlette.requests import Request
 
 from renderer.gltf.model import GltfError
 
-from ..request_body import drain
+from ..http.request_body import drain
 from .store import MEDIA_TYPES
 
 _WRITE_CHUNK = 1 << 20  # bytes gathered before one write, done off the event loop

@@ -6,7 +6,7 @@ import os
 import subprocess
 
 from app.batches.settings import BatchSettings
-from app.errors import ERROR_TABLE
+from app.http.errors import ERROR_TABLE
 from tests.service.conftest import CUBEPROBE, ROOT
 
 README = (ROOT / "README.md").read_text()

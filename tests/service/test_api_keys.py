@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from app.auth import ApiKeys
+from app.http.auth import ApiKeys
 from app.settings import ServiceSettings
 
 from .conftest import AsgiClient, asgi_app, unique_request

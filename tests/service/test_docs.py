@@ -15,7 +15,7 @@ from typing import Any
 
 import httpx
 
-from app.errors import ERROR_TABLE
+from app.http.errors import ERROR_TABLE
 from app.main import create_app
 from app.openapi_spec import build_openapi
 from app.settings import ServiceSettings

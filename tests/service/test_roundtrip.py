@@ -188,7 +188,7 @@ def test_unknown_key_is_a_404_problem(server: LiveServer) -> None:
 
 
 def test_fast_and_routed_reads_answer_alike(server: LiveServer) -> None:
-    # A plain GET of an in-memory result takes app/fast_reads.py; a conditional one with a
+    # A plain GET of an in-memory result takes app/http/fast_reads.py; a conditional one with a
     # stale tag goes through the FastAPI route. Both must send the same answer.
     with server.client() as http:
         loc = http.post("/cubemap", json=unique_request()).headers["location"]

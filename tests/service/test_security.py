@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 from fastapi.responses import HTMLResponse
 
-from app.security_headers import CSP
+from app.http.security_headers import CSP
 from renderer.request import RenderRequest
 
 from .conftest import AsgiClient, asgi_app, unique_request

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from .context import AppContext
-from .respond import file_response
+from ..context import AppContext
+from ..respond import file_response
 
 _PATH = re.compile(r"^/cubemap/([0-9a-f]{64})\.(png|ktx2|dds|zip)$")
 # Conditional, partial and cross-origin requests take the full stack (CORS lives there).

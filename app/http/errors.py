@@ -25,8 +25,19 @@ from starlette.routing import Match
 from renderer.gltf.model import GltfError
 from renderer.validate import field_path
 
+from ..batches.errors import BatchesUnavailable, BatchNotFound
+from ..scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
+from ..scenes.upload import SceneTooLarge, UnsupportedSceneType
+from ..workers import (
+    BrokerUnavailable,
+    QueueFull,
+    RendererUnavailable,
+    RenderFailed,
+    RenderTimeout,
+    SceneRefused,
+    WorkerCrashed,
+)
 from .auth import Unauthorized
-from .batches.errors import BatchesUnavailable, BatchNotFound
 from .negotiation import RangeNotSatisfiable
 from .output_guard import OutputTooLarge
 from .request_body import (
@@ -35,17 +46,6 @@ from .request_body import (
     MalformedJSON,
     ServerBusy,
     UnsupportedMediaType,
-)
-from .scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
-from .scenes.upload import SceneTooLarge, UnsupportedSceneType
-from .workers import (
-    BrokerUnavailable,
-    QueueFull,
-    RendererUnavailable,
-    RenderFailed,
-    RenderTimeout,
-    SceneRefused,
-    WorkerCrashed,
 )
 
 log = logging.getLogger("cubeprobe.errors")

@@ -20,7 +20,7 @@ from renderer.limits import RenderLimits
 from renderer.request import InvalidJSON, RenderRequest, parse_json
 from renderer.validate import validate_request
 
-from .validation_pool import ValidationPool, rebuild_error, summarize
+from ..validation_pool import ValidationPool, rebuild_error, summarize
 
 # Past this many bytes a body is parsed off the event loop (in a process for /cubemap).
 INLINE_BYTES = 256 * 1024
