@@ -42,9 +42,9 @@ def _dfg_row(roughness: float, n_dot_v: np.ndarray, count: int) -> np.ndarray:
     nv = n_dot_v.astype(np.float32)[:, None]
     vx, vz = np.sqrt(1.0 - nv * nv), nv  # v = (vx, 0, vz)
     # Stretch the view into the hemisphere configuration, sample the projected area.
-    hx, hz = alpha * vx, vz
-    norm = np.sqrt(hx * hx + hz * hz)
-    hx, hz = hx / norm, hz / norm  # Vh = (hx, 0, hz); T1 = (0, 1, 0), T2 = Vh x T1
+    sx, sz = alpha * vx, vz
+    norm = np.sqrt(sx * sx + sz * sz)
+    hx, hz = sx / norm, sz / norm  # Vh = (hx, 0, hz); T1 = (0, 1, 0), T2 = Vh x T1
     r, phi = np.sqrt(u1), np.float32(2.0 * math.pi) * u2
     t1, t2 = r * np.cos(phi), r * np.sin(phi)
     s = 0.5 * (1.0 + hz)
