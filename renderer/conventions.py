@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 
 # Bump when any output byte for the same request may change.
-CONVENTIONS_VERSION = "cubeprobe-conventions/2"  # 2: shadows
+CONVENTIONS_VERSION = "cubeprobe-conventions/3"  # 2: shadows, 3: sky light, bounces
 
 SeamMode = Literal["fov", "none"]
 FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")

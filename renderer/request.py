@@ -379,6 +379,18 @@ class Scene(Strict):
         "CUBEPROBE_MAX_SHADOW_MAP_SIZE).",
         examples=[1024],
     )
+    sky_light: NonNeg = Field(
+        1.0,
+        description="Scale of the environment light (the sky, and with bounces the scene "
+        "around the probe) on surfaces; 0 turns it and the bounces off.",
+        examples=[1.0],
+    )
+    bounces: Annotated[Int, Field(ge=0, le=3)] = Field(
+        1,
+        description="Reflection bounces: 0 lights surfaces by the sky seen from the probe; "
+        "k lights them by the probe of bounce k-1 (README, Sky light and bounces).",
+        examples=[1],
+    )
     gltf: Annotated[GltfRef | None, BeforeValidator(_gltf_short_form)] = Field(
         None,
         description="A stored glTF scene (id, or {id, scene, lights}); the fields above add to it.",

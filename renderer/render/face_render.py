@@ -19,9 +19,11 @@ from typing import Any, cast
 import moderngl
 import numpy as np
 
+from .. import skylight
 from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
 from ..request import ColorBackground, GradientBackground, RenderRequest
+from ..skylight import Environment, EnvironmentCache
 from . import lights as light_uniforms
 from . import shaders, shadow_pass
 from .geometry import SceneGeometry, build_geometry
@@ -111,6 +113,7 @@ class CubeRenderer:
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
+        self.environments = EnvironmentCache(self.ctx)  # sky light and bounces
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -125,6 +128,7 @@ class CubeRenderer:
         self.programs.clear()
         self.targets.clear()
         self.shadow_targets.clear()
+        self.environments.clear()
         self.post_vao.release()
         self.post_prog.release()
 
@@ -135,14 +139,18 @@ class CubeRenderer:
         req: RenderRequest,
         geometry: SceneGeometry | None = None,
         gltf: GpuScene | None = None,
+        sky_mask: bool = False,
     ) -> list[np.ndarray]:
         """Every level as (6, n, n, 4): uint8 sRGB for rgba8, float16 linear for rgba16f.
-        `gltf` is an uploaded scene (`self.scenes`) the request's own objects add to."""
+        `gltf` is an uploaded scene (`self.scenes`) the request's own objects add to.
+        `sky_mask`: every surface black, no lights (bounce 0 of renderer/skylight)."""
         if req.scene.gltf is not None and gltf is None:  # never silently without the file
             raise ValueError("scene.gltf names a scene: pass it (renderer.pipeline loads it)")
         geometry = (
             geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
         )
+        # First, as renders of their own: the environment chain its surfaces are lit by.
+        env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
         eight_bit = req.pixel == "rgba8"
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
@@ -154,14 +162,20 @@ class CubeRenderer:
                     gltf.imported.lights if gltf is not None and ref and ref.lights else (),
                     shadows=ref.shadows if ref is not None else True,
                 )
+                if sky_mask:
+                    lights = []
                 plan = shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
-                scene_prog = self._scene_program(req, lights, plan is not None)
+                scene_prog = self._scene_program(req, lights, plan is not None, env, sky_mask)
                 scene = _Drawables(
                     self._upload(geometry, scene_prog, scope),
-                    self._gltf_draw(req, gltf, lights, scope, plan is not None)
+                    self._gltf_draw(req, gltf, lights, scope, plan is not None, env, sky_mask)
                     if gltf is not None
                     else None,
                 )
+                if env is not None:
+                    self.environments.bind(env)
+                    for prog in self._lit_programs(scene_prog, scene):
+                        self.environments.write_uniforms(prog, env, req.scene.sky_light)
                 if plan is not None:
                     depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
                     atlas = shadow_pass.draw_atlas(
@@ -188,10 +202,25 @@ class CubeRenderer:
             self.gltf_programs.trim()
             self.scenes.trim()
 
+    @staticmethod
+    def _lit_programs(scene_prog: moderngl.Program, scene: _Drawables) -> list[moderngl.Program]:
+        progs = [scene_prog]
+        if scene.gltf is not None:
+            progs += [vao.program for vao in scene.gltf.vaos.values()]
+        return progs
+
     def _gltf_draw(
-        self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope, shadows: bool
+        self,
+        req: RenderRequest,
+        gpu: GpuScene,
+        lights: list[Any],
+        scope: Scope,
+        shadows: bool,
+        env: Environment | None = None,
+        sky_mask: bool = False,
     ) -> GltfDraw:
         def program(fs: str, vs: str) -> moderngl.Program:
+            fs = shaders.BLACK_FS if sky_mask else fs
             make = lambda: (self.ctx.program(vertex_shader=vs, fragment_shader=fs),)  # noqa: E731
             return self.gltf_programs.get((vs, fs), make, nbytes=1)[0]
 
@@ -206,6 +235,7 @@ class CubeRenderer:
             req.exposure,
             lights,
             shadows=shadows,
+            env=env is not None,
         )
 
     # -- programs -----------------------------------------------------------------------
@@ -223,9 +253,16 @@ class CubeRenderer:
         return self.programs.get((vs, fs), make)
 
     def _scene_program(
-        self, req: RenderRequest, lights: list[Any], shadows: bool
+        self,
+        req: RenderRequest,
+        lights: list[Any],
+        shadows: bool,
+        env: Environment | None = None,
+        sky_mask: bool = False,
     ) -> moderngl.Program:
-        fs = shaders.scene_fs(*light_uniforms.counts(lights), shadows=shadows)
+        if sky_mask:
+            return self._program(shaders.BLACK_FS, shaders.SCENE_VS)
+        fs = shaders.scene_fs(*light_uniforms.counts(lights), shadows=shadows, env=env is not None)
         prog = self._program(fs, shaders.SCENE_VS)
         _set(prog, "u_eye", tuple(req.position))
         _set(prog, "u_ambient", tuple(req.scene.ambient))

@@ -11,7 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..gltf.model import MaterialData, TextureRef
-from .shaders import BRDF_GLSL, light_code
+from ..skylight.glsl import ENV_GLSL
+from .shaders import BRDF_GLSL, ENV_TERM, light_code
 
 VERTEX_FORMAT = (
     "3f 3f 4f 2f 2f 4f",
@@ -78,6 +79,7 @@ uniform mat3 u_normal_xf;
 uniform mat3 u_occlusion_xf;
 uniform mat3 u_emissive_xf;
 {uniforms}
+{env_glsl}
 in vec3 v_pos;
 in vec3 v_normal;
 in vec4 v_tangent;
@@ -129,9 +131,10 @@ void main() {{
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
     vec3 lo = u_ambient * base.rgb;
+{env}
 #ifdef OCCLUSION_TEX
     float ao = texture(u_occlusion_tex, (u_occlusion_xf * vec3(OCCLUSION_UV, 1.0)).xy).r;
-    lo *= 1.0 + u_occlusion_strength * (ao - 1.0);  // darkens the ambient term only
+    lo *= 1.0 + u_occlusion_strength * (ao - 1.0);  // darkens ambient and environment light
 #endif
 {body}
     vec3 emissive = u_emissive_factor;
@@ -177,7 +180,12 @@ def variant(m: MaterialData) -> Variant:
 
 
 def gltf_fs(
-    v: Variant, n_directional: int, n_point: int, n_spot: int, shadows: bool = False
+    v: Variant,
+    n_directional: int,
+    n_point: int,
+    n_spot: int,
+    shadows: bool = False,
+    env: bool = False,
 ) -> str:
     defines = [
         f"#define {slot.upper()}_TEX\n#define {slot.upper()}_UV v_uv{tc}" for slot, tc in v.textures
@@ -189,6 +197,14 @@ def gltf_fs(
     if v.unlit:
         defines.append("#define UNLIT")
         uniforms, body = "", ""
+        env = False
     else:
         uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
-    return _FS.format(defines="\n".join(defines), uniforms=uniforms, body=body, brdf=BRDF_GLSL)
+    return _FS.format(
+        defines="\n".join(defines),
+        uniforms=uniforms,
+        body=body,
+        brdf=BRDF_GLSL,
+        env_glsl=ENV_GLSL if env else "",
+        env=ENV_TERM.format(roughness="rm.x") if env else "",
+    )

@@ -13,6 +13,7 @@ does the sRGB encoding (cheaper than pow() per fragment).
 
 from __future__ import annotations
 
+from ..skylight.glsl import ENV_GLSL
 from .shadow_shaders import shadow_glsl
 
 MAX_LIGHTS = 64
@@ -65,6 +66,7 @@ uniform float u_exposure;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
 {uniforms}
+{env_glsl}
 in vec3 v_pos;
 in vec3 v_normal;
 flat in vec3 v_color;
@@ -84,6 +86,7 @@ void main() {{
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
     vec3 lo = u_ambient * v_color;
+{env}
 {body}
     f_color = vec4(u_exposure * (lo + v_emissive), 1.0);
 }}
@@ -164,9 +167,21 @@ def light_code(
     return "\n".join(uniforms), "".join(body)
 
 
-def scene_fs(n_directional: int, n_point: int, n_spot: int = 0, shadows: bool = False) -> str:
+# The environment term (renderer/skylight), where the scene has one.
+ENV_TERM = "    lo += env_light(N, V, NdotV, {roughness}, f0, diffuse);"
+
+
+def scene_fs(
+    n_directional: int, n_point: int, n_spot: int = 0, shadows: bool = False, env: bool = False
+) -> str:
     uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
-    return _SCENE_FS_HEAD.format(uniforms=uniforms, body=body, brdf=BRDF_GLSL)
+    return _SCENE_FS_HEAD.format(
+        uniforms=uniforms,
+        body=body,
+        brdf=BRDF_GLSL,
+        env_glsl=ENV_GLSL if env else "",
+        env=ENV_TERM.format(roughness="v_rm.x") if env else "",
+    )
 
 
 # Full-screen triangle at the far plane, drawn after the geometry with depth test LEQUAL.
@@ -264,6 +279,13 @@ FLAT_FS = """
 #version 330
 out vec4 f_color;
 void main() { f_color = vec4(0.8, 0.8, 0.8, 1.0); }
+"""
+
+# The sky mask of bounce 0 (renderer/skylight): every surface black in front of the sky.
+BLACK_FS = """
+#version 330
+out vec4 f_color;
+void main() { f_color = vec4(0.0, 0.0, 0.0, 1.0); }
 """
 
 # Shadow maps: depth only.

@@ -64,6 +64,7 @@ def room_request(shadows: bool, samples: int, n: int = 64) -> dict:
         "scene": {
             "background": {"type": "color", "color": [20.0, 20.0, 20.0]},
             "ambient": [AMBIENT] * 3,
+            "bounces": 0,  # the walls' inter-reflection: tests/lighting/test_sky_light.py
             "lights": [
                 {
                     "type": "directional",

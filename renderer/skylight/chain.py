@@ -1,0 +1,116 @@
+"""The bounce chain: which environment lights a request's surfaces, built bottom-up.
+
+- Bounce 0 (`bounces: 0`): the sky as seen from the probe position, a seam-"none" cube of
+  ENV_SIZE rendered with every surface drawn black in front of the background (through the
+  ordinary sky pass, whatever the background), GGX-prefiltered and projected on SH9. Inside
+  a closed room it is black: the sky lights nothing there.
+- Bounce k >= 1: the probe of bounce k-1 taken at the same position, an ordinary request
+  of its own (`bounce_request`: the same scene with `bounces` k-1 as a KTX2 GGX chain of
+  ENV_SIZE, rgba16f, seam "none", exposure 1) rendered through renderer/ibl, which lights
+  its surfaces by its own environment in turn.
+
+Every environment is kept in the renderer's LRU under the bounce request's cache key, so a
+request with more bounces reuses the chain an earlier one built (and a bounce probe's
+own renders reuse theirs). A fixed ENV_SIZE keeps every level of the chain the same
+request whatever the size of the probe that asked for it.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..cache_key import cache_key
+from ..conventions import level_sizes
+from ..ibl.cube import RadianceCube
+from ..ibl.prefilter import prefilter_ggx
+from ..ibl.sh import sh9
+from ..request import RenderRequest
+from .environment import Environment
+
+if TYPE_CHECKING:
+    from ..render.face_render import CubeRenderer
+    from ..render.geometry import SceneGeometry
+    from ..render.gltf_scene import GpuScene
+
+ENV_SIZE = 32  # face edge of every environment and bounce probe
+SKY_MASK = "sky-mask:"  # key prefix of a bounce-0 environment
+_MEMO_SIZE = 32
+_memo: OrderedDict[tuple[Any, ...], tuple[Any, RenderRequest, str]] = OrderedDict()
+
+
+def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
+    """The probe of bounce level `bounces` for `req`: what only its radiance depends on."""
+    return req.model_copy(
+        update={
+            "size": ENV_SIZE,
+            "seam": "none",
+            "format": "ktx2",
+            "layout": "cross-horizontal",
+            "pixel": "rgba16f",
+            "mipmaps": True,
+            "supercompression": "none",
+            "filter": "ggx",
+            "samples": 1,
+            "exposure": 1.0,
+            "scene": req.scene.model_copy(update={"bounces": bounces}),
+        }
+    )
+
+
+def _bounce(req: RenderRequest, bounces: int) -> tuple[RenderRequest, str]:
+    # A request's scene can be a big mesh: its canonical JSON is made once per scene object.
+    memo = (id(req.scene), req.position, req.near, req.far, bounces)
+    if memo in _memo and _memo[memo][0] is req.scene:
+        _memo.move_to_end(memo)
+        return _memo[memo][1], _memo[memo][2]
+    b = bounce_request(req, bounces)
+    _memo[memo] = (req.scene, b, cache_key(b))
+    while len(_memo) > _MEMO_SIZE:
+        _memo.popitem(last=False)
+    return b, _memo[memo][2]
+
+
+def environment_key(req: RenderRequest) -> str:
+    """The LRU key of the environment lighting `req`'s surfaces."""
+    k = req.scene.bounces
+    return SKY_MASK + _bounce(req, 0)[1] if k == 0 else _bounce(req, k - 1)[1]
+
+
+def has_surfaces(geometry: SceneGeometry, gltf: GpuScene | None) -> bool:
+    return geometry.triangle_count > 0 or (gltf is not None and bool(gltf.opaque or gltf.blend))
+
+
+def environment(
+    renderer: CubeRenderer, req: RenderRequest, geometry: SceneGeometry, gltf: GpuScene | None
+) -> Environment | None:
+    """`req`'s environment, None when nothing would use it (no surfaces, sky_light 0)."""
+    if req.scene.sky_light == 0.0 or not has_surfaces(geometry, gltf):
+        return None
+    k = req.scene.bounces
+    if k == 0:
+        b, _ = _bounce(req, 0)
+        return renderer.environments.get(environment_key(req), lambda: _sky_mask(renderer, b, gltf))
+    b, key = _bounce(req, k - 1)
+    return renderer.environments.get(key, lambda: _bounced(renderer, b, gltf))
+
+
+def _sky_mask(renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None) -> Environment:
+    plain = b.model_copy(update={"mipmaps": False, "filter": "none"})
+    faces = renderer.render(plain, gltf=gltf, sky_mask=True)[0].astype(np.float32)
+    cube = RadianceCube(renderer.ctx, faces)
+    try:
+        rest = prefilter_ggx(cube, ENV_SIZE, "none")
+    finally:
+        cube.release()
+    return Environment(renderer.ctx, [faces, *rest], sh9(faces))
+
+
+def _bounced(renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None) -> Environment:
+    from ..ibl.probe import render_ibl  # it imports the renderer
+
+    levels = [np.asarray(level, dtype=np.float32) for level in render_ibl(b, renderer, gltf).levels]
+    assert len(levels) == len(level_sizes(ENV_SIZE, True))
+    return Environment(renderer.ctx, levels, sh9(levels[0]))
