@@ -1,0 +1,131 @@
+"""Issue 10, sky light: the background lights the scene. A white Lambertian sphere under a
+uniform sky reads the sky (the furnace test); a mirror sphere reflects the sky at the
+analytic reflection directions; a closed room with a sun and a bright sky outside is lit
+by neither, with or without bounces. References are numpy (tests/lighting/geometry.py)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from renderer.pipeline import render_request
+from renderer.validate import validate_request
+from tests.lighting.geometry import hit_sphere, texel_directions
+from tests.lighting.test_light_leaks import room_request
+from tests.readers import levels_from_output
+
+SKY = 0.6  # the furnace's uniform sky radiance
+CENTRE, RADIUS = np.array([0.0, 0.0, -10.0]), 1.0  # 5.7 degrees across, seen from the origin
+
+
+def linear_faces(body: dict[str, Any]) -> np.ndarray:
+    """(6, n, n, 3) float64 linear radiance of a one-level rgba16f KTX2 render."""
+    req = {k: v for k, v in body.items() if k != "layout"}  # png only
+    req.update(format="ktx2", pixel="rgba16f", mipmaps=False)
+    (level,) = levels_from_output("ktx2", "", render_request(validate_request(req)).data)
+    return level[..., :3].astype(np.float64)
+
+
+def sphere_request(
+    n: int,
+    material: dict[str, Any],
+    background: dict[str, Any],
+    centre: np.ndarray = CENTRE,
+    **scene: Any,
+) -> dict[str, Any]:
+    sphere = {
+        "type": "sphere",
+        "center": centre.tolist(),
+        "radius": RADIUS,
+        "segments": [256, 128],
+        "material": material,
+    }
+    return {
+        "size": n,
+        "scene": {"background": background, "ambient": [0, 0, 0], "objects": [sphere], **scene},
+    }
+
+
+def inner_texels(
+    n: int, shrink: float, centre: np.ndarray = CENTRE
+) -> tuple[np.ndarray, np.ndarray]:
+    """(directions, mask) of texels whose ray hits a sphere `shrink` times smaller: away from
+    the silhouette, where the tessellated and the analytic sphere disagree."""
+    d = texel_directions(n)
+    return d, np.isfinite(hit_sphere(np.zeros(3), d, centre, RADIUS * shrink))
+
+
+@pytest.mark.parametrize("bounces", [0, 1])
+def test_furnace_white_lambertian_sphere_reads_the_sky(bounces: int) -> None:
+    body = sphere_request(
+        128,
+        {"color": [1, 1, 1], "roughness": 1.0, "metallic": 0.0},
+        {"type": "color", "color": [SKY] * 3},
+        bounces=bounces,
+    )
+    faces = linear_faces(body)
+    _, on = inner_texels(128, 0.9)
+    assert on.sum() > 100
+    assert np.abs(faces[on] / SKY - 1.0).max() < 0.02
+    body["scene"]["sky_light"] = 0.0  # not vacuous: without sky light the sphere is black
+    assert linear_faces(body)[on].max() < 1e-3
+
+
+def test_sky_light_scales_the_environment() -> None:
+    body = sphere_request(
+        64,
+        {"color": [0.5, 0.5, 0.5], "roughness": 1.0},
+        {"type": "color", "color": [SKY] * 3},
+        sky_light=0.5,
+        bounces=0,
+    )
+    _, on = inner_texels(64, 0.9)
+    assert np.abs(linear_faces(body)[on] / (0.25 * SKY) - 1.0).max() < 0.02
+
+
+def test_mirror_sphere_reflects_the_sky_at_the_analytic_directions() -> None:
+    """Direction sky (radiance 0.5 d + 0.5): texel looking along d at normal m shows the sky
+    at r = d - 2 (d.m) m. Not judged: texels whose reflection points back into the sphere as
+    the probe sees it (the environment is the sky from the probe's position, README)."""
+    n, centre = 64, np.array([0.0, 0.0, -3.0])  # 39 degrees across
+    mirror = {"color": [1, 1, 1], "roughness": 0.0, "metallic": 1.0}
+    faces = linear_faces(sphere_request(n, mirror, {"type": "direction"}, centre))
+    d, on = inner_texels(n, 0.95, centre)
+    t = hit_sphere(np.zeros(3), d, centre, RADIUS)
+    m = (np.where(on, t, 0.0)[..., None] * d - centre) / RADIUS
+    r = d - 2.0 * np.einsum("...k,...k->...", d, m)[..., None] * m
+    r /= np.linalg.norm(r, axis=-1, keepdims=True)
+    towards = centre / np.linalg.norm(centre)
+    clear = np.einsum("...k,k->...", r, towards) < np.cos(np.radians(25.0))
+    judged = on & clear
+    assert judged.sum() > 300
+    expected = 0.5 * r[judged] + 0.5
+    err = np.abs(faces[judged] - expected)
+    assert err.max() < 0.01, err.max()
+    # The reflection really varies across the sphere (the test is not of a flat colour).
+    assert np.ptp(expected, axis=0).min() > 0.5
+
+
+def test_closed_room_is_lit_by_neither_sun_nor_sky_after_bounces() -> None:
+    """With bounces the walls light each other (inter-reflection), so compare with the same
+    room with no lights and a black sky: the sun and the bright sky add nothing."""
+    sunny = room_request(True, 1, 32)
+    sunny["scene"]["bounces"] = 1
+    dark = room_request(True, 1, 32)
+    dark["scene"]["bounces"] = 1
+    dark["scene"]["lights"] = []
+    dark["scene"]["background"] = {"type": "color", "color": [0, 0, 0]}
+    lit, reference = linear_faces(sunny), linear_faces(dark)
+    assert np.abs(lit - reference).max() < 2e-3
+    # The bounce does light the room (it is not the ambient-only room of bounces 0) ...
+    ambient_only = linear_faces({**dark, "scene": {**dark["scene"], "bounces": 0}})
+    assert (reference > ambient_only + 1e-3).mean() > 0.5
+    # ... and an open ceiling lets the sky in.
+    roofless = room_request(True, 1, 32)
+    roofless["scene"]["objects"] = [
+        o for o in roofless["scene"]["objects"] if not (o.get("center", [0, 0])[1] > 3.0)
+    ]
+    assert len(roofless["scene"]["objects"]) == len(sunny["scene"]["objects"]) - 1
+    assert np.abs(linear_faces(roofless) - lit).max() > 0.1
