@@ -4,10 +4,10 @@
   ENV_SIZE rendered with every surface drawn black in front of the background (through the
   ordinary sky pass, whatever the background), GGX-prefiltered and projected on SH9. Inside
   a closed room it is black: the sky lights nothing there.
-- Bounce k >= 1: the probe of bounce k-1 taken at the same position, an ordinary request
-  of its own (`bounce_request`: the same scene with `bounces` k-1 as a KTX2 GGX chain of
-  ENV_SIZE, rgba16f, seam "none", exposure 1) rendered through renderer/ibl, which lights
-  its surfaces by its own environment in turn.
+- Bounce k >= 1: the probe of bounce k-1 taken at the same position, a request of its own
+  (`bounce_request`: the same scene with `bounces` k-1 as a GGX chain of ENV_SIZE,
+  rgba16f, seam "none", exposure 1), rendered once and filtered like bounce 0, whose
+  surfaces are lit by its own environment in turn.
 
 Every environment is kept in the renderer's LRU under the bounce request's cache key, so a
 request with more bounces reuses the chain an earlier one built (and a bounce probe's
@@ -92,25 +92,24 @@ def environment(
     k = req.scene.bounces
     if k == 0:
         b, _ = _bounce(req, 0)
-        return renderer.environments.get(environment_key(req), lambda: _sky_mask(renderer, b, gltf))
+        build = lambda: _filtered(renderer, b, gltf, sky_mask=True)  # noqa: E731
+        return renderer.environments.get(environment_key(req), build)
     b, key = _bounce(req, k - 1)
-    return renderer.environments.get(key, lambda: _bounced(renderer, b, gltf))
+    return renderer.environments.get(key, lambda: _filtered(renderer, b, gltf, sky_mask=False))
 
 
-def _sky_mask(renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None) -> Environment:
+def _filtered(
+    renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None, sky_mask: bool
+) -> Environment:
+    """Render `b`'s radiance once (level 0), then renderer/ibl's GGX prefilter (levels 1..)
+    and SH9 of it: one render per bounce (render_ibl would draw a 64-texel source too)."""
     plain = b.model_copy(update={"mipmaps": False, "filter": "none"})
-    faces = renderer.render(plain, gltf=gltf, sky_mask=True)[0].astype(np.float32)
+    faces = renderer.render(plain, gltf=gltf, sky_mask=sky_mask)[0].astype(np.float32)
     cube = RadianceCube(renderer.ctx, faces)
     try:
         rest = prefilter_ggx(cube, ENV_SIZE, "none")
     finally:
         cube.release()
-    return Environment(renderer.ctx, [faces, *rest], sh9(faces))
-
-
-def _bounced(renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None) -> Environment:
-    from ..ibl.probe import render_ibl  # it imports the renderer
-
-    levels = [np.asarray(level, dtype=np.float32) for level in render_ibl(b, renderer, gltf).levels]
+    levels = [faces, *(np.asarray(level, dtype=np.float32) for level in rest)]
     assert len(levels) == len(level_sizes(ENV_SIZE, True))
-    return Environment(renderer.ctx, levels, sh9(levels[0]))
+    return Environment(renderer.ctx, levels, sh9(faces))

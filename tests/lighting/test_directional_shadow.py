@@ -34,6 +34,7 @@ def request(n: int, samples: int, shadows: bool) -> dict:
         "scene": {
             "background": {"type": "color", "color": [0, 0, 0]},
             "ambient": [AMBIENT] * 3,
+            "bounces": 0,  # direct light only: no light reflected off the other surfaces
             "lights": [
                 {
                     "type": "directional",

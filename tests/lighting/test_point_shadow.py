@@ -42,6 +42,7 @@ def request(n: int, samples: int, shadows: bool, kind: str = "point") -> dict:
         "scene": {
             "background": {"type": "color", "color": [1, 1, 1]},
             "ambient": [AMBIENT] * 3,
+            "bounces": 0,  # direct light only: no light reflected off the other surfaces
             "lights": [light(kind, shadows)],
             "objects": [
                 {

@@ -61,7 +61,8 @@ def test_one_atlas_per_probe(monkeypatch: pytest.MonkeyPatch, samples: int) -> N
         "format": "ktx2",
         "mipmaps": True,
         "samples": samples,
-        "scene": {"lights": LIGHTS, "objects": OBJECTS},
+        # bounces 0: a bounce probe is a probe of its own, with its own atlas
+        "scene": {"lights": LIGHTS, "objects": OBJECTS, "bounces": 0},
     }
     render_request(validate_request(body))
     assert len(made) == 1
