@@ -12,6 +12,8 @@ import pytest
 
 from renderer.pipeline import render_request
 from renderer.validate import validate_request
+from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.gltf.render_probe import MemoryScenes
 from tests.lighting.geometry import hit_sphere, texel_directions
 from tests.lighting.test_light_leaks import room_request
 from tests.readers import levels_from_output
@@ -129,3 +131,62 @@ def test_closed_room_is_lit_by_neither_sun_nor_sky_after_bounces() -> None:
     ]
     assert len(roofless["scene"]["objects"]) == len(sunny["scene"]["objects"]) - 1
     assert np.abs(linear_faces(roofless) - lit).max() > 0.1
+
+
+def test_lambertian_sphere_under_the_direction_sky() -> None:
+    """Radiance 0.5 w + 0.5 gives irradiance pi (0.5 + n / 3) (the integral of w max(0, n.w)
+    is 2 pi n / 3), so a white Lambertian surface reads 0.5 + n / 3: SH9's first two bands,
+    each with its own cosine-lobe factor. The small GGX term (f0 0.04) adds under 0.02."""
+    body = sphere_request(
+        128,
+        {"color": [1, 1, 1], "roughness": 1.0, "metallic": 0.0},
+        {"type": "direction"},
+        bounces=0,
+    )
+    faces = linear_faces(body)
+    d, on = inner_texels(128, 0.9)
+    t = hit_sphere(np.zeros(3), d, CENTRE, RADIUS)
+    m = (np.where(on, t, 0.0)[..., None] * d - CENTRE) / RADIUS
+    expected = 0.5 + m[on] / 3.0
+    assert np.ptp(expected, axis=0).min() > 0.1  # the normals really vary
+    assert np.abs(faces[on] - expected).max() < 0.02
+
+
+def test_glTF_occlusion_texture_darkens_the_sky_light() -> None:
+    """A quad facing the probe under a uniform sky, no lights, no ambient: an occlusion
+    texture of 0 at strength s scales its sky light by 1 - s."""
+
+    def centre(strength: float | None) -> np.ndarray:
+        b = GltfBuilder()
+        occ = None
+        if strength is not None:
+            img = np.zeros((2, 2, 4), np.uint8)
+            img[..., 3] = 255
+            occ = b.tex(b.add_texture(b.add_image(img)), strength=strength)
+        mat = b.add_material(
+            base_color=(0.8, 0.8, 0.8, 1), metallic=0.0, roughness=1.0, occlusion_texture=occ
+        )
+        pos, uv, idx = quad_arrays(2.0, 2.0)
+        normals = np.tile([0.0, 0.0, 1.0], (4, 1)).astype(np.float32)
+        prim = b.primitive(pos, idx, normals=normals, uv0=uv, material=mat)
+        b.add_node(mesh=b.add_mesh([prim]), translation=(0.0, 0.0, -2.0), root=True)
+        scenes = MemoryScenes()
+        body = {
+            "size": 16,
+            "scene": {
+                "gltf": scenes.add(b.glb()),
+                "background": {"type": "color", "color": [SKY] * 3},
+                "ambient": [0, 0, 0],
+                "bounces": 0,
+            },
+        }
+        req = {**body, "format": "ktx2", "pixel": "rgba16f", "mipmaps": False}
+        data = render_request(validate_request(req), scenes).data
+        (level,) = levels_from_output("ktx2", "", data)
+        return level[5, 6:10, 6:10, :3].astype(np.float64)
+
+    bare, half, full = centre(None), centre(0.5), centre(1.0)
+    # Facing the probe, the quad sees the whole sky hemisphere in front of it.
+    assert np.abs(bare / (0.8 * SKY) - 1.0).max() < 0.05
+    assert np.abs(half / bare - 0.5).max() < 0.01
+    assert full.max() < 1e-3
