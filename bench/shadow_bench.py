@@ -1,6 +1,10 @@
-"""Issue 10 speed table: what shadows cost. The bench scene (renderer.demo) with 1, 4 and
+"""Issue 10 speed tables: what shadows cost. The bench scene (renderer.demo) with 1, 4 and
 16 lights of one kind, rendered with and without shadows in turns on the same context; the
 ratio is shadowed / unshadowed time of the whole probe render (faces drawn, read back).
+And what sky light and each bounce cost (`sky_rows`): the bench scene with its own lights
+and `sky_light` 1 at `bounces` 0..3 against the same probe with `sky_light` 0, cold (the
+renderer's environment cache emptied before each render, so the chain is built: what a
+first request pays) and warm (the chain cached: the environment term alone).
 
 Goal on llvmpipe: one shadowed directional light at most 1.5x the unshadowed probe at
 N = 256."""
@@ -55,7 +59,47 @@ def rows(
                 yield kind, n, count, best["off"], best["on"]
 
 
-def run(quick: bool = False, sizes: tuple[int, ...] = (256, 1024)) -> str:
+def _sky_request(n: int, sky_light: float, bounces: int) -> Any:
+    scene = {**bench_scene(), "sky_light": sky_light, "bounces": bounces}
+    return validate_request({"size": n, "position": [0, 1.5, 0], "scene": scene})
+
+
+def sky_rows(n: int, repeat: int) -> Iterator[tuple[str, float, float, float]]:
+    """(label, ms without sky light, cold ms, warm ms) per bounce count."""
+    renderer = get_renderer()
+    cache = renderer.environments.items
+
+    def cold(req: Any) -> None:
+        cache.clear()  # every environment of the chain is built again
+        renderer.render(req)
+
+    off = timed(partial(renderer.render, _sky_request(n, 0.0, 1)))
+    for bounces in range(4):
+        req = _sky_request(n, 1.0, bounces)
+        fns = {"off": off, "cold": timed(partial(cold, req))}
+        fns["warm"] = timed(partial(renderer.render, req))
+        best = interleaved_best(fns, repeat)
+        yield f"bounces {bounces}", best["off"], best["cold"], best["warm"]
+
+
+def sky_table(n: int, repeat: int) -> list[str]:
+    lines = [
+        "sky light     N  no sky light ms  cold ms  ratio  warm ms  ratio",
+        "----------  ----  ---------------  -------  -----  -------  -----",
+    ]
+    for label, off, cold, warm in sky_rows(n, repeat):
+        lines.append(
+            f"{label:<10}  {n:>4}  {off:>15.1f}  {cold:>7.1f}  {cold / off:>5.2f}"
+            f"  {warm:>7.1f}  {warm / off:>5.2f}"
+        )
+    lines.append(
+        "cold: the environment chain built (sky mask, then one probe per bounce); "
+        "warm: it is cached"
+    )
+    return lines
+
+
+def run(quick: bool = False, sizes: tuple[int, ...] = (256, 1024), sky_size: int = 256) -> str:
     repeat = 2 if quick else 5
     kinds = ("directional",) if quick else ("directional", "point")
     counts = (1, 4) if quick else (1, 4, 16)
@@ -72,7 +116,7 @@ def run(quick: bool = False, sizes: tuple[int, ...] = (256, 1024)) -> str:
         met = "met" if goal <= GOAL else "NOT met"
         lines.append(f"goal: 1 shadowed directional light at N=256 <= {GOAL}x: {goal:.2f}x ({met})")
     lines.append("shadow maps 1024^2 (scene.shadow_map_size default); a point light is 6 tiles")
-    return "\n".join(lines)
+    return "\n".join([*lines, "", *sky_table(sky_size, repeat)])
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ def ground_request(light: dict, **scene: object) -> dict:
         "scene": {
             "background": BLACK_SKY,
             "ambient": [0, 0, 0],
+            "bounces": 0,  # the lights alone (a bounce off the plane would add SH9 ringing)
             "lights": [light],
             "objects": [
                 {"type": "plane", "center": [0, -1, 0], "size": [50, 50], "material": GREY}
@@ -76,6 +77,7 @@ def test_ambient_exposure_and_emissive_in_rgba8() -> None:
             "scene": {
                 "background": {"type": "color", "color": [0.2, 0.4, 0.8]},
                 "ambient": [0.5, 0.5, 0.5],
+                "sky_light": 0.0,  # ambient and emissive alone (sky light: tests/lighting)
                 "objects": [
                     {
                         "type": "sphere",
@@ -147,7 +149,12 @@ def test_object_kinds_land_where_they_should() -> None:
     req = validate_request(
         {
             "size": 64,
-            "scene": {"background": BLACK_SKY, "ambient": [0, 0, 0], "objects": [box, plane, tri]},
+            "scene": {
+                "background": BLACK_SKY,
+                "ambient": [0, 0, 0],
+                "sky_light": 0.0,  # no reflections of one emitter in another
+                "objects": [box, plane, tri],
+            },
         }
     )
     (level,) = render_levels(req)

@@ -86,6 +86,10 @@ BAD_REQUESTS: list[tuple[str, str, str]] = [
     ("too many objects", json.dumps({"scene": {"objects": [SPHERE] * 6}}), "scene.objects"),
     ("not an object", "[1, 2, 3]", "body"),
     ("far before near", '{"near": 5, "far": 1}', "far"),
+    ("bounces 4", '{"scene": {"bounces": 4}}', "scene.bounces"),
+    ("bounces -1", '{"scene": {"bounces": -1}}', "scene.bounces"),
+    ("bounces 1.5", '{"scene": {"bounces": 1.5}}', "scene.bounces"),
+    ("negative sky_light", '{"scene": {"sky_light": -0.5}}', "scene.sky_light"),
 ]  # fmt: skip
 
 
