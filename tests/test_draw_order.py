@@ -60,7 +60,13 @@ def room(kind: str, eye_offset: float) -> dict:
         "near": 0.05,
         "format": "ktx2",
         "pixel": "rgba16f",
-        "scene": {"background": BLACK_SKY, "ambient": [0, 0, 0], "objects": [obj]},
+        # sky_light 0: the inside's own emission, not its reflection in itself
+        "scene": {
+            "background": BLACK_SKY,
+            "ambient": [0, 0, 0],
+            "sky_light": 0.0,
+            "objects": [obj],
+        },
     }
 
 

@@ -153,7 +153,14 @@ def test_spot_cone_falloff() -> None:
             "position": [0.0, 1.0, 0.0],
             "format": "ktx2",
             "pixel": "rgba16f",
-            "scene": {**SCENE, "ambient": [0, 0, 0], "objects": [floor], "lights": [light]},
+            # bounces 0: the lights alone (the floor's bounce would light it a little)
+            "scene": {
+                **SCENE,
+                "ambient": [0, 0, 0],
+                "bounces": 0,
+                "objects": [floor],
+                "lights": [light],
+            },
         }
         faces[name] = levels_from_output("ktx2", "", render(body).data)[0].astype(np.float64)
     # -Y face (3): texel (i, j) looks along (sc, -1, -tc); seam fov: sc = 2i/(N-1) - 1.

@@ -74,6 +74,7 @@ def test_two_colour_hemisphere() -> None:
     scene = {
         "background": {"type": "color", "color": top.tolist()},
         "ambient": [0, 0, 0],
+        "sky_light": 0.0,  # the ground emits only (its 4% dielectric reflection off)
         "objects": [ground],
     }
     c, _ = coefficients(size=64, far=1e6, scene=scene)
