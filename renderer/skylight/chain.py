@@ -5,9 +5,10 @@
   ordinary sky pass, whatever the background), GGX-prefiltered and projected on SH9. Inside
   a closed room it is black: the sky lights nothing there.
 - Bounce k >= 1: the probe of bounce k-1 taken at the same position, a request of its own
-  (`bounce_request`: the same scene with `bounces` k-1 as a GGX chain of ENV_SIZE,
-  rgba16f, seam "none", exposure 1), rendered once and filtered like bounce 0, whose
-  surfaces are lit by its own environment in turn.
+  (`bounce_request`: the same scene with `bounces` k-1 and shadow maps of at most
+  BOUNCE_SHADOW_MAP_SIZE, as a GGX chain of ENV_SIZE, rgba16f, seam "none", exposure 1),
+  rendered once and filtered like bounce 0, whose surfaces are lit by its own environment
+  in turn.
 
 Every environment is kept in the renderer's LRU under the bounce request's cache key, so a
 request with more bounces reuses the chain an earlier one built (and a bounce probe's
@@ -36,6 +37,9 @@ if TYPE_CHECKING:
     from ..render.gltf_scene import GpuScene
 
 ENV_SIZE = 32  # face edge of every environment and bounce probe
+# A bounce probe's texel spans 2.8 degrees: 256-texel shadow maps resolve it (8 cm over a
+# 20 m scene) at a sixteenth of the default 1024's fill, which dominated a bounce's cost.
+BOUNCE_SHADOW_MAP_SIZE = 256
 SKY_MASK = "sky-mask:"  # key prefix of a bounce-0 environment
 _MEMO_SIZE = 32
 _memo: OrderedDict[tuple[Any, ...], tuple[Any, RenderRequest, str]] = OrderedDict()
@@ -55,7 +59,12 @@ def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
             "filter": "ggx",
             "samples": 1,
             "exposure": 1.0,
-            "scene": req.scene.model_copy(update={"bounces": bounces}),
+            "scene": req.scene.model_copy(
+                update={
+                    "bounces": bounces,
+                    "shadow_map_size": min(req.scene.shadow_map_size, BOUNCE_SHADOW_MAP_SIZE),
+                }
+            ),
         }
     )
 
