@@ -273,28 +273,38 @@ const ENV_LOOKUP = 'textureCube( envMap, envMapRotation * reflectVec )';
  * directly (MeshBasicMaterial, MeshLambertMaterial, MeshPhongMaterial with envMap set):
  * MeshStandardMaterial and scene.environment go through PMREM, which resamples the cube
  * first. `probe`: a texture from loadProbe, or the face size. Chains an existing
- * onBeforeCompile.
+ * onBeforeCompile. options.level: sample that one mip level (textureLod, with the correction
+ * of its own size) instead of level 0: on a `filter: "ggx"` chain level L holds roughness
+ * L / (levels - 1), and PMREM would refilter level 0 and ignore the rest.
  */
 export function applyLookupCorrection(material, probe, options = {}) {
   const THREE = options.three;
   if (!THREE || !THREE.ShaderChunk) throw new Error('cubeprobe: pass { three: THREE }');
   const size = typeof probe === 'number' ? probe : probe?.userData?.cubeprobe?.size;
   if (!(size >= 2)) throw new Error('cubeprobe: the lookup correction needs a face size >= 2');
+  const level = options.level ?? null;
+  if (level !== null && !(Number.isInteger(level) && level >= 0 && size >> level >= 1)) {
+    throw new Error(`cubeprobe: level must be a whole mip level of the ${size}-texel chain`);
+  }
   const chunk = THREE.ShaderChunk.envmap_fragment;
   if (!chunk.includes(ENV_LOOKUP)) {
     throw new Error(`cubeprobe: this three.js (r${THREE.REVISION}) samples envMap differently; supported: ${SUPPORTED_THREE}`);
   }
-  const corrected = chunk.replace(ENV_LOOKUP, 'textureCube( envMap, cubeprobeLookup( envMapRotation * reflectVec, cubeprobeSize ) )');
+  const lookup = 'cubeprobeLookup( envMapRotation * reflectVec, cubeprobeSize )';
+  const corrected = chunk.replace(ENV_LOOKUP, level === null
+    ? `textureCube( envMap, ${lookup} )`
+    : `textureLod( envMap, ${lookup}, ${level.toFixed(1)} )`);
   const previous = material.onBeforeCompile;
   material.onBeforeCompile = (shader, renderer) => {
     previous?.call(material, shader, renderer);
-    shader.uniforms.cubeprobeSize = { value: size };
+    // A 1x1 level has k = 0: every lookup lands on its face's one texel.
+    shader.uniforms.cubeprobeSize = { value: Math.max(1, size >> (level ?? 0)) };
     shader.fragmentShader = shader.fragmentShader
       .replace('#include <envmap_pars_fragment>', `#include <envmap_pars_fragment>\nuniform float cubeprobeSize;\n${LOOKUP_GLSL}`)
       .replace('#include <envmap_fragment>', corrected);
   };
   const key = material.customProgramCacheKey.bind(material);
-  material.customProgramCacheKey = () => `${key()}|cubeprobe-lookup`;
+  material.customProgramCacheKey = () => `${key()}|cubeprobe-lookup|${level}`;
   material.needsUpdate = true;
   return material;
 }

@@ -177,6 +177,37 @@ async function directEnvScene({ url, size, view, sphere, correct }) {
   return { pixels, info: probe.userData.cubeprobe };
 }
 
+// A ggx chain from the service: a mirror sphere (MeshStandardMaterial, metalness 1, roughness
+// 0) lit by scene.environment, then, for each of `levels`, a sphere that samples that one
+// level of the chain (applyLookupCorrection's `level`) as a user of the prefiltered levels
+// must: PMREM refilters level 0 and ignores the rest.
+async function ggxScene({ url, size, view, sphere, levels }) {
+  const renderer = makeRenderer(size);
+  const probe = await loadProbe(url, { three: THREE, ktx2Loader: await ktx2Loader(renderer) });
+  const geometry = new THREE.SphereGeometry(1, sphere[0], sphere[1]);
+  const scene = new THREE.Scene();
+  scene.environment = probe;
+  const mesh = new THREE.Mesh(geometry,
+    new THREE.MeshStandardMaterial({ color: 0xffffff, metalness: 1, roughness: 0 }));
+  scene.add(mesh);
+  const cam = camera(view);
+  renderer.render(scene, cam);
+  const mirror = base64(readCanvas(renderer));
+  scene.environment = null;
+  const rough = [];
+  for (const level of levels) {
+    const material = new THREE.MeshLambertMaterial({ color: 0x000000, envMap: probe,
+      combine: THREE.MixOperation, reflectivity: 1 });
+    mesh.material = applyLookupCorrection(material, probe, { three: THREE, level });
+    renderer.render(scene, cam);
+    rough.push(base64(readCanvas(renderer)));
+  }
+  const info = { ...probe.userData.cubeprobe, mipmaps: probe.mipmaps.length };
+  renderer.dispose();
+  renderer.domElement.remove();
+  return { mirror, rough, info };
+}
+
 // The module copied elsewhere (nothing next to it), given ktx-parse and fzstd by the caller.
 async function fromACopy({ url }) {
   const copy = await import('/copy/cubeprobe-three.js');
@@ -192,5 +223,5 @@ async function fromACopy({ url }) {
   return { info: probe.userData.cubeprobe, isCubeTexture: probe.isCubeTexture, missing };
 }
 
-window.harness = { fromACopy,  mirrorScene, ddsAxes, lightProbeScene, directEnvScene, revision: THREE.REVISION, SUPPORTED_THREE };
+window.harness = { fromACopy, mirrorScene, ggxScene, ddsAxes, lightProbeScene, directEnvScene, revision: THREE.REVISION, SUPPORTED_THREE };
 document.body.dataset.ready = 'true';
