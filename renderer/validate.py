@@ -180,6 +180,15 @@ def validate_request(data: Any, limits: RenderLimits | None = None) -> RenderReq
     errors = semantic_errors(req, limits)
     if errors:
         raise ValidationError.from_exception_data("RenderRequest", errors)
+    return same_output_form(req)
+
+
+def same_output_form(req: RenderRequest) -> RenderRequest:
+    """Fields that cannot change the output take the value that says what it is, so the
+    model (and with it the cache key, the file name and the manifest) is the output's one
+    form: a ggx map is always the whole chain, so its `mipmaps` is true."""
+    if req.filter == "ggx" and not req.mipmaps:
+        return req.model_copy(update={"mipmaps": True})
     return req
 
 

@@ -13,8 +13,11 @@ from typing import Any
 import pytest
 from pydantic import ValidationError
 
+from app.batches.keys import SceneKeys
 from app.batches.local import run_local
+from app.respond import download_name
 from renderer.cache_key import cache_key, canonical_json
+from renderer.request import RenderRequest
 from renderer.validate import field_path, validate_request
 from tests.service.conftest import LiveServer, server, unique_request  # noqa: F401
 
@@ -55,6 +58,50 @@ def test_default_filter_keeps_every_existing_key() -> None:
     assert "filter" not in canonical_json(plain)
     assert cache_key(plain) == cache_key(validate_request({"size": 64, "filter": "none"}))
     assert cache_key(plain) != cache_key(validate_request({"size": 64, "filter": "lambertian"}))
+
+
+def test_ggx_mipmaps_true_and_false_are_one_request() -> None:
+    """A ggx map is always the whole chain: `mipmaps` cannot change it, so validation gives
+    it its one form (mipmaps true) and the key, the download name and a batch's key follow.
+    Lambertian maps and plain probes do have a one-level form."""
+
+    def req(**fields: Any) -> Any:
+        return validate_request({"size": 16, "format": "ktx2", **fields})
+
+    def key(**fields: Any) -> str:
+        return cache_key(req(**fields))
+
+    assert req(filter="ggx").mipmaps is True
+    assert key(filter="ggx") == key(filter="ggx", mipmaps=True)
+    assert key(filter="ggx", pixel="rgba16f") == key(filter="ggx", pixel="rgba16f", mipmaps=True)
+    assert key(filter="ggx") != key(filter="ggx", pixel="rgba16f")
+    assert key(filter="lambertian") != key(filter="lambertian", mipmaps=True)
+    assert key() != key(mipmaps=True)
+    # The canonical text reads back as the same request (test_cache_keys' invariant), and a
+    # ggx request with mipmaps true is keyed as it always was.
+    canon = canonical_json(req(filter="ggx"))
+    assert RenderRequest.model_validate_json(canon) == req(filter="ggx", mipmaps=True)
+    assert '"mipmaps":true' in canon
+    assert download_name(req(filter="ggx"), "k" * 64).startswith("probe-16-ggx-rgba8-mips-")
+    # A batch item (keys spliced around the scene) gets the same key.
+    one = req(filter="ggx", scene=DIRECTION_SKY)
+    assert SceneKeys(one.scene).key(one) == key(filter="ggx", mipmaps=True, scene=DIRECTION_SKY)
+
+
+def test_service_ggx_mipmaps_false_then_true_is_one_file(server: LiveServer) -> None:  # noqa: F811
+    body = unique_request(size=8, format="ktx2", filter="ggx")
+    with server.client() as http:
+        first = http.post("/cubemap", json=body)
+        assert first.status_code == 200, first.text
+        assert first.headers["x-cache"] == "miss"
+        second = http.post("/cubemap", json={**body, "mipmaps": True})
+        assert second.status_code == 200, second.text
+        assert second.headers["x-cache"] == "hit"
+        assert second.headers["etag"] == first.headers["etag"]
+        assert second.content == first.content
+    # Rendered afresh (no cache), the two spellings give the same bytes too.
+    assert render(**body) == render(**body, mipmaps=True) == first.content
+    assert len(ktx2_levels(first.content)[0]) == 4
 
 
 def test_ggx_ktx2_in_ktx_parse_records_the_filter() -> None:

@@ -112,6 +112,9 @@ def run_server(tmp: Path, **settings: Any) -> Iterator[LiveServer]:
         text = json.dumps(value) if isinstance(value, list) else str(value)
         env[f"CUBEPROBE_{name.upper()}"] = text
     env["CUBEPROBE_PORT"] = str(port)
+    # The server runs this checkout (a worktree's), not wherever the venv's editable install
+    # points; the mutants runner's PYTHONPATH (a mutated copy) is this ROOT already.
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     log_path = tmp / f"server-{port}.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
