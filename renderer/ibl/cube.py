@@ -14,14 +14,17 @@ import math
 import moderngl
 import numpy as np
 
-from ..conventions import FACE_BASIS, SeamMode
+from ..conventions import FACE_BASIS, SeamMode, lookup_scale
 
 
 class RadianceCube:
-    """A linear RGBA16F cube map of faces rendered with seam "none" (90-degree faces, which
-    GL's seamless cube filtering samples correctly) and its box-filtered mip chain."""
+    """A linear RGBA16F cube map and its box-filtered mip chain, of faces rendered with seam
+    "none" (90-degree faces, which GL's cube addressing samples as they are) or "fov" (the
+    probe's own level 0: filters then scale a lookup's two minor components by
+    `lookup_scale`, (N-1)/N, at every mip level, as a 2x2 box mip of the stretched grid keeps
+    level 0's texel-centre mapping)."""
 
-    def __init__(self, ctx: moderngl.Context, faces: np.ndarray) -> None:
+    def __init__(self, ctx: moderngl.Context, faces: np.ndarray, seam: SeamMode = "none") -> None:
         if faces.ndim != 4 or faces.shape[0] != 6 or faces.shape[1] != faces.shape[2]:
             raise ValueError(f"faces must be (6, N, N, 4), got {faces.shape}")
         self.size = int(faces.shape[1])
@@ -38,6 +41,7 @@ class RadianceCube:
         # same error against quadrature.
         self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
         self.levels = int(math.log2(self.size)) + 1
+        self.lookup_scale = lookup_scale(self.size, seam)
 
     def release(self) -> None:
         self.texture.release()

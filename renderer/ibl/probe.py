@@ -74,20 +74,22 @@ def _encode(level: np.ndarray, pixel: str) -> np.ndarray:
 
 
 def _ggx(renderer: CubeRenderer, req: RenderRequest, gltf: Any) -> IblOutput:
+    # Level 0 is the radiance itself, rendered exactly as an unfiltered probe would be. When
+    # it is a linear power-of-two cube it is also the source the filter samples (a fov one
+    # through its lookup correction): one render instead of two. An rgba8 level 0 is sRGB8
+    # (no HDR), another size needs a power-of-two source: those render it on its own.
     n_src = source_size(req.size)
-    faces = radiance_faces(renderer, req, n_src, gltf)
-    cube = RadianceCube(renderer.ctx, faces)
+    plain = req.model_copy(update={"filter": "none", "mipmaps": False})
+    level0 = renderer.render(plain, gltf=gltf)[0]
+    own = n_src == req.size and req.pixel == "rgba16f"
+    if own:
+        cube = RadianceCube(renderer.ctx, level0, req.seam)
+    else:
+        cube = RadianceCube(renderer.ctx, radiance_faces(renderer, req, n_src, gltf))
     try:
         rest = prefilter_ggx(cube, req.size, req.seam, GGX_SAMPLES)
     finally:
         cube.release()
-    # Level 0 is the radiance itself, rendered exactly as an unfiltered probe would be
-    # (which the source already is when it has the request's size, seam and pixel).
-    if n_src == req.size and req.seam == "none" and req.pixel == "rgba16f":
-        level0 = faces
-    else:
-        plain = req.model_copy(update={"filter": "none", "mipmaps": False})
-        level0 = renderer.render(plain, gltf=gltf)[0]
     sizes = level_sizes(req.size, True)
     info = {
         "filter": "ggx",
@@ -96,6 +98,7 @@ def _ggx(renderer: CubeRenderer, req: RenderRequest, gltf: Any) -> IblOutput:
         "method": "GPU importance sampling, filtered (Krivanek & Colbert 2008)",
         "lodBias": LOD_BIAS,
         "sourceSize": n_src,
+        "sourceSeam": req.seam if own else "none",
         "levels": [
             {"level": i, "size": n, "roughness": r, "samples": c}
             for i, (n, r, c) in enumerate(

@@ -8,7 +8,7 @@ sampling). Values are linear float32, read back as (6, n, n, 4) with alpha 1.
 
 from __future__ import annotations
 
-from typing import cast
+from typing import Any, cast
 
 import moderngl
 import numpy as np
@@ -23,9 +23,19 @@ _FS = (
     + """
 uniform int u_count;
 uniform samplerCube u_src;
+uniform float u_src_k;        // RadianceCube.lookup_scale: 1 for 90-degree faces
 uniform sampler2D u_rows;     // COUNT x 1: tangent-space direction, lod
 uniform sampler2D u_weights;  // COUNT x 1: weight in .r
 out vec4 f_color;
+// A seam-"fov" source's texel centres (every mip) where GL's addressing expects 90-degree
+// ones: the two minor components scaled by u_src_k (cubeprobeLookup of the README).
+vec3 src_dir(vec3 d) {
+    vec3 a = abs(d);
+    if (a.x >= a.y && a.x >= a.z) d.yz *= u_src_k;
+    else if (a.y >= a.z) d.xz *= u_src_k;
+    else d.xy *= u_src_k;
+    return d;
+}
 void main() {
     vec3 n = normalize(atlas_direction());
     // Any frame will do (the lobe is symmetric about n); this one is continuous but at the poles.
@@ -36,7 +46,7 @@ void main() {
     for (int i = 0; i < u_count; ++i) {
         vec4 s = texelFetch(u_rows, ivec2(i, 0), 0);
         float w = texelFetch(u_weights, ivec2(i, 0), 0).r;
-        sum += w * textureLod(u_src, t * s.x + b * s.y + n * s.z, s.w).rgb;
+        sum += w * textureLod(u_src, src_dir(t * s.x + b * s.y + n * s.z), s.w).rgb;
     }
     f_color = vec4(sum, 1.0);
 }
@@ -78,8 +88,10 @@ class CubeFilter:
             src.texture.use(0)
             rows.use(1)
             weights.use(2)
-            values = {"u_src": 0, "u_rows": 1, "u_weights": 2, "u_size": n, "u_count": table.count}
-            values["u_affine"] = coord_affine(n, seam)  # type: ignore[assignment]
+            values: dict[str, Any] = {"u_src": 0, "u_rows": 1, "u_weights": 2, "u_size": n}
+            values.update(u_count=table.count)
+            values.update(u_src_k=src.lookup_scale)
+            values["u_affine"] = coord_affine(n, seam)
             for name, value in values.items():
                 if name in prog:
                     cast(moderngl.Uniform, prog[name]).value = value

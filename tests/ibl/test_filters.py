@@ -187,3 +187,39 @@ def test_lambertian_equirect() -> None:
     assert img.shape == (16, 32, 4)
     want = srgb8(0.5 + equirect_directions(32, 16) / 3)
     assert np.abs(img[..., :3].astype(np.int64) - want).max() <= 2
+
+
+def test_a_fov_level0_serves_as_the_source() -> None:
+    """A linear power-of-two fov chain filters its own level 0 (one render, not two): read
+    through the lookup correction, it gives what a 90-degree source of the same sky gives.
+    Measured on the direction sky at 64: within 0.0006; without the correction 0.003."""
+    from renderer.ibl import RadianceCube, prefilter_ggx
+    from renderer.ibl.probe import radiance_faces
+    from renderer.render.face_render import get_renderer
+    from renderer.validate import validate_request
+
+    renderer = get_renderer()
+    req = validate_request(
+        {"size": 64, "format": "ktx2", "pixel": "rgba16f", "scene": DIRECTION_SKY}
+    )
+    chains = []
+    for faces, seam in (
+        (radiance_faces(renderer, req, 64), "none"),
+        (renderer.render(req)[0], "fov"),
+    ):
+        cube = RadianceCube(renderer.ctx, faces, seam)
+        try:
+            chains.append(prefilter_ggx(cube, 64, "fov", (64, 128)))
+        finally:
+            cube.release()
+    for level, (square, stretched) in enumerate(zip(*chains, strict=True), start=1):
+        assert np.abs(square[..., :3] - stretched[..., :3]).max() < 0.0015, level
+    # The request takes that path (its KTX2 says so) and keeps level 0 the unfiltered probe.
+    data = render(size=64, format="ktx2", pixel="rgba16f", filter="ggx", scene=DIRECTION_SKY)
+    levels, info = ktx2_levels(data)
+    assert info["sourceSeam"] == "fov" and info["sourceSize"] == 64
+    plain = levels_from_ktx2(render(size=64, format="ktx2", pixel="rgba16f", scene=DIRECTION_SKY))
+    assert np.array_equal(levels[0], plain[0].astype(np.float64))
+    # rgba8 (sRGB8, no HDR) renders a linear seam-"none" source of its own.
+    _, info8 = ktx2_levels(render(size=64, format="ktx2", filter="ggx", scene=DIRECTION_SKY))
+    assert info8["sourceSeam"] == "none"
