@@ -17,15 +17,20 @@ from ..conventions import SeamMode
 from .cube import ATLAS_HEADER, RadianceCube, basis_bytes, coord_affine
 from .samples import SampleTable
 
+# Largest sample table (16 KiB of vec4, the smallest uniform block GL guarantees).
+MAX_SAMPLES = 1024
+
 # One program serves every table: the loop's cost is its texture fetches, not its bound.
 _FS = (
-    ATLAS_HEADER
+    ATLAS_HEADER.replace("#version 330\n", f"#version 330\n#define MAX_SAMPLES {MAX_SAMPLES}\n")
     + """
 uniform int u_count;
 uniform samplerCube u_src;
 uniform float u_src_k;        // RadianceCube.lookup_scale: 1 for 90-degree faces
-uniform sampler2D u_rows;     // COUNT x 1: tangent-space direction, lod
-uniform sampler2D u_weights;  // COUNT x 1: weight in .r
+// Per sample: tangent-space direction times its weight (a cube lookup ignores the length),
+// and the source lod. A uniform block, not textures: on llvmpipe two texelFetch calls per
+// sample cost 16 % of the filter's time (bench/ibl_bench.py, N = 256).
+layout(std140) uniform Samples { vec4 u_rows[MAX_SAMPLES]; };
 out vec4 f_color;
 // A seam-"fov" source's texel centres (every mip) where GL's addressing expects 90-degree
 // ones: the two minor components scaled by u_src_k (cubeprobeLookup of the README).
@@ -44,9 +49,9 @@ void main() {
     vec3 b = cross(n, t);
     vec3 sum = vec3(0.0);
     for (int i = 0; i < u_count; ++i) {
-        vec4 s = texelFetch(u_rows, ivec2(i, 0), 0);
-        float w = texelFetch(u_weights, ivec2(i, 0), 0).r;
-        sum += w * textureLod(u_src, src_dir(t * s.x + b * s.y + n * s.z), s.w).rgb;
+        vec4 s = u_rows[i];
+        vec3 l = t * s.x + b * s.y + n * s.z;
+        sum += length(s.xyz) * textureLod(u_src, src_dir(l), s.w).rgb;
     }
     f_color = vec4(sum, 1.0);
 }
@@ -69,8 +74,11 @@ class CubeFilter:
         self.ctx = ctx
         self.prog = ctx.program(vertex_shader=_VS, fragment_shader=_FS)
         self.vao = ctx.vertex_array(self.prog, [])
+        self.samples = ctx.buffer(reserve=MAX_SAMPLES * 16)
+        cast(moderngl.UniformBlock, self.prog["Samples"]).binding = 0
 
     def release(self) -> None:
+        self.samples.release()
         self.vao.release()
         self.prog.release()
 
@@ -78,18 +86,20 @@ class CubeFilter:
         """One output level of face edge n: (6, n, n, 4) float32 linear."""
         ctx = self.ctx
         prog, vao = self.prog, self.vao
-        rows = ctx.texture((table.count, 1), 4, table.rows.tobytes(), dtype="f4")
-        weights = ctx.texture((table.count, 1), 1, table.weights.tobytes(), dtype="f4")
+        if not 0 < table.count <= MAX_SAMPLES:
+            raise ValueError(f"a sample table holds 1 to {MAX_SAMPLES} samples, not {table.count}")
+        if np.any(table.weights <= 0):
+            raise ValueError("sample weights must be positive (each is its direction's length)")
+        rows = np.zeros((MAX_SAMPLES, 4), dtype=np.float32)
+        rows[: table.count] = table.rows
+        rows[: table.count, :3] *= table.weights[:, None]
+        self.samples.write(rows.tobytes())
         color = ctx.texture((n, 6 * n), 4, dtype="f4")
         fbo = ctx.framebuffer(color_attachments=[color])
         try:
-            for tex in (rows, weights):
-                tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
             src.texture.use(0)
-            rows.use(1)
-            weights.use(2)
-            values: dict[str, Any] = {"u_src": 0, "u_rows": 1, "u_weights": 2, "u_size": n}
-            values.update(u_count=table.count)
+            self.samples.bind_to_uniform_block(0)
+            values: dict[str, Any] = {"u_src": 0, "u_size": n, "u_count": table.count}
             values.update(u_src_k=src.lookup_scale)
             values["u_affine"] = coord_affine(n, seam)
             for name, value in values.items():
@@ -106,5 +116,5 @@ class CubeFilter:
             fbo.read_into(out, viewport=(0, 0, n, 6 * n), components=4, dtype="f4")
             return out.reshape(6, n, n, 4)
         finally:
-            for obj in (fbo, color, weights, rows):
+            for obj in (fbo, color):
                 obj.release()
