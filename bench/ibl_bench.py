@@ -2,9 +2,12 @@
 against quadrature as a function of the sample count.
 
 Table 1 (bench scene): `render` is the plain probe (rgba16f, seam fov, one level); `source`
-the seam-"none" radiance cube the filters sample; `ggx` the prefilter of levels 1.. on the
-GPU (the chain also renders level 0 and the source: `ggx req` is the whole request);
-`lamb 32` a 32-texel irradiance map from the same source; `sh` the numpy projection.
+the seam-"none" radiance cube that lambertian maps (and rgba8 or other-size ggx chains)
+render to sample; `ggx` the prefilter of levels 1.. on the GPU; `ggx req` the whole
+request (level 0, the prefilter of it, encode);
+`lamb 32` a 32-texel irradiance map from the same source; `sh` the numpy projection;
+`chain/render` what the request costs beyond its level-0 render (an rgba16f power-of-two
+chain filters that render itself: no separate source).
 Table 2 (direction sky, N = 256): worst |level - (0.5 + 0.5 k(alpha) R)| over all levels,
 k by quadrature, with the default per-level sample counts scaled; then the same for the
 irradiance map (0.5 + n/3) by sample count.
@@ -31,7 +34,8 @@ from tests.ibl.quadrature import k_linear
 def cost_table(sizes: tuple[int, ...], repeat: int) -> list[str]:
     r = get_renderer()
     lines = [
-        "    N   render  source     ggx  lamb 32     sh  ggx req  ggx/render  ggx req/render",
+        "    N   render  source     ggx  lamb 32     sh  ggx req  ggx/render  ggx req/render"
+        "  chain/render",
     ]
     for n in sizes:
         req = validate_request(
@@ -48,11 +52,11 @@ def cost_table(sizes: tuple[int, ...], repeat: int) -> list[str]:
         finally:
             cube.release()
         sh = best_ms(partial(sh9, faces), repeat)
-        full_req = req.model_copy(update={"filter": "ggx"})
-        full = best_ms(partial(render_request, full_req), max(1, repeat // 2))
+        full_req = validate_request({**req.model_dump(mode="json"), "filter": "ggx"})
+        full = best_ms(partial(render_request, full_req), repeat)
         lines.append(
             f"{n:5d} {render:8.1f} {source:7.1f} {ggx:7.1f} {lamb:8.1f} {sh:6.1f} {full:8.1f}"
-            f" {ggx / render:11.2f} {full / render:15.2f}"
+            f" {ggx / render:11.2f} {full / render:15.2f} {(full - render) / render:13.2f}"
         )
     return lines
 
