@@ -482,7 +482,12 @@ class RenderRequest(Strict):
         """The whole request a summary stands for (the request itself if it is not one)."""
         if self._source is None:
             return self
-        return RenderRequest.model_validate(parse_json(self._source))
+        # The body's scene with this request's fields, which validation may have put in
+        # their same-output form (validate.same_output_form): the key's meaning.
+        scene = RenderRequest.model_validate(parse_json(self._source)).scene
+        out = self.model_copy(update={"scene": scene})
+        out._source = None
+        return out
 
     @property
     def extension(self) -> str:

@@ -88,6 +88,15 @@ def test_ggx_mipmaps_true_and_false_are_one_request() -> None:
     assert SceneKeys(one.scene).key(one) == key(filter="ggx", mipmaps=True, scene=DIRECTION_SKY)
 
 
+def test_a_worker_renders_the_same_form() -> None:
+    """A worker gets a summary (the body without its scene) and renders summary.full(): that
+    is the validated request, mipmaps true, not the body parsed afresh."""
+    body = {"size": 16, "format": "ktx2", "filter": "ggx", "scene": DIRECTION_SKY}
+    req = validate_request(body)
+    full = req.summary(json.dumps(body).encode()).full()
+    assert full == req and full.mipmaps is True and cache_key(full) == cache_key(req)
+
+
 def test_service_ggx_mipmaps_false_then_true_is_one_file(server: LiveServer) -> None:  # noqa: F811
     body = unique_request(size=8, format="ktx2", filter="ggx")
     with server.client() as http:
