@@ -97,8 +97,9 @@ def sun_scene() -> dict:
 def test_ggx_sun_energy_and_lobe_width() -> None:
     """Every level against the disc convolved with the GGX kernel by quadrature, texel by
     texel: energy (integral over the sphere), lobe width (mean of 1 - R.s) and the worst
-    texel. Measured: energy within 3.5 %, width within 20 % (level 2; filtered importance
-    sampling widens narrow lobes a little), worst texel within 6 % of the peak."""
+    texel. Measured (the chain filters its own fov level 0): energy within 4 %, width within
+    22 % (level 2; filtered importance sampling widens narrow lobes a little), worst texel
+    within 5 % of the peak."""
     data = render(
         size=64, format="ktx2", pixel="rgba16f", filter="ggx", samples=4, scene=sun_scene()
     )
