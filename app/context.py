@@ -9,6 +9,7 @@ from starlette.requests import Request
 from renderer.limits import RenderLimits
 
 from .http.auth import ApiKeys
+from .images.service import ImageService
 from .metrics import Metrics
 from .render_service import RenderService
 from .scenes.service import SceneService
@@ -23,6 +24,7 @@ class AppContext:
     metrics: Metrics
     api_keys: ApiKeys
     scenes: SceneService
+    images: ImageService
 
 
 def context(request: Request) -> AppContext:

@@ -20,6 +20,8 @@ from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 from starlette.types import ASGIApp
 
+from renderer.images import ImageLimits
+
 from .batches.wiring import install as install_batches
 from .context import AppContext
 from .http.access_log import AccessLog
@@ -28,10 +30,11 @@ from .http.errors import install_error_handlers
 from .http.fast_reads import FastReads
 from .http.request_body import BodyReader
 from .http.security_headers import SecurityHeaders
+from .images.service import ImageService
 from .metrics import Metrics
 from .openapi_spec import build_openapi
 from .render_service import RenderService
-from .routes import brdf_lut, cubemap, docs, health, metrics, preview, scenes
+from .routes import brdf_lut, cubemap, docs, health, images, metrics, preview, scenes
 from .scenes.inspect import SceneInspector
 from .scenes.service import SceneService
 from .scenes.store import SceneStore
@@ -85,6 +88,11 @@ def create_app(
         ),
         settings.max_scene_bytes,
     )
+    image_service = ImageService(
+        SceneStore(settings.data_dir / "images", settings.image_store_bytes),
+        ImageLimits(max_pixels=settings.max_image_pixels),
+        settings.max_image_bytes,
+    )
     scale = None
     if settings.broker_url or settings.shared_cache_url:  # README "Scale-out"; else untouched
         from .scaleout.wiring import build_scaleout
@@ -106,6 +114,8 @@ def create_app(
                 test_render_delay_min_size=settings.test_render_delay_min_size,
                 scene_source=scene_service.source(),
                 scene_cache_bytes=settings.worker_scene_cache_bytes,
+                image_source=image_service.source(),
+                image_cache_bytes=settings.worker_image_cache_bytes,
             ),
             on_render=metrics_.observe_render,
         )
@@ -131,6 +141,7 @@ def create_app(
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
         await store.open()
         await scene_service.open()
+        await image_service.open()
         await executor.start()
         try:
             yield
@@ -156,6 +167,7 @@ def create_app(
         metrics=metrics_,
         api_keys=ApiKeys(settings.api_keys, settings.protect_reads),
         scenes=scene_service,
+        images=image_service,
     )
     app.state.scenes = scene_service
     install_error_handlers(app)
@@ -168,7 +180,7 @@ def create_app(
             expose_headers=["ETag", "X-Cache", "Location", "Content-Disposition", "Retry-After"],
             max_age=600,
         )
-    for module in (cubemap, brdf_lut, scenes, health, metrics, preview, docs):
+    for module in (cubemap, brdf_lut, scenes, images, health, metrics, preview, docs):
         app.include_router(module.router)
     install_batches(app, settings, service, scene_service)  # routes, runner, lifespan: app/batches/
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]

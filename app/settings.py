@@ -124,6 +124,17 @@ class ServiceSettings(RenderLimits):
         ge=0,
         description="Bytes of imported scenes each worker keeps on its GPU (LRU); 0: none.",
     )
+    max_image_bytes: int = Field(
+        256 * MiB, ge=1024, description="Largest image upload (POST /images); larger get 413."
+    )
+    image_store_bytes: int = Field(
+        4096 * MiB, ge=1, description="Bytes of uploaded images kept under data_dir/images (LRU)."
+    )
+    worker_image_cache_bytes: int = Field(
+        1024 * MiB,
+        ge=0,
+        description="Bytes of decoded images each worker keeps on its GPU (LRU; 12 per pixel).",
+    )
     scene_validate_timeout_s: float = Field(
         300.0, gt=0, description="Longest the validation of one upload may take (422 beyond)."
     )

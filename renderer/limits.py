@@ -27,6 +27,12 @@ class RenderLimits(BaseSettings):
     max_total_texture_pixels: int = Field(
         4 * 8192 * 8192, ge=1, description="Most texels in all images of one glTF file."
     )
+    max_image_pixels: int = Field(
+        8192 * 4096,
+        ge=4,
+        description="Most pixels in one environment image (POST /images; 12 bytes each "
+        "once decoded).",
+    )
 
 
 @lru_cache(maxsize=1)

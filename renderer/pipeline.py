@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 import numpy as np
 
 from .cache_key import cache_key
-from .request import GltfRef, RenderRequest
+from .request import GltfRef, ImageBackground, RenderRequest
 
 if TYPE_CHECKING:
     from .gltf.model import ImportedScene
@@ -35,6 +35,26 @@ class SceneNotFound(KeyError):
 
     def __str__(self) -> str:
         return f"scene.gltf: {self.message}"
+
+
+class ImageSource(Protocol):
+    """Where the bytes of stored environment images come from (POST /images, or a file)."""
+
+    def read(self, image_id: str) -> bytes:
+        """The file's bytes; KeyError when there is no image with this id."""
+        ...
+
+
+class ImageNotFound(KeyError):
+    """A request's `background.image` names an image its ImageSource does not have."""
+
+    def __init__(self, image_id: str) -> None:
+        super().__init__(image_id)
+        self.image_id = image_id
+        self.message = "no image with this id: upload it with POST /images"
+
+    def __str__(self) -> str:
+        return f"scene.background.image: {self.message}"
 
 
 @dataclass(frozen=True)
@@ -111,10 +131,40 @@ def load_scene(
     return renderer.scenes.get((ref.id, ref.scene), load)
 
 
-def render_request(req: RenderRequest, scenes: SceneSource | None = None) -> RenderResult:
-    """Render and encode a validated request; `scenes` supplies a `scene.gltf` file."""
+def set_image_cache_bytes(nbytes: int) -> None:
+    """Bound this process's GPU cache of environment images (workers call it at start)."""
+    cache = _renderer().environments.textures
+    cache.max_bytes = nbytes
+    cache.trim()
+
+
+def load_image(renderer: CubeRenderer, bg: ImageBackground, images: ImageSource | None) -> bool:
+    """Put the image `bg` names on the GPU (the renderer's LRU, else decoded from `images`);
+    True when it was already there."""
+    from .images import ImageLimits, read_environment
+    from .limits import default_limits
+
+    def read() -> Any:
+        if images is None:
+            raise ImageNotFound(bg.image)
+        try:
+            data = images.read(bg.image)
+        except KeyError:
+            raise ImageNotFound(bg.image) from None
+        return read_environment(data, ImageLimits(default_limits().max_image_pixels))
+
+    return renderer.environments.load(bg.image, read)
+
+
+def render_request(
+    req: RenderRequest, scenes: SceneSource | None = None, images: ImageSource | None = None
+) -> RenderResult:
+    """Render and encode a validated request; `scenes` supplies a `scene.gltf` file and
+    `images` the file of an image background."""
     t0 = time.perf_counter()
     renderer = _renderer()
+    if isinstance(req.scene.background, ImageBackground):
+        load_image(renderer, req.scene.background, images)
     gpu, upload_ms = None, 0.0
     cached: Literal["hit", "miss"] | None = None
     if req.scene.gltf is not None:

@@ -159,8 +159,36 @@ class DirectionBackground(Strict):
     type: Literal["direction"] = Field(description="Background kind.", examples=["direction"])
 
 
+IMAGE_ID_PATTERN = r"^[0-9a-f]{64}$"
+
+
+class ImageBackground(Strict):
+    """An uploaded HDR environment image (POST /images): equirect or a cross/strip layout."""
+
+    type: Literal["image"] = Field(description="Background kind.", examples=["image"])
+    image: str = Field(
+        pattern=IMAGE_ID_PATTERN,
+        description="Image id: SHA-256 hex of the uploaded bytes (POST /images).",
+        examples=["0" * 64],
+    )
+    rotation: Annotated[Float, Field(ge=-360, le=360)] = Field(
+        0.0,
+        description="Degrees about +Y, right-handed (counter-clockwise seen from above): "
+        "with 90, what the image shows at +X is seen at -Z.",
+        examples=[0.0],
+    )
+    intensity: NonNeg = Field(1.0, description="Scale of the image's radiance.", examples=[1.0])
+    seam: Literal["fov", "none"] = Field(
+        "fov",
+        description="Cross and strip images only: the seam mode they were rendered with "
+        "(our default 'fov'); equirect images must keep the default.",
+        examples=["fov"],
+    )
+
+
 Background = Annotated[
-    ColorBackground | GradientBackground | DirectionBackground, Field(discriminator="type")
+    ColorBackground | GradientBackground | DirectionBackground | ImageBackground,
+    Field(discriminator="type"),
 ]
 
 

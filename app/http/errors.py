@@ -23,9 +23,12 @@ from starlette.requests import ClientDisconnect
 from starlette.routing import Match
 
 from renderer.gltf.model import GltfError
+from renderer.images import ImageError
 from renderer.validate import field_path
 
 from ..batches.errors import BatchesUnavailable, BatchNotFound
+from ..images.service import ImageNotFound, ImagesUnavailable
+from ..images.upload import ImageTooLarge, UnsupportedImageType
 from ..scenes.service import SceneInUse, SceneNotFound, ScenesUnavailable
 from ..scenes.upload import SceneTooLarge, UnsupportedSceneType
 from ..workers import (
@@ -83,17 +86,23 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(BodyTimeout, 408, "body-timeout", "Request body too slow"),
     ErrorRule(SceneNotFound, 404, "scene-not-found", "No such scene",
               "no scene with this id: upload it with POST /scenes"),
+    ErrorRule(ImageNotFound, 404, "image-not-found", "No such image",
+              "no image with this id: upload it with POST /images"),
     ErrorRule(SceneInUse, 409, "scene-in-use", "Scene in use"),
     ErrorRule(BodyTooLarge, 413, "body-too-large", "Request body too large"),
     ErrorRule(SceneTooLarge, 413, "scene-too-large", "Scene file too large"),
+    ErrorRule(ImageTooLarge, 413, "image-too-large", "Image file too large"),
     ErrorRule(UnsupportedMediaType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(UnsupportedSceneType, 415, "unsupported-media-type", "Unsupported media type"),
+    ErrorRule(UnsupportedImageType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
     ErrorRule(ValidationError, 422, "invalid-request", "Invalid request"),
     ErrorRule(RequestValidationError, 422, "invalid-parameter", "Invalid parameter"),
     ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
     # A glTF file the importer refuses: `errors` names its JSON path (accessors[4]).
     ErrorRule(GltfError, 422, "invalid-scene", "Invalid glTF scene"),
+    # An image upload that is not a readable HDR image: `errors` names `body`.
+    ErrorRule(ImageError, 422, "invalid-image", "Invalid image"),
     # Found by the worker: the scene was deleted or evicted after the request was checked.
     ErrorRule(SceneRefused, 422, "invalid-request", "Invalid request"),
     ErrorRule(RenderFailed, 500, "render-failed", "Render failed",
@@ -114,6 +123,8 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
               retry_after=True),
     ErrorRule(BatchesUnavailable, 503, "batches-unavailable", "Batches unavailable",
               "batch storage could not be opened; see the server log"),
+    ErrorRule(ImagesUnavailable, 503, "images-unavailable", "Image uploads unavailable",
+              "image storage could not be opened; see the server log"),
     ErrorRule(ScenesUnavailable, 503, "scenes-unavailable", "Scene uploads unavailable",
               "scene storage could not be opened; see the server log"),
     ErrorRule(RenderTimeout, 504, "render-timeout", "Render deadline passed",
@@ -190,6 +201,8 @@ def _field_errors(exc: BaseException) -> list[dict[str, str]]:
         locs = [tuple(e["loc"])[1:] or tuple(e["loc"]) for e in raw]  # drop 'path'/'query'
     elif isinstance(exc, GltfError):
         return [{"field": exc.path, "message": exc.message}]
+    elif isinstance(exc, ImageError):
+        return [{"field": exc.field, "message": exc.message}]
     elif isinstance(exc, SceneRefused):
         return [{"field": exc.field, "message": exc.message}]
     else:

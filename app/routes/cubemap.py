@@ -90,6 +90,7 @@ async def create_cubemap(request: Request, if_none_match: IfNoneMatch = None) ->
     ctx = context(request)
     req, key = await body_reader(request).render_request(request, ctx.limits)
     await ctx.scenes.check_scene(req.scene, ctx.limits)  # scene.gltf: stored, within limits
+    await ctx.images.check_scene(req.scene)  # background.image: stored
     note(request, key=key)
     check_output_size(req, ctx.settings.max_output_bytes)
     as_json = wants_json(request.headers.get("accept"), req.media_type)

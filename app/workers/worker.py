@@ -26,6 +26,8 @@ class WorkerOptions:
     test_broken_after: int = 0  # tests: every render after this many fails (0: never)
     scene_source: Any = None  # a picklable renderer.pipeline.SceneSource (the scene store)
     scene_cache_bytes: int = 0  # the renderer's LRU of imported scenes, per worker
+    image_source: Any = None  # a picklable renderer.pipeline.ImageSource (the image store)
+    image_cache_bytes: int = 1 << 30  # the renderer's LRU of decoded images, per worker
 
 
 def _configure_scene_cache(nbytes: int) -> None:
@@ -49,6 +51,10 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
 
         renderer = renderer_string()
         _configure_scene_cache(options.scene_cache_bytes)
+        from renderer.images import ImageError
+        from renderer.pipeline import ImageNotFound, set_image_cache_bytes
+
+        set_image_cache_bytes(options.image_cache_bytes)
         render_request(RenderRequest(size=2))  # compile shaders now, not on the first request
     except Exception as exc:  # GLUnavailable, a missing driver, a broken install
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
@@ -69,7 +75,13 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             if options.test_broken_after and served > options.test_broken_after:
                 raise RuntimeError("this worker is broken (test_broken_after)")
             # A summary (a big body) is parsed here; the scene store serves scene.gltf.
-            result = render_request(req.full(), options.scene_source)
+            result = render_request(req.full(), options.scene_source, options.image_source)
+        except ImageNotFound as exc:
+            conn.send(("refused", "scene.background.image", exc.message))
+            continue
+        except ImageError as exc:
+            conn.send(("refused", "scene.background.image", exc.message))
+            continue
         except SceneNotFound as exc:
             conn.send(("refused", "scene.gltf", exc.message))
             continue

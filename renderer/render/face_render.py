@@ -21,9 +21,10 @@ import numpy as np
 
 from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
-from ..request import ColorBackground, GradientBackground, RenderRequest
+from ..request import ColorBackground, GradientBackground, ImageBackground, RenderRequest
 from . import lights as light_uniforms
 from . import shaders, shadow_pass
+from .environment import EnvironmentCache, sky_uniforms
 from .geometry import SceneGeometry, build_geometry
 from .gl_cache import GLCache, Scope
 from .gl_context import get_context
@@ -108,6 +109,7 @@ class CubeRenderer:
         # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
         self.gltf_programs = GLCache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
         self.scenes = SceneCache(self.ctx, scene_cache_bytes)
+        self.environments = EnvironmentCache(self.ctx)  # image backgrounds (pipeline loads)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
@@ -121,6 +123,7 @@ class CubeRenderer:
 
     def release(self) -> None:
         self.scenes.clear()
+        self.environments.clear()
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
@@ -187,6 +190,7 @@ class CubeRenderer:
             self.shadow_targets.trim()
             self.gltf_programs.trim()
             self.scenes.trim()
+            self.environments.trim()
 
     def _gltf_draw(
         self, req: RenderRequest, gpu: GpuScene, lights: list[Any], scope: Scope, shadows: bool
@@ -237,12 +241,19 @@ class CubeRenderer:
         bg = req.scene.background
         if isinstance(bg, ColorBackground):
             return None  # the clear colour
+        env = self.environments.require(bg.image) if isinstance(bg, ImageBackground) else None
         kind = "gradient" if isinstance(bg, GradientBackground) else "direction"
+        kind = env.kind if env is not None else kind
         entry = self._program_entry(
             shaders.sky_fs(kind, snapped=p.antialias), shaders.FULLSCREEN_VS
         )
         prog = entry[0]
         _set(prog, "u_exposure", req.exposure)
+        if isinstance(bg, ImageBackground) and env is not None:
+            uniforms = sky_uniforms(bg, env)
+            env.texture.use(uniforms["u_env"])
+            for name, value in uniforms.items():
+                _set(prog, name, value)
         if isinstance(bg, GradientBackground):
             _set(prog, "u_zenith", tuple(bg.zenith))
             _set(prog, "u_horizon", tuple(bg.horizon))

@@ -198,6 +198,7 @@ uniform float u_tan;
 uniform vec3 u_fwd;
 uniform vec3 u_right;
 uniform vec3 u_down;
+{env}
 in vec3 v_dir;
 out vec4 f_color;
 vec3 view_dir() {{
@@ -215,16 +216,52 @@ _DIR_INTERPOLATED = "    return normalize(v_dir);"
 _DIR_SNAPPED = """    vec2 pix = (floor((gl_FragCoord.xy - u_origin) / u_snap) + 0.5) * u_snap;
     vec2 ndc = pix / u_size * 2.0 - 1.0;
     return normalize(u_fwd + u_tan * (ndc.x * u_right + ndc.y * u_down));"""
+# The view direction in the image's frame: rotated back by the rotation about +Y.
+_ROTATE = "    vec3 e = vec3(u_rot.x * d.x - u_rot.y * d.z, d.y, u_rot.y * d.x + u_rot.x * d.z);\n"
 _SKY_COLOUR = {
     "gradient": "    vec3 c = mix(u_horizon, d.y >= 0.0 ? u_zenith : u_ground, abs(d.y));",
     "direction": "    vec3 c = 0.5 * d + 0.5;",
+    # Equirect: the README's mapping of our own equirect output, at level 0 (the
+    # longitude wrap would fool implicit derivatives). Beyond the centre of the first and
+    # last rows the value goes linearly in latitude to the pole's, the row's mean.
+    "equirect": _ROTATE
+    + """    float u = atan(e.x, -e.z) * (0.5 / PI) + 0.5;
+    float v = acos(clamp(e.y, -1.0, 1.0)) / PI;
+    float edge = 0.5 / u_env_rows;
+    vec3 c = textureLod(u_env, vec2(u, clamp(v, edge, 1.0 - edge)), 0.0).rgb;
+    if (v < edge) c = mix(u_pole_top, c, v / edge);
+    else if (v > 1.0 - edge) c = mix(u_pole_bottom, c, (1.0 - v) / edge);
+    c *= u_intensity;""",
+    # Cube: the seam correction of the README's cubeprobe_lookup, k = (N-1)/N for 'fov'.
+    "cube": _ROTATE
+    + """    vec3 a = abs(e);
+    if (a.x >= a.y && a.x >= a.z) e.yz *= u_env_k;
+    else if (a.y >= a.z) e.xz *= u_env_k;
+    else e.xy *= u_env_k;
+    vec3 c = u_intensity * textureLod(u_env, e, 0.0).rgb;""",
 }
+_ENV_UNIFORMS = {
+    "equirect": """const float PI = 3.14159265358979;
+uniform sampler2D u_env;
+uniform float u_env_rows;
+uniform vec3 u_pole_top;
+uniform vec3 u_pole_bottom;""",
+    "cube": "uniform samplerCube u_env;",
+}
+_ENV_COMMON = """
+uniform vec2 u_rot;  // cos, sin of the rotation
+uniform float u_intensity;
+uniform float u_env_k;"""
 
 
 def sky_fs(kind: str, snapped: bool) -> str:
-    """Sky for `kind` 'gradient' or 'direction' (a constant sky is the clear colour)."""
+    """Sky for `kind` 'gradient', 'direction', 'equirect' or 'cube' (an image background;
+    a constant sky is the clear colour)."""
+    env = _ENV_UNIFORMS[kind] + _ENV_COMMON if kind in _ENV_UNIFORMS else ""
     return _SKY_FS.format(
-        direction=_DIR_SNAPPED if snapped else _DIR_INTERPOLATED, colour=_SKY_COLOUR[kind]
+        direction=_DIR_SNAPPED if snapped else _DIR_INTERPOLATED,
+        colour=_SKY_COLOUR[kind],
+        env=env,
     )
 
 

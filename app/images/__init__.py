@@ -1,0 +1,1 @@
+"""Uploaded HDR environment images (POST /images): streamed, validated, content-addressed."""

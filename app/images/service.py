@@ -1,0 +1,130 @@
+"""ImageService: what the image routes and the render routes call. Upload -> validate (the
+header against the limits first, then a full decode, in a thread) -> store; and the check a
+request with an image background must pass before rendering.
+
+The store is the scene store's class (content-addressed files with a summary beside each,
+LRU-bounded), rooted at `<data_dir>/images`."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+from pydantic_core import InitErrorDetails, PydanticCustomError
+from starlette.requests import Request
+
+from renderer.images import ImageLimits, read_environment
+from renderer.request import ImageBackground, Scene
+
+from ..scenes.source import StoreSceneSource
+from ..scenes.store import SceneStore
+from .upload import receive_image
+
+log = logging.getLogger("cubeprobe.images")
+
+UNKNOWN_ID = "no image with this id: upload it with POST /images"
+
+
+class ImageNotFound(Exception):
+    """GET of an id that is not stored."""
+
+
+class ImagesUnavailable(Exception):
+    """The image store's directory could not be opened (see the log)."""
+
+
+def image_url(image_id: str) -> str:
+    return f"/images/{image_id}"
+
+
+def _validate(path: Path, limits: ImageLimits) -> dict[str, Any]:
+    env = read_environment(path.read_bytes(), limits)  # ImageError: the file's 422
+    h = env.header
+    return {
+        "format": h.format,
+        "width": h.width,
+        "height": h.height,
+        "channels": h.channels,
+        "bit_depth": h.bit_depth,
+        "layout": env.layout,
+        "face_size": None if env.layout == "equirect" else int(env.pixels.shape[1]),
+        "transfer": "srgb" if h.format == "png" else "linear",
+    }
+
+
+class ImageService:
+    def __init__(self, store: SceneStore, limits: ImageLimits, max_image_bytes: int) -> None:
+        self.store = store
+        self.limits = limits
+        self.max_image_bytes = max_image_bytes
+        self.available = False
+
+    async def open(self) -> None:
+        try:
+            await asyncio.to_thread(self.store.open_sync)
+        except OSError as exc:
+            log.error("image uploads unavailable: cannot open %s: %s", self.store.root, exc)
+            return
+        self.available = True
+
+    def source(self) -> StoreSceneSource:
+        return StoreSceneSource(self.store.root)
+
+    async def upload(self, request: Request) -> tuple[dict[str, Any], bool]:
+        """(summary, created): stream, hash, validate, store; ImageError for a bad file."""
+        if not self.available:
+            raise ImagesUnavailable()
+        upload = await receive_image(request, self.store.tmp_path(), self.max_image_bytes)
+        try:
+            stored = await self.info_or_none(upload.image_id)
+            if stored is not None:
+                return stored, False
+            fields = await asyncio.to_thread(_validate, upload.path, self.limits)
+            info = {
+                "id": upload.image_id,
+                "url": image_url(upload.image_id),
+                "file_url": f"{image_url(upload.image_id)}/file",
+                "bytes": upload.size,
+                "media_type": upload.media_type,
+                **fields,
+            }
+            created = await asyncio.to_thread(self.store.put, upload.image_id, upload.path, info)
+            if created:
+                log.info("stored image %s (%d bytes)", upload.image_id[:16], upload.size)
+            return info, created
+        finally:
+            upload.path.unlink(missing_ok=True)
+
+    async def info_or_none(self, image_id: str) -> dict[str, Any] | None:
+        if not self.store.has(image_id):
+            return None
+        return await asyncio.to_thread(self.store.info, image_id)
+
+    async def info(self, image_id: str) -> dict[str, Any]:
+        found = await self.info_or_none(image_id)
+        if found is None:
+            raise ImageNotFound(image_id)
+        return found
+
+    async def check_scene(self, scene: Scene, loc: tuple[str | int, ...] = ("scene",)) -> None:
+        """A ValidationError at `scene.background.image` when the image is not stored, or at
+        `scene.background.seam` when a non-default seam is given for an equirect image."""
+        bg = scene.background
+        if not isinstance(bg, ImageBackground):
+            return
+        info = await self.info_or_none(bg.image)
+        where = (*loc, "background")
+        if info is None:
+            raise _invalid((*where, "image"), UNKNOWN_ID, bg.image)
+        if info.get("layout") == "equirect" and bg.seam != "fov":
+            raise _invalid(
+                (*where, "seam"), "applies to cross and strip images only: keep 'fov'", bg.seam
+            )
+
+
+def _invalid(loc: tuple[str | int, ...], msg: str, value: Any) -> ValidationError:
+    err = InitErrorDetails(type=PydanticCustomError("value_error", msg), loc=loc, input=value)
+    return ValidationError.from_exception_data("RenderRequest", [err])
