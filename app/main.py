@@ -30,6 +30,7 @@ from .http.errors import install_error_handlers
 from .http.fast_reads import FastReads
 from .http.request_body import BodyReader
 from .http.security_headers import SecurityHeaders
+from .images.inspect import image_inspector
 from .images.service import ImageService
 from .metrics import Metrics
 from .openapi_spec import build_openapi
@@ -90,7 +91,11 @@ def create_app(
     )
     image_service = ImageService(
         SceneStore(settings.data_dir / "images", settings.image_store_bytes),
-        ImageLimits(max_pixels=settings.max_image_pixels),
+        image_inspector(
+            ImageLimits(max_pixels=settings.max_image_pixels),
+            settings.scene_validate_processes,
+            settings.scene_validate_timeout_s,
+        ),
         settings.max_image_bytes,
     )
     scale = None
@@ -149,6 +154,7 @@ def create_app(
             reader.stop()
             await executor.stop()
             scene_service.close()
+            image_service.close()
 
     app = CubeprobeAPI(
         title="cubeprobe",

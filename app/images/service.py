@@ -1,5 +1,5 @@
 """ImageService: what the image routes and the render routes call. Upload -> validate (the
-header against the limits first, then a full decode, in a thread) -> store; and the check a
+header against the limits first, then a full decode, in a child process) -> store; and the check a
 request with an image background must pass before rendering.
 
 The store is the scene store's class (content-addressed files with a summary beside each,
@@ -9,16 +9,15 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from pathlib import Path
 from typing import Any
 
 from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 from starlette.requests import Request
 
-from renderer.images import ImageLimits, read_environment
 from renderer.request import ImageBackground, Scene
 
+from ..scenes.inspect import SceneInspector
 from ..scenes.source import StoreSceneSource
 from ..scenes.store import SceneStore
 from .upload import receive_image
@@ -40,25 +39,10 @@ def image_url(image_id: str) -> str:
     return f"/images/{image_id}"
 
 
-def _validate(path: Path, limits: ImageLimits) -> dict[str, Any]:
-    env = read_environment(path.read_bytes(), limits)  # ImageError: the file's 422
-    h = env.header
-    return {
-        "format": h.format,
-        "width": h.width,
-        "height": h.height,
-        "channels": h.channels,
-        "bit_depth": h.bit_depth,
-        "layout": env.layout,
-        "face_size": None if env.layout == "equirect" else int(env.pixels.shape[1]),
-        "transfer": "srgb" if h.format == "png" else "linear",
-    }
-
-
 class ImageService:
-    def __init__(self, store: SceneStore, limits: ImageLimits, max_image_bytes: int) -> None:
+    def __init__(self, store: SceneStore, inspector: SceneInspector, max_image_bytes: int) -> None:
         self.store = store
-        self.limits = limits
+        self.inspector = inspector  # decodes in a child process (app/images/inspect.py)
         self.max_image_bytes = max_image_bytes
         self.available = False
 
@@ -68,7 +52,10 @@ class ImageService:
         except OSError as exc:
             log.error("image uploads unavailable: cannot open %s: %s", self.store.root, exc)
             return
-        self.available = True
+        self.available = True  # the validator process starts on the first upload
+
+    def close(self) -> None:
+        self.inspector.close()
 
     def source(self) -> StoreSceneSource:
         return StoreSceneSource(self.store.root)
@@ -82,7 +69,7 @@ class ImageService:
             stored = await self.info_or_none(upload.image_id)
             if stored is not None:
                 return stored, False
-            fields = await asyncio.to_thread(_validate, upload.path, self.limits)
+            fields = await self.inspector.inspect(upload.path)
             info = {
                 "id": upload.image_id,
                 "url": image_url(upload.image_id),

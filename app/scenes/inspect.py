@@ -13,6 +13,7 @@ import asyncio
 import logging
 import multiprocessing
 import threading
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -49,12 +50,25 @@ def warm_up() -> None:
 
 
 class SceneInspector:
-    """A small process pool; `inspect(path)` answers SceneInfo fields or raises GltfError."""
+    """A small process pool; `inspect(path)` answers SceneInfo fields or raises GltfError.
 
-    def __init__(self, limits: RenderLimits, processes: int, timeout_s: float) -> None:
+    `check`, `warm` and `error` replace the glTF reader, for other uploads (app/images/):
+    `check(path, limits)` runs in the child and answers the same tuples; `error(field,
+    message)` is the exception a refused file raises."""
+
+    def __init__(
+        self,
+        limits: Any,
+        processes: int,
+        timeout_s: float,
+        check: Callable[[str, Any], tuple[str, Any, Any]] = inspect_file,
+        warm: Callable[[], None] = warm_up,
+        error: Callable[[str, str], Exception] = GltfError,
+    ) -> None:
         self.limits = limits
         self.processes = processes
         self.timeout_s = timeout_s
+        self.check, self.warm, self.error = check, warm, error
         self._pool: ProcessPoolExecutor | None = None
         self._lock = threading.Lock()
         # One upload per process at a time, so the deadline runs from when its validation
@@ -82,7 +96,7 @@ class SceneInspector:
     def start(self) -> None:
         """Start a validator process in the background (spawning and importing numpy and
         the reader takes seconds); the first upload would otherwise wait for it."""
-        self._executor().submit(warm_up)
+        self._executor().submit(self.warm)
 
     async def inspect(self, path: Path) -> dict[str, Any]:
         async with self._turns:
@@ -91,26 +105,26 @@ class SceneInspector:
     async def _inspect(self, path: Path) -> dict[str, Any]:
         pool = self._executor()
         future = asyncio.get_running_loop().run_in_executor(
-            pool, inspect_file, str(path), self.limits
+            pool, self.check, str(path), self.limits
         )
         try:
             status, first, second = await asyncio.wait_for(future, self.timeout_s)
         except TimeoutError:
             self._discard(pool)
-            raise GltfError(
+            raise self.error(
                 "body", f"validating the file took longer than {self.timeout_s:g} s"
             ) from None
         except BrokenProcessPool:
             self._discard(pool)
-            log.warning("the scene validator died on an upload; replaced")
-            raise GltfError(
+            log.warning("an upload validator died on an upload; replaced")
+            raise self.error(
                 "body", "the file could not be validated (its reader ran out of memory or crashed)"
             ) from None
         if status == "bug":
-            log.error("the glTF importer failed on an upload: %s", second)
-            raise GltfError("body", "the file could not be read (see the server log)")
+            log.error("the reader failed on an upload: %s", second)
+            raise self.error("body", "the file could not be read (see the server log)")
         if status == "error":
-            raise GltfError(str(first), str(second))
+            raise self.error(str(first), str(second))
         return dict(first)
 
     def close(self) -> None:

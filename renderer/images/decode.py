@@ -12,6 +12,7 @@ that exposure * intensity * value stays finite in float32); NaN and Inf are refu
 from __future__ import annotations
 
 import io
+from typing import Any
 
 import numpy as np
 
@@ -41,6 +42,7 @@ def decode_pixels(data: bytes, header: ImageHeader) -> np.ndarray:
 def _opencv(data: bytes, header: ImageHeader) -> np.ndarray:
     import cv2
 
+    _quiet(cv2)
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise ImageError(f"the {header.format.upper()} pixel data cannot be decoded (truncated?)")
@@ -58,12 +60,20 @@ def _opencv(data: bytes, header: ImageHeader) -> np.ndarray:
     return np.ascontiguousarray(rgb, dtype=np.float32)
 
 
+def _quiet(cv2: Any) -> None:
+    """OpenCV logs decode failures to stderr; the ImageError says it, once, as JSON."""
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is not None:  # builds without the logging API print nothing to silence
+        logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+
+
 def _exr(data: bytes) -> np.ndarray:
     import OpenEXR
 
     try:
         with OpenEXR.File(io.BytesIO(data), separate_channels=True) as f:
-            channels = {name: np.asarray(ch.pixels) for name, ch in f.channels().items()}
+            # Copied inside the block: the arrays belong to the file object.
+            channels = {name: np.array(ch.pixels) for name, ch in f.channels().items()}
     except Exception as exc:
         raise ImageError(f"the OpenEXR pixel data cannot be decoded: {exc}") from None
     names = ("R", "G", "B") if all(c in channels for c in "RGB") else ("Y", "Y", "Y")

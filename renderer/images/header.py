@@ -102,12 +102,11 @@ def _exr(data: bytes) -> ImageHeader:
 
     try:
         with OpenEXR.File(io.BytesIO(data), header_only=True) as f:
-            header = f.header()
+            # Read inside the block: the dict the binding hands out is emptied on close.
+            (x0, y0), (x1, y1) = (tuple(int(v) for v in c) for c in f.header()["dataWindow"])
+            names = {getattr(c, "name", str(c)) for c in f.header().get("channels") or []}
     except Exception as exc:  # the reader's own message says what is wrong
         raise ImageError(f"OpenEXR header unreadable: {exc}") from None
-    (x0, y0), (x1, y1) = (tuple(int(v) for v in c) for c in header["dataWindow"])
-    channels = header.get("channels") or []
-    names = {getattr(c, "name", str(c)) for c in channels}
     if not ({"R", "G", "B"} <= names or "Y" in names):
         raise ImageError(f"OpenEXR channels {sorted(names)}: need R, G and B (or Y)")
     return ImageHeader("exr", x1 - x0 + 1, y1 - y0 + 1, 4 if "A" in names else 3, 32)
