@@ -191,6 +191,7 @@ _TAGS = {
     "color",
     "gradient",
     "direction",
+    "image",
     "directional",
     "point",
     "spot",

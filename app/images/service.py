@@ -103,7 +103,7 @@ class ImageService:
         if not isinstance(bg, ImageBackground):
             return
         info = await self.info_or_none(bg.image)
-        where = (*loc, "background")
+        where = (*loc, "background", "image")  # pydantic's loc: the union's tag, then field
         if info is None:
             raise _invalid((*where, "image"), UNKNOWN_ID, bg.image)
         if info.get("layout") == "equirect" and bg.seam != "fov":
