@@ -43,9 +43,10 @@ def _opencv(data: bytes, header: ImageHeader) -> np.ndarray:
     import cv2
 
     _quiet(cv2)
-    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
-    if img is None:
+    decoded = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
+    if decoded is None:
         raise ImageError(f"the {header.format.upper()} pixel data cannot be decoded (truncated?)")
+    img: np.ndarray = np.asarray(decoded)
     if img.ndim == 2:
         img = img[..., None]
     if img.shape[2] in (1, 2):  # grey, grey + alpha

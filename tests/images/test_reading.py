@@ -112,3 +112,14 @@ def test_radiance_header_variants() -> None:
         probe_header(odd)
     with pytest.raises(ImageError, match="magic"):
         probe_header(b"P6\n8 4\n255\n")
+
+
+def test_tiled_exr() -> None:
+    rgb = np.random.default_rng(3).random((16, 32, 3)).astype(np.float32)
+    tiles = OpenEXR.TileDescription()
+    tiles.xSize = tiles.ySize = 8
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.tiledimage, "tiles": tiles}
+    out = io.BytesIO()
+    with OpenEXR.File(header, {"RGB": rgb}) as f:
+        f.write(out)
+    assert np.array_equal(read_environment(out.getvalue()).pixels, rgb)
