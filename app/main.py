@@ -188,6 +188,7 @@ def create_app(
         )
     for module in (cubemap, brdf_lut, scenes, images, health, metrics, preview, docs):
         app.include_router(module.router)
-    install_batches(app, settings, service, scene_service)  # routes, runner, lifespan: app/batches/
+    # routes, runner, lifespan: app/batches/
+    install_batches(app, settings, service, scene_service, images=image_service)
     app.openapi = lambda: build_openapi(app)  # type: ignore[method-assign]
     return app

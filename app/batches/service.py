@@ -14,6 +14,7 @@ from renderer.request import GltfRef
 from renderer.validate import triangle_count
 
 from ..http.request_body import INLINE_BYTES, MalformedJSON, parse_document
+from ..images.service import ImageService
 from ..render_service import RenderService
 from ..scenes.service import SceneService
 from ..validation_pool import ValidationPool, rebuild_error
@@ -45,8 +46,10 @@ class BatchService:
         limits: RenderLimits,
         max_item_output_bytes: int,
         scenes: SceneService | None = None,
+        images: ImageService | None = None,
     ) -> None:
         self.db = db
+        self.images = images  # a batch's image background must be stored, as for /cubemap
         self.runner = runner
         self.hub = hub
         self.render_service = render_service
@@ -131,6 +134,8 @@ class BatchService:
         request_triangles: int,
     ) -> BatchRow:
         """Check a batch's glTF scene and pin it, then store and start the batch."""
+        if self.images is not None:
+            await self.images.check_scene_data(scene)
         if self.scenes is None and gltf is not None:
             raise ValueError("this server has no scene store")
         if self.scenes is None or gltf is None:

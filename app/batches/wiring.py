@@ -16,6 +16,7 @@ from typing import Any
 from fastapi import FastAPI
 from pydantic import ValidationError
 
+from ..images.service import ImageService
 from ..render_service import RenderService
 from ..routes import batches as routes
 from ..scenes.service import SceneService
@@ -35,6 +36,7 @@ def install(
     service: RenderService,
     scenes: SceneService | None = None,
     batch_settings: BatchSettings | None = None,
+    images: ImageService | None = None,
 ) -> BatchService:
     batch_settings = batch_settings or _settings()
     db = BatchDB(settings.data_dir / DB_NAME)
@@ -58,6 +60,7 @@ def install(
         settings.render_limits(),
         max_item_output_bytes=settings.max_output_bytes,
         scenes=scenes,
+        images=images,
     )
     app.state.batches = batches
     app.include_router(routes.router)

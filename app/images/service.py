@@ -8,6 +8,7 @@ LRU-bounded), rooted at `<data_dir>/images`."""
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 from typing import Any
 
@@ -95,6 +96,14 @@ class ImageService:
         if found is None:
             raise ImageNotFound(image_id)
         return found
+
+    async def check_scene_data(self, scene: dict[str, Any] | str) -> None:
+        """check_scene for a batch's scene as stored (its JSON, or the parsed object): only
+        its background is read."""
+        data = json.loads(scene) if isinstance(scene, str) else scene
+        bg = data.get("background") if isinstance(data, dict) else None
+        if isinstance(bg, dict) and bg.get("type") == "image":
+            await self.check_scene(Scene(background=ImageBackground.model_validate(bg)))
 
     async def check_scene(self, scene: Scene, loc: tuple[str | int, ...] = ("scene",)) -> None:
         """A ValidationError at `scene.background.image` when the image is not stored, or at

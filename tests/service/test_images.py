@@ -7,8 +7,10 @@ sky; our own equirect and cross/strip outputs fed back must reproduce the probe.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import struct
+import time
 import zlib
 from collections.abc import Iterator
 from typing import Any
@@ -213,8 +215,6 @@ def test_upload_is_content_addressed_and_served_back(http: AsgiClient) -> None:
     again = http.post("/images", content=data, headers={"Content-Type": TYPES["exr"]})
     assert (first.status_code, again.status_code) == (201, 200), first.text
     image_id = first.json()["id"]
-    import hashlib
-
     assert image_id == hashlib.sha256(data).hexdigest()
     assert first.headers["location"] == f"/images/{image_id}"
     assert http.get(f"/images/{image_id}").json() == first.json()
@@ -292,3 +292,26 @@ def test_requests_naming_an_unknown_or_unusable_image_are_422(http: AsgiClient) 
     seam = {"type": "image", "image": info["id"], "seam": "none"}
     r = http.post("/cubemap", json={"size": 8, "scene": {"background": seam}})
     problem(r, 422, "scene.background.seam")
+
+
+def test_batches_check_the_image_and_render_it(http: AsgiClient) -> None:
+    unknown = {"type": "image", "image": "ab" * 32}
+    body = {"scene": {"background": unknown}, "probes": [{"position": [0, 0, 0]}]}
+    problem(http.post("/batches", json=body), 422, "scene.background.image")
+    info = upload(http, exr_file(direction_equirect(32)), "exr")
+    bg = {"type": "image", "image": info["id"]}
+    body = {
+        "scene": {"background": bg},
+        "defaults": {"size": 8},
+        "probes": [{"position": [1, 2, 3]}],
+    }
+    r = http.post("/batches", json=body)
+    assert r.status_code in (201, 202), r.text
+    deadline = time.monotonic() + 60
+    while (state := http.get(f"/batches/{r.json()['id']}").json())["status"] not in (
+        "done",
+        "failed",
+    ):
+        assert time.monotonic() < deadline, state
+        time.sleep(0.2)
+    assert state["status"] == "done" and state["done"] == 1, state
