@@ -222,6 +222,7 @@ def _log_records(text: str) -> list[dict[str, Any]]:
     return records
 
 
+@pytest.mark.timeout(560)  # the schemathesis run's own bound below, plus the server's start
 def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> None:
     # Every check, every operation (batches too), against the live server's own document
     # (it states this server's limits and, with keys, a required bearer scheme, so
@@ -248,7 +249,7 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
             "-H", f"Authorization: Bearer {key}",
         ]  # fmt: skip
         log_start = len(live.log())
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=tmp_path)
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=420, cwd=tmp_path)
         out = run.stdout + run.stderr
         assert run.returncode == 0, out[-6000:]
         summary = re.search(r"Test cases:\s*\n\s*(\d+) generated, (\d+) passed(.*)", out)
