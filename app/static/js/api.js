@@ -72,3 +72,17 @@ export async function getScene(id, signal) {
   }
   return r.json();
 }
+
+// POST /images (an HDR environment): { ok: true, created, info } or { ok: false, status, problem }.
+export async function postImage(body, type, signal) {
+  const r = await fetch('/images', {
+    method: 'POST',
+    headers: headers({ 'Content-Type': type, Accept: 'application/json' }),
+    body,
+    signal,
+  });
+  if (r.status === 200 || r.status === 201) {
+    return { ok: true, created: r.status === 201, info: await r.json() };
+  }
+  return { ok: false, status: r.status, problem: await readProblem(r) };
+}

@@ -76,6 +76,7 @@ export function installHooks(form) {
       info: state.lastInfo,
       error: state.lastError,
       upload: { ...state.upload },
+      hdr: { ...state.hdr },
       problems: form.editor.problems.map(({ kind, path, message }) => ({ kind, path, message })),
     }),
   };

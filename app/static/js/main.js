@@ -2,6 +2,7 @@
 // the WebGL2 probe viewer with the seam comparison. Each concern is a module of its own.
 import { JsonEditor } from './editor.js';
 import { RequestForm } from './form.js';
+import { HdrPanel } from './hdr.js';
 import { installHooks } from './hooks.js';
 import { stringify } from './jsonpos.js';
 import { cancelRender, render, setStatus } from './render.js';
@@ -69,6 +70,7 @@ async function start() {
   form.bind();
   const upload = new UploadPanel(form);
   upload.bind();
+  new HdrPanel(form).bind();
   $('#api-key').value = sessionStorage.getItem('cubeprobe.apiKey') ?? '';
   $('#api-key').addEventListener('change', (e) => sessionStorage.setItem('cubeprobe.apiKey', e.target.value));
   // Enter in a field must not submit (and reload) the page.

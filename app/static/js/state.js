@@ -15,5 +15,6 @@ export const state = {
   sh: { busy: false, error: null, key: null, forKey: null }, // the diffuse sphere's SH
   roughness: 0,
   upload: { busy: false, done: 0, info: null, error: null }, // the glTF panel
+  hdr: { busy: false, done: 0, info: null, error: null }, // the HDR background panel
   renders: 0, // finished render attempts (ok, refused or failed)
 };
