@@ -222,6 +222,14 @@ def test_upload_is_content_addressed_and_served_back(http: AsgiClient) -> None:
     assert file.status_code == 200 and file.content == data
     assert file.headers["content-type"] == "image/x-exr"
     assert file.headers["etag"] == f'"{image_id}"'
+    part = http.get(f"/images/{image_id}/file", headers={"Range": "bytes=0-3"})
+    assert (part.status_code, part.content) == (206, b"v/1\x01")
+    assert (
+        http.get(
+            f"/images/{image_id}/file", headers={"If-None-Match": file.headers["etag"]}
+        ).status_code
+        == 304
+    )
     problem(http.get(f"/images/{'e' * 64}"), 404)
 
 
