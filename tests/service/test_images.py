@@ -323,3 +323,23 @@ def test_batches_check_the_image_and_render_it(http: AsgiClient) -> None:
         assert time.monotonic() < deadline, state
         time.sleep(0.2)
     assert state["status"] == "done" and state["done"] == 1, state
+
+
+def test_linear_hdr_cross_round_trip_keeps_values_above_one(http: AsgiClient) -> None:
+    """Our KTX2 RGBA16F faces (radiance up to ~4 with exposure 4) laid out here as an EXR
+    horizontal cross (README placement, tests/readers.CROSS_H) come back texel for texel."""
+    from tests.readers import CROSS_H, levels_from_ktx2
+
+    n = 8
+    sky = {"type": "gradient", "zenith": [0.2, 0.5, 1.0], "horizon": [1, 0.9, 0.7]}
+    ktx = render(http, n, sky, format="ktx2", pixel="rgba16f", exposure=4.0)
+    faces = levels_from_ktx2(ktx)[0][..., :3].astype(np.float32)
+    assert faces.max() > 3.0
+    cross = np.zeros((3 * n, 4 * n, 3), np.float32)
+    for face, (r, c) in CROSS_H.items():
+        cross[r * n : (r + 1) * n, c * n : (c + 1) * n] = faces[face]
+    info = upload(http, exr_file(cross), "exr")
+    assert (info["layout"], info["face_size"]) == ("cross-horizontal", n)
+    bg = {"type": "image", "image": info["id"]}
+    back = levels_from_ktx2(render(http, n, bg, format="ktx2", pixel="rgba16f"))[0]
+    assert np.allclose(back[..., :3].astype(np.float32), faces, rtol=2e-3, atol=1e-4)
