@@ -97,8 +97,11 @@ def _render(args: argparse.Namespace) -> int:
     client = CubeprobeClient(args.server)
 
     def remote(data: dict[str, Any], files: dict[str, Any]) -> bytes:
-        for found in files.values():  # each glTF file the request names, unless stored
-            client.upload_scene(found.data, found.media_type)
+        for found in files.values():  # each glTF or image file it names, unless stored
+            if found.media_type.startswith("image/"):
+                client.upload_image(found.data, found.media_type)
+            else:
+                client.upload_scene(found.data, found.media_type)
         return client.render(data)
 
     try:

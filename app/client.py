@@ -117,6 +117,12 @@ class CubeprobeClient:
         headers = {"Content-Type": media}
         return dict(self._send("POST", "/scenes", content=data, headers=headers).json())
 
+    def upload_image(self, data: bytes, media_type: str) -> dict[str, Any]:
+        """Upload an HDR environment image (POST /images); returns its summary. The same
+        bytes again answer 200 with the stored summary, so no HEAD is needed first."""
+        headers = {"Content-Type": media_type}
+        return dict(self._send("POST", "/images", content=data, headers=headers).json())
+
     def scene(self, scene_id: str) -> dict[str, Any]:
         """A stored scene's summary."""
         return dict(self._send("GET", f"/scenes/{scene_id}").json())

@@ -17,6 +17,7 @@ from .scenefile import (
     SceneFileError,
     is_scene_path,
     load_scene_file,
+    resolve_image_path,
     resolve_scene_paths,
 )
 from .validate import error_lines, validate_request
@@ -114,7 +115,8 @@ def _load(args: argparse.Namespace) -> tuple[dict[str, Any], SceneFiles]:
     raw = sys.stdin.buffer.read() if args.scene == "-" else Path(args.scene).read_bytes()
     data = request_or_scene(parse_json(raw))
     base = Path.cwd() if args.scene == "-" else Path(args.scene).resolve().parent
-    return data, resolve_scene_paths(data, base)
+    files = resolve_scene_paths(data, base)
+    return data, {**files, **resolve_image_path(data, base)}
 
 
 def request_or_scene(data: Any) -> dict[str, Any]:
@@ -207,21 +209,37 @@ def run_render(args: argparse.Namespace, remote: Remote | None = None) -> int:
 def _render_local(req: RenderRequest, files: SceneFiles) -> bytes | None:
     """The rendered bytes, or None after printing why the scene file was refused."""
     from .gltf.model import GltfError
+    from .images import ImageError
+    from .pipeline import ImageNotFound
+
+    try:
+        return _render_files(req, files)
+    except ImageNotFound:
+        print(
+            "invalid request: scene.background.image: an id needs --server; locally, give "
+            "the image file's path",
+            file=sys.stderr,
+        )
+    except ImageError as exc:
+        print(f"invalid image file: {exc.message}", file=sys.stderr)
+    except GltfError as exc:
+        print(f"invalid scene file: {exc.path}: {exc.message}", file=sys.stderr)
+    return None
+
+
+def _render_files(req: RenderRequest, files: SceneFiles) -> bytes | None:
     from .pipeline import render_request
 
+    images = MemorySceneSource(files)  # image files by id, like the glTF files
     if req.scene.gltf is None:
-        return render_request(req).data
+        return render_request(req, None, images).data
     if req.scene.gltf.id not in files:
         print(
             "invalid request: scene.gltf: an id needs --server; locally, give the file's path",
             file=sys.stderr,
         )
         return None
-    try:
-        return render_request(req, MemorySceneSource(files)).data
-    except GltfError as exc:
-        print(f"invalid scene file: {exc.path}: {exc.message}", file=sys.stderr)
-        return None
+    return render_request(req, MemorySceneSource(files), images).data
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
-from .request import SCENE_ID_PATTERN
+from .request import IMAGE_ID_PATTERN, SCENE_ID_PATTERN
 
 GLB_MEDIA, GLTF_MEDIA = "model/gltf-binary", "model/gltf+json"
 SCENE_SUFFIXES = (".glb", ".gltf")
@@ -125,9 +125,39 @@ def resolve_scene_paths(data: dict[str, Any], base: Path) -> dict[str, SceneFile
     return {found.scene_id: found}
 
 
+IMAGE_MEDIA_TYPES = {"hdr": "image/vnd.radiance", "exr": "image/x-exr", "png": "image/png"}
+
+
+def resolve_image_path(data: dict[str, Any], base: Path) -> dict[str, SceneFile]:
+    """Replace a path in `data["scene"]["background"]["image"]` by the image file's id (its
+    SHA-256 hex); returns the file read, by id, with its media type from its magic bytes.
+    An id stays as it is."""
+    from .images.header import sniff_format
+
+    scene = data.get("scene")
+    bg = scene.get("background") if isinstance(scene, dict) else None
+    if not isinstance(bg, dict) or bg.get("type") != "image":
+        return {}
+    value = bg.get("image")
+    if not isinstance(value, str) or re.fullmatch(IMAGE_ID_PATTERN, value):
+        return {}
+    try:
+        raw = (base / value).read_bytes()
+    except OSError as exc:
+        raise SceneFileError(
+            f"scene.background.image: cannot read {value}: {exc.strerror or exc}"
+        ) from None
+    fmt = sniff_format(raw[:16])
+    if fmt is None:
+        raise SceneFileError(f"scene.background.image: {value} is not a .hdr, .exr or PNG file")
+    image_id = scene_id_of(raw)
+    bg["image"] = image_id
+    return {image_id: SceneFile(image_id, raw, IMAGE_MEDIA_TYPES[fmt])}
+
+
 @dataclass(frozen=True)
 class MemorySceneSource:
-    """A renderer.pipeline SceneSource over the files the CLI read."""
+    """A renderer.pipeline SceneSource (and ImageSource) over the files the CLI read."""
 
     files: dict[str, SceneFile]
 
