@@ -112,10 +112,10 @@ def _string_fields(
 
 
 def test_no_request_field_can_name_a_file_or_a_host() -> None:
-    # Every string in a render request is one of a fixed set of words, or a scene id of 64
-    # hex digits (which the scene store maps to its own file): no path, URL or host can be
-    # expressed, so nothing in a request can make the server open one.
-    from renderer.request import SCENE_ID_PATTERN
+    # Every string in a render request is one of a fixed set of words, or a scene or image
+    # id of 64 hex digits (which the scene or image store maps to its own file): no path,
+    # URL or host can be expressed, so nothing in a request can make the server open one.
+    from renderer.request import IMAGE_ID_PATTERN, SCENE_ID_PATTERN
 
     schema = RenderRequest.model_json_schema()
     fields = list(_string_fields(schema, schema.get("$defs", {})))
@@ -123,5 +123,8 @@ def test_no_request_field_can_name_a_file_or_a_host() -> None:
     for path, spec in fields:
         if path == ".scene.gltf.id":
             assert spec.get("pattern") == SCENE_ID_PATTERN == r"^[0-9a-f]{64}$", spec
+            continue
+        if path == ".scene.background.image":  # an uploaded image's id (the image store)
+            assert spec.get("pattern") == IMAGE_ID_PATTERN == r"^[0-9a-f]{64}$", spec
             continue
         assert "enum" in spec or "const" in spec, f"{path} is a free-form string"
