@@ -256,7 +256,7 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
         assert generated > 2000 and passed == generated and "fail" not in rest, out[-3000:]
-        # every operation but the GLB upload: cubemap, batches, scenes, images, brdf-lut, health, docs
+        # all but the GLB upload: cubemap, batches, scenes, images, brdf-lut, health, docs
         assert "Tested: 20" in out, out[-3000:]
         lines = _log_records(live.log()[log_start:])
     served = [line for line in lines if line.get("event") == "request"]
