@@ -200,6 +200,7 @@ _TAGS = {
     "color",
     "gradient",
     "direction",
+    "image",
     "directional",
     "point",
     "spot",

@@ -22,10 +22,11 @@ import numpy as np
 from .. import skylight
 from ..conventions import FACE_BASIS
 from ..encode.srgb import linear_to_srgb8
-from ..request import ColorBackground, GradientBackground, RenderRequest
+from ..request import ColorBackground, GradientBackground, ImageBackground, RenderRequest
 from ..skylight import Environment, EnvironmentCache
 from . import lights as light_uniforms
 from . import shaders, shadow_pass
+from .environment import SkyImageCache, sky_uniforms
 from .geometry import SceneGeometry, build_geometry
 from .gl_cache import GLCache, Scope
 from .gl_context import get_context
@@ -110,6 +111,7 @@ class CubeRenderer:
         # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
         self.gltf_programs = GLCache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
         self.scenes = SceneCache(self.ctx, scene_cache_bytes)
+        self.sky_images = SkyImageCache(self.ctx)  # image backgrounds (pipeline loads)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
@@ -124,6 +126,7 @@ class CubeRenderer:
 
     def release(self) -> None:
         self.scenes.clear()
+        self.sky_images.clear()
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
@@ -201,6 +204,7 @@ class CubeRenderer:
             self.shadow_targets.trim()
             self.gltf_programs.trim()
             self.scenes.trim()
+            self.sky_images.trim()
 
     @staticmethod
     def _lit_programs(scene_prog: moderngl.Program, scene: _Drawables) -> list[moderngl.Program]:
@@ -274,12 +278,19 @@ class CubeRenderer:
         bg = req.scene.background
         if isinstance(bg, ColorBackground):
             return None  # the clear colour
+        env = self.sky_images.require(bg.image) if isinstance(bg, ImageBackground) else None
         kind = "gradient" if isinstance(bg, GradientBackground) else "direction"
+        kind = env.kind if env is not None else kind
         entry = self._program_entry(
             shaders.sky_fs(kind, snapped=p.antialias), shaders.FULLSCREEN_VS
         )
         prog = entry[0]
         _set(prog, "u_exposure", req.exposure)
+        if isinstance(bg, ImageBackground) and env is not None:
+            uniforms = sky_uniforms(bg, env)
+            env.texture.use(uniforms["u_env"])
+            for name, value in uniforms.items():
+                _set(prog, name, value)
         if isinstance(bg, GradientBackground):
             _set(prog, "u_zenith", tuple(bg.zenith))
             _set(prog, "u_horizon", tuple(bg.horizon))

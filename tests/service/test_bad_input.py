@@ -226,6 +226,7 @@ def _log_records(text: str) -> list[dict[str, Any]]:
     return records
 
 
+@pytest.mark.timeout(560)  # the schemathesis run's own bound below, plus the server's start
 def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> None:
     # Every check, every operation (batches too), against the live server's own document
     # (it states this server's limits and, with keys, a required bearer scheme, so
@@ -252,15 +253,15 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
             "-H", f"Authorization: Bearer {key}",
         ]  # fmt: skip
         log_start = len(live.log())
-        run = subprocess.run(cmd, capture_output=True, text=True, timeout=240, cwd=tmp_path)
+        run = subprocess.run(cmd, capture_output=True, text=True, timeout=420, cwd=tmp_path)
         out = run.stdout + run.stderr
         assert run.returncode == 0, out[-6000:]
         summary = re.search(r"Test cases:\s*\n\s*(\d+) generated, (\d+) passed(.*)", out)
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
         assert generated > 2000 and passed == generated and "fail" not in rest, out[-3000:]
-        # every operation but the GLB upload: cubemap, batches, scenes, brdf-lut, health, docs
-        assert "Tested: 17" in out, out[-3000:]
+        # all but the GLB upload: cubemap, batches, scenes, images, brdf-lut, health, docs
+        assert "Tested: 20" in out, out[-3000:]
         lines = _log_records(live.log()[log_start:])
     served = [line for line in lines if line.get("event") == "request"]
     assert len(served) >= 500
