@@ -11,7 +11,7 @@ import pytest
 from app.singleflight import SingleFlight
 from app.workers import Priority, ProcessPool, QueueFull, RenderFailed
 from app.workers.job_queue import Job, JobQueue
-from app.workers.pool import FAILURES_BEFORE_REPLACING
+from app.workers.slot import FAILURES_BEFORE_REPLACING
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
 
@@ -161,16 +161,16 @@ def test_single_flight_does_not_cache_errors() -> None:
 def test_a_slot_that_cannot_start_leaves_work_to_the_healthy_ones(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    from app.workers import pool as pool_module
+    from app.workers import slot as slot_module
 
-    original = pool_module._Slot._start_worker
+    original = slot_module.Slot._start_worker
 
-    def start(slot: pool_module._Slot) -> None:
+    def start(slot: slot_module.Slot) -> None:
         if slot.index == 1:  # this one never gets a GL context
-            raise pool_module._WorkerStartError("no GL context (test)")
+            raise slot_module._WorkerStartError("no GL context (test)")
         original(slot)
 
-    monkeypatch.setattr(pool_module._Slot, "_start_worker", start)
+    monkeypatch.setattr(slot_module.Slot, "_start_worker", start)
     pool = ProcessPool(
         workers=2, queue_size=16, batch_queue_size=4, deadline_s=30, recycle_after=100,
         retry_after_s=1,
