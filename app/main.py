@@ -109,6 +109,8 @@ def create_app(
             ),
             on_render=metrics_.observe_render,
         )
+    if isinstance(executor, ProcessPool) and settings.scene_warmup:
+        scene_service.on_upload = executor.warm_scene  # README "Workers": uploads warm them
     if scale is not None and settings.broker_url:
         from .scaleout.wiring import remote_executor
 

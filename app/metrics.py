@@ -15,6 +15,7 @@ from renderer.request import RenderRequest
 
 from .render_service import RenderService
 from .scenes.store import SceneStore
+from .workers.warmup import OUTCOMES as WARMUP_OUTCOMES
 
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
 _RENDER_BUCKETS = (0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10, 30, 60, 120)
@@ -155,6 +156,19 @@ class _StateCollector(Collector):
             "Renders refused because their queue was full (503).",
             value=counts.get("rejected", 0),
         )
+        yield CounterMetricFamily(
+            "cubeprobe_scene_render_imports",
+            "glTF renders that had to import and upload their scene (a cold worker).",
+            value=counts.get("scene_imports_render", 0),
+        )
+        warmups = CounterMetricFamily(
+            "cubeprobe_scene_warmups",
+            "Scene warm-ups after POST /scenes, per worker, by outcome.",
+            labels=["outcome"],
+        )
+        for outcome in WARMUP_OUTCOMES:
+            warmups.add_metric([outcome], counts.get(f"warmup_{outcome}", 0))
+        yield warmups
         yield CounterMetricFamily(
             "cubeprobe_scene_affinity",
             "glTF renders taken by a worker that had rendered their scene recently.",

@@ -124,6 +124,11 @@ class ServiceSettings(RenderLimits):
         ge=0,
         description="Bytes of imported scenes each worker keeps on its GPU (LRU); 0: none.",
     )
+    scene_warmup: bool = Field(
+        True,
+        description="After POST /scenes, one idle local worker imports the scene, so its "
+        "first probe finds it hot (within worker_scene_cache_bytes).",
+    )
     scene_validate_timeout_s: float = Field(
         300.0, gt=0, description="Longest the validation of one upload may take (422 beyond)."
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, Protocol
 
@@ -92,10 +93,7 @@ def cached_scenes() -> list[tuple[str, int | None]]:
     return [key for key in _renderer().scenes.keys() if isinstance(key, tuple)]
 
 
-def load_scene(
-    renderer: CubeRenderer, ref: GltfRef, scenes: SceneSource | None
-) -> tuple[GpuScene, bool]:
-    """The uploaded scene `ref` names, from the renderer's LRU or imported from `scenes`."""
+def _loader(ref: GltfRef, scenes: SceneSource | None) -> Callable[[], ImportedScene]:
     from .gltf import import_gltf
     from .limits import default_limits
 
@@ -108,7 +106,21 @@ def load_scene(
             raise SceneNotFound(ref.id) from None
         return import_gltf(data, scene=ref.scene, limits=default_limits())
 
-    return renderer.scenes.get((ref.id, ref.scene), load)
+    return load
+
+
+def load_scene(
+    renderer: CubeRenderer, ref: GltfRef, scenes: SceneSource | None
+) -> tuple[GpuScene, bool]:
+    """The uploaded scene `ref` names, from the renderer's LRU or imported from `scenes`."""
+    return renderer.scenes.get((ref.id, ref.scene), _loader(ref, scenes))
+
+
+def warm_scene(ref: GltfRef, scenes: SceneSource | None) -> str:
+    """Put the scene `ref` names into this process's scene cache before a render asks for it
+    (SceneCache.warm: hit | imported | too_big | no_room | off); SceneNotFound or GltfError
+    as a render would raise them."""
+    return _renderer().scenes.warm((ref.id, ref.scene), _loader(ref, scenes))
 
 
 def render_request(req: RenderRequest, scenes: SceneSource | None = None) -> RenderResult:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from pydantic import ValidationError
@@ -46,6 +47,9 @@ class SceneService:
         self.inspector = inspector
         self.max_scene_bytes = max_scene_bytes
         self.available = False  # until open() succeeded
+        # Called with the id after each successful upload (the local pool's warm-up); it must
+        # return at once, and its failure never fails the upload.
+        self.on_upload: Callable[[str], None] | None = None
 
     async def open(self) -> None:
         try:
@@ -71,15 +75,25 @@ class SceneService:
         try:
             stored = await self.info_or_none(upload.scene_id)
             if stored is not None:  # the same bytes again: nothing to validate
+                self._uploaded(upload.scene_id)
                 return stored, False
             fields = await self.inspector.inspect(upload.path)
             info = summary(upload.scene_id, upload.size, upload.media_type, fields)
             created = await asyncio.to_thread(self.store.put, upload.scene_id, upload.path, info)
             if created:
                 log.info("stored scene %s (%d bytes)", upload.scene_id[:16], upload.size)
+            self._uploaded(upload.scene_id)
             return info, created
         finally:
             upload.path.unlink(missing_ok=True)  # moved into the store, or not wanted
+
+    def _uploaded(self, scene_id: str) -> None:
+        if self.on_upload is None:
+            return
+        try:
+            self.on_upload(scene_id)
+        except Exception:  # a warm-up is an optimisation: the upload has succeeded
+            log.exception("scene warm-up of %s not sent", scene_id[:16])
 
     async def info_or_none(self, scene_id: str) -> dict[str, Any] | None:
         if not self.store.has(scene_id):

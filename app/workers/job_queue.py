@@ -52,6 +52,9 @@ class JobQueue:
         self._since_batch = 0
         self._closed = False
         self._idle: list[SceneHolder] = []  # slots waiting in take(), for scene affinity
+        # Slots importing a scene ahead of its renders (a warm-up): its jobs wait for them.
+        self._warming: list[SceneHolder] = []
+        self._interrupted: set[int] = set()  # id() of waiting holders to wake (wake_idle)
         self.rejected = 0
         self.affinity_hits = 0  # jobs taken by a slot that held their scene
 
@@ -97,6 +100,9 @@ class JobQueue:
                     job = self._pop(holder)
                     if job is not None:
                         return job
+                    if holder is not None and id(holder) in self._interrupted:
+                        self._interrupted.discard(id(holder))
+                        return None
                     left = deadline - time.monotonic()
                     if left <= 0:
                         return None
@@ -105,15 +111,34 @@ class JobQueue:
             finally:
                 if holder is not None:
                     self._idle.remove(holder)
+                    self._interrupted.discard(id(holder))
                     if any(self._queues.values()):
                         # A job this slot was holding back for itself is now anyone's.
                         self._cond.notify_all()
+
+    def wake_idle(self) -> None:
+        """Make the take() of every slot waiting now return None unless it finds a job, so
+        that one of them does low-priority work (a scene warm-up) at once."""
+        with self._cond:
+            self._interrupted.update(id(h) for h in self._idle)
+            self._cond.notify_all()
+
+    def warming(self, holder: SceneHolder, on: bool) -> None:
+        """While on, jobs for a scene the slot holds (the one it is importing) wait for it:
+        the import they would redo elsewhere is already under way there."""
+        with self._cond:
+            if on:
+                self._warming.append(holder)
+            else:
+                self._warming.remove(holder)
+                self._cond.notify_all()  # its jobs are anyone's again if the warm-up failed
 
     def _kept_for_another(self, job: Job, holder: SceneHolder | None) -> bool:
         scene = job.scene
         if scene is None or (holder is not None and holder.holds(scene)):
             return False
-        return any(other is not holder and other.holds(scene) for other in self._idle)
+        others = (*self._idle, *self._warming)
+        return any(other is not holder and other.holds(scene) for other in others)
 
     def _pop(self, holder: SceneHolder | None) -> Job | None:
         interactive, batch = self._queues[Priority.INTERACTIVE], self._queues[Priority.BATCH]

@@ -22,6 +22,7 @@ from renderer.request import RenderRequest
 from .base import ExecutorStatus, Priority, RendererUnavailable, RenderOutput
 from .job_queue import Job, JobQueue
 from .slot import Slot
+from .warmup import Warmups
 from .worker import WorkerOptions
 
 # (request, seconds, outcome) after every render attempt; outcome is ok|error|timeout|crashed.
@@ -58,6 +59,7 @@ class ProcessPool:
         self._on_render = on_render
         self._counts: Counter[str] = Counter()
         self._lock = threading.Lock()
+        self.warmups = Warmups()  # scenes to import when a worker is idle (after POST /scenes)
         self._slots = [Slot(self, i) for i in range(workers)]
 
     def any_ready(self) -> bool:
@@ -87,6 +89,18 @@ class ProcessPool:
         self.queue.put(job)  # raises QueueFull
         return await asyncio.wrap_future(job.future)
 
+    def warm_scene(self, scene_id: str) -> None:
+        """Have one worker import this stored scene when it is idle, so its first probe finds
+        it hot (warmup.py); returns at once. Nothing without a scene cache budget."""
+        if self.options.scene_cache_bytes <= 0 or self.stopping:
+            return
+        if any(slot.holds(scene_id) for slot in self._slots):
+            self.count("warmup_hit")  # a worker has it: its renders go there anyway
+            return
+        if not self.warmups.post(scene_id):
+            self.count("warmup_dropped")
+        self.queue.wake_idle()
+
     def promote(self, req: RenderRequest) -> bool:
         return self.queue.promote(req)
 
@@ -110,7 +124,8 @@ class ProcessPool:
 
     def stats(self) -> dict[str, int]:
         """render_ok|error|timeout|crashed, restart_crashed|deadline|recycled|failing,
-        start_failed, rejected."""
+        start_failed, rejected, scene_affinity_hits, scene_imports_render (renders that had
+        to import their scene), warmup_<outcome> (warmup.OUTCOMES)."""
         with self._lock:
             counts = dict(self._counts)
         counts["rejected"] = self.queue.rejected

@@ -7,15 +7,13 @@ process when it dies, overruns, fails too often or has done `recycle_after` rend
 from __future__ import annotations
 
 import logging
-import signal
 import threading
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from typing import TYPE_CHECKING
 
-from renderer.request import RenderRequest
-
+from . import health, warmup
 from .base import (
     ExecutorError,
     RendererUnavailable,
@@ -64,6 +62,7 @@ class Slot:
         # Scene ids this worker rendered lately, newest last: its renderer's LRU likely
         # still holds them. A tuple, replaced whole, so other slots read it without a lock.
         self.recent_scenes: tuple[str, ...] = ()
+        self.warming: str | None = None  # the scene being imported by a warm-up now
         self.thread = threading.Thread(target=self._run, name=f"cubeprobe-slot-{index}")
         self.thread.daemon = True
 
@@ -71,7 +70,7 @@ class Slot:
         return WorkerInfo(self.index, self.state, self.pid, self.renderer, self.renders, self.error)
 
     def holds(self, scene_id: str) -> bool:
-        return scene_id in self.recent_scenes
+        return scene_id in self.recent_scenes or scene_id == self.warming
 
     def _rendered_scene(self, scene_id: str) -> None:
         kept = [s for s in self.recent_scenes if s != scene_id][-(RECENT_SCENES - 1) :]
@@ -110,10 +109,13 @@ class Slot:
                         job.future.set_exception(RendererUnavailable(str(exc)))
                     backoff = min(backoff * 2, _MAX_BACKOFF_S)
                     continue
-            job = pool.queue.take(timeout=_IDLE_POLL_S, holder=self)
+            # Pending warm-ups: take a job if one waits, else warm at once (idle-only).
+            job = pool.queue.take(timeout=0 if pool.warmups else _IDLE_POLL_S, holder=self)
             if job is None:
                 if self.proc is not None and self._worker_gone():
                     self._discard_worker(None if pool.stopping else "crashed")
+                elif self.proc is not None and not pool.stopping:
+                    self._warm_next()
                 continue
             if not job.future.set_running_or_notify_cancel():
                 continue  # nobody waits for it any more
@@ -136,7 +138,7 @@ class Slot:
             if self.proc is not None and self.renders >= pool.recycle_after:
                 self._discard_worker("recycled", graceful=True)
             elif self.proc is not None and self.failures_in_row >= FAILURES_BEFORE_REPLACING:
-                if self._probe_render():
+                if health.renders_a_probe(self.conn, self.pool.deadline_s):
                     self.failures_in_row = 0  # the requests were bad, not the worker
                 else:
                     self._discard_worker("failing")
@@ -145,22 +147,29 @@ class Slot:
         self._discard_worker(None, graceful=True)
         self.state = "stopped"
 
-    def _probe_render(self) -> bool:
-        """Whether the worker still renders a trivial probe: a client repeating a request
-        that always fails must not make us replace a healthy worker."""
-        conn = self.conn
+    def _warm_next(self) -> None:
+        """Import the next pending scene into the worker's cache (see warmup.py)."""
+        pool, conn = self.pool, self.conn
         if conn is None:
-            return False
+            return
+        scene_id = pool.warmups.next()
+        if scene_id is None:
+            return
+        self.state, self.warming = "busy", scene_id
+        pool.queue.warming(self, True)
+        outcome = "crashed"
         try:
-            conn.send(RenderRequest(size=2))
-            if not conn.poll(self.pool.deadline_s):
-                return False
-            if conn.recv()[0] != "ok":
-                return False
-            conn.recv_bytes()
-            return True
-        except (EOFError, OSError):
-            return False
+            outcome = warmup.exchange(conn, scene_id, pool.deadline_s)
+            if outcome in ("imported", "hit"):
+                self._rendered_scene(scene_id)
+        finally:
+            self.warming = None
+            pool.queue.warming(self, False)
+            pool.count(f"warmup_{outcome}")
+        if outcome in ("timeout", "crashed"):
+            self._discard_worker("deadline" if outcome == "timeout" else "crashed")
+        else:
+            self.state = "ready"
 
     def _worker_gone(self) -> bool:
         # An idle worker never writes, so a readable pipe means EOF: it died. The pipe, not
@@ -228,6 +237,8 @@ class Slot:
                 self.failures_in_row += 1
                 raise RenderFailed(msg[1])
             data = conn.recv_bytes()
+            if msg[3] == "miss":  # the render imported its scene: the first probe waited
+                pool.count("scene_imports_render")
             self.renders += 1
             self.failures_in_row = 0
             if job.scene is not None:
@@ -238,7 +249,7 @@ class Slot:
             proc = self.proc
             if proc is not None:
                 proc.join(timeout=2)  # reap it: until then its exit code reads None
-            how = describe_exit(proc.exitcode if proc is not None else None)
+            how = health.describe_exit(proc.exitcode if proc is not None else None)
             self._discard_worker("crashed")
             log.error("worker %d died during a render (%s)", self.index, how)
             job.future.set_exception(WorkerCrashed(f"worker died ({exc!r})"))
@@ -268,16 +279,3 @@ class Slot:
             conn.close()
         self.state, self.renderer, self.failures_in_row = "starting", None, 0
         self.recent_scenes = ()  # a new process starts with an empty scene cache
-
-
-def describe_exit(code: int | None) -> str:
-    """'killed by signal SIGKILL', 'exit code 1', or 'still running' for an unreaped one."""
-    if code is None:
-        return "exit status unknown: still running"
-    if code < 0:
-        try:
-            name = signal.Signals(-code).name
-        except ValueError:
-            name = str(-code)
-        return f"killed by signal {name}"
-    return f"exit code {code}"

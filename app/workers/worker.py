@@ -1,10 +1,12 @@
 """The worker process: creates its GL context once, then renders requests sent over a pipe.
 
-Protocol (parent -> worker): a RenderRequest, or None to exit.
+Protocol (parent -> worker): a RenderRequest, a WarmScene, or None to exit.
 (worker -> parent): ("ready", renderer, pid) or ("failed", message) once at start; then per
-request ("ok", render_ms, encode_ms) followed by the bytes via send_bytes (no pickle copy of
-a large result), ("refused", field, message) when the request's glTF scene cannot be used
-(gone from the store, or refused by the importer), or ("error", message).
+request ("ok", render_ms, encode_ms, scene_cache) followed by the bytes via send_bytes (no
+pickle copy of a large result; scene_cache is "hit", "miss" or None as in RenderResult),
+("refused", field, message) when the request's glTF scene cannot be used (gone from the
+store, or refused by the importer), or ("error", message); per WarmScene ("warmed", outcome)
+(renderer.pipeline.warm_scene's), "refused" or "error".
 """
 
 from __future__ import annotations
@@ -28,6 +30,14 @@ class WorkerOptions:
     scene_cache_bytes: int = 0  # the renderer's LRU of imported scenes, per worker
 
 
+@dataclass(frozen=True)
+class WarmScene:
+    """Import a stored scene into the worker's scene cache ahead of its first render."""
+
+    scene_id: str
+    scene: int | None = None  # the file's scene index; None: its default (as "gltf": id)
+
+
 def _configure_scene_cache(nbytes: int) -> None:
     from renderer import pipeline
 
@@ -43,9 +53,9 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         from renderer.gltf.model import GltfError
-        from renderer.pipeline import SceneNotFound, render_request
+        from renderer.pipeline import SceneNotFound, render_request, warm_scene
         from renderer.render.gl_context import renderer_string
-        from renderer.request import RenderRequest
+        from renderer.request import GltfRef, RenderRequest
 
         renderer = renderer_string()
         _configure_scene_cache(options.scene_cache_bytes)
@@ -62,6 +72,17 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             return  # the parent went away
         if req is None:
             return
+        if isinstance(req, WarmScene):
+            try:
+                ref = GltfRef(id=req.scene_id, scene=req.scene)
+                conn.send(("warmed", warm_scene(ref, options.scene_source)))
+            except SceneNotFound as exc:
+                conn.send(("refused", "scene.gltf", exc.message))
+            except GltfError as exc:
+                conn.send(("refused", f"scene.gltf: {exc.path}", exc.message))
+            except Exception as exc:
+                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+            continue
         if options.test_render_delay_s and req.size >= options.test_render_delay_min_size:
             time.sleep(options.test_render_delay_s)
         try:
@@ -79,5 +100,5 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
         except Exception as exc:
             conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue
-        conn.send(("ok", result.render_ms, result.encode_ms))
+        conn.send(("ok", result.render_ms, result.encode_ms, result.scene_cache))
         conn.send_bytes(result.data)

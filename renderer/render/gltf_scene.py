@@ -192,11 +192,18 @@ def _upload_textures(ctx: moderngl.Context, gpu: GpuScene) -> None:
 class SceneCache:
     """LRU of uploaded scenes keyed by (scene id, scene index), bounded in bytes; GL
     objects are released on eviction. The scene being drawn is never evicted by its own
-    insertion, so a scene bigger than the budget still renders (and goes afterwards)."""
+    insertion, so a scene bigger than the budget still renders (and goes afterwards).
+
+    A warm-up (`warm`, after an upload) is speculative, so it only uses room that the
+    working set, the scenes renders used in the last WORKING_SET_S, leaves free: it may
+    evict older scenes, never those, and never holds more than the budget."""
+
+    WORKING_SET_S = 300.0
 
     def __init__(self, ctx: moderngl.Context, max_bytes: int) -> None:
         self.ctx, self.max_bytes = ctx, max_bytes
         self.items: OrderedDict[Hashable, GpuScene] = OrderedDict()
+        self.rendered: dict[Hashable, float] = {}  # key -> when a render last used it
         self.hits = self.misses = 0
 
     @property
@@ -210,6 +217,7 @@ class SceneCache:
         """(the uploaded scene, whether it was already there)."""
         if key in self.items:
             self.items.move_to_end(key)
+            self.rendered[key] = time.monotonic()
             self.hits += 1
             return self.items[key], True
         self.misses += 1
@@ -219,14 +227,45 @@ class SceneCache:
         gpu = upload(self.ctx, imported)
         gpu.upload_ms += load_ms
         self.items[key] = gpu
+        self.rendered[key] = time.monotonic()
         self.trim(keep=1)
         return gpu, False
 
+    def working_set(self) -> set[Hashable]:
+        since = time.monotonic() - self.WORKING_SET_S
+        return {k for k in self.items if self.rendered.get(k, -1e300) >= since}
+
+    def warm(self, key: Hashable, load: Callable[[], ImportedScene]) -> str:
+        """Import and upload a scene ahead of its first render: "hit" (already held),
+        "imported", "too_big" (it alone passes the budget), "no_room" (it does not fit
+        beside the working set) or "off" (no budget). Released again unless "imported"."""
+        if key in self.items:
+            return "hit"
+        if self.max_bytes <= 0:
+            return "off"
+        busy = self.working_set()
+        room = self.max_bytes - sum(self.items[k].nbytes for k in busy)
+        if room <= 0:
+            return "no_room"  # known before importing anything
+        gpu = upload(self.ctx, load())
+        if gpu.nbytes > room:
+            gpu.release()
+            return "too_big" if gpu.nbytes > self.max_bytes else "no_room"
+        self.items[key] = gpu
+        for old in [k for k in self.items if k not in busy and k != key]:  # oldest first
+            if self.nbytes <= self.max_bytes:
+                break
+            self.items.pop(old).release()
+            self.rendered.pop(old, None)
+        return "imported"
+
     def trim(self, keep: int = 0) -> None:
         while len(self.items) > keep and self.nbytes > self.max_bytes:
-            _, old = self.items.popitem(last=False)
+            key, old = self.items.popitem(last=False)
+            self.rendered.pop(key, None)
             old.release()
 
     def clear(self) -> None:
         while self.items:
             self.items.popitem(last=False)[1].release()
+        self.rendered.clear()

@@ -1,6 +1,7 @@
 """The renderer's LRU of uploaded scenes: a second probe of a scene reads and uploads
-nothing, the budget in bytes evicts the oldest scene and releases its GL objects, and a
-request whose scene is missing says so."""
+nothing, the budget in bytes evicts the oldest scene and releases its GL objects, a
+request whose scene is missing says so, and a warm-up keeps to the room the working set
+leaves."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 from renderer import pipeline
 from renderer.pipeline import SceneNotFound
 from renderer.render.face_render import get_renderer
+from renderer.request import GltfRef
 from tests.gltf.builder import GltfBuilder, quad_arrays
 from tests.gltf.render_probe import MemoryScenes, render, request
 
@@ -82,3 +84,49 @@ def test_missing_scene_is_named(fresh_cache: None) -> None:
     assert err.value.scene_id == "ab" * 32 and "scene.gltf" in str(err.value)
     with pytest.raises(KeyError):  # SceneNotFound is a KeyError too
         render(request("cd" * 32, 8), None)
+
+
+def _warm(scene_id: str, scenes: MemoryScenes) -> str:
+    return pipeline.warm_scene(GltfRef(id=scene_id), scenes)
+
+
+def test_a_warm_up_only_takes_the_room_the_working_set_leaves(fresh_cache: None) -> None:
+    """Warm-ups (after an upload) never evict a scene a render used lately, never hold more
+    than the budget, and a warmed scene is a hit for its first render."""
+    scenes = MemoryScenes()
+    a, b, c, d = (scenes.add(_scene(i)) for i in (1, 2, 3, 4))
+    cache = get_renderer().scenes
+    render(request(a, 8), scenes)  # a: the working set
+    n = cache.items[(a, None)].nbytes  # every _scene() is the same size
+    pipeline.set_scene_cache_bytes(int(n * 2.5))
+    assert _warm(b, scenes) == "imported"
+    gpu_b = cache.items[(b, None)]
+    assert _warm(c, scenes) == "imported"  # b (only warmed) makes room, a stays
+    assert pipeline.cached_scenes() == [(a, None), (c, None)]
+    assert type(gpu_b.vbo.mglo).__name__ == "InvalidObject"  # released
+    reads = scenes.reads
+    assert _warm(c, scenes) == "hit" and scenes.reads == reads
+    first = render(request(c, 8), scenes)  # the first probe after the warm-up
+    assert first.scene_cache == "hit" and scenes.reads == reads
+    # a and c are now both the working set: d does not fit beside them, and is let go.
+    assert _warm(d, scenes) == "no_room"
+    assert pipeline.cached_scenes() == [(a, None), (c, None)]
+    assert cache.nbytes <= cache.max_bytes
+    pipeline.set_scene_cache_bytes(2 * n)  # no room at all: nothing is even read
+    reads = scenes.reads
+    assert _warm(d, scenes) == "no_room" and scenes.reads == reads
+    # Scenes rendered longer ago than the working set's window may be evicted.
+    cache.WORKING_SET_S = 0.0
+    try:
+        assert _warm(d, scenes) == "imported"
+        assert pipeline.cached_scenes() == [(c, None), (d, None)]
+    finally:
+        del cache.WORKING_SET_S
+    cache.clear()
+    pipeline.set_scene_cache_bytes(n // 2)
+    assert _warm(a, scenes) == "too_big" and pipeline.cached_scenes() == []
+    pipeline.set_scene_cache_bytes(0)
+    assert _warm(a, scenes) == "off"
+    with pytest.raises(SceneNotFound):
+        pipeline.set_scene_cache_bytes(n)
+        _warm("ef" * 32, scenes)
