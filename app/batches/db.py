@@ -1,171 +1,47 @@
 """Batch and item state in SQLite (`<data_dir>/batches.sqlite3`): the source of truth that
 survives a kill -9.
 
-WAL with synchronous=NORMAL: a committed transaction survives the process dying at any point
-(only a power cut may lose the last few). Every call runs on one dedicated thread, so the
-connection is never shared and transitions (claim, finish, cancel) are atomic with respect
-to each other. Counters on the batch row change in the same transaction as the item, so a
-status read is one row however large the batch.
+Every call runs on the database's own thread (sqlite_thread.py), so transitions (claim,
+finish, cancel) are atomic with respect to each other. Counters on the batch row change in
+the same transaction as the item, so a status read is one row however large the batch. The
+schema and the row types are in rows.py.
 """
 
 from __future__ import annotations
 
-import asyncio
 import json
-import sqlite3
 import time
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from .expand import Item
+from .rows import (
+    BATCH_COLS,
+    ITEM_COLS,
+    SCHEMA,
+    TERMINAL,
+    BatchRow,
+    ItemRow,
+    Work,
+    batch_row,
+    item_row,
+)
+from .sqlite_thread import SqliteThread
 
-T = TypeVar("T")
-
-TERMINAL = ("done", "failed", "cancelled")
-
-_SCHEMA = """
-CREATE TABLE IF NOT EXISTS batches (
-    id TEXT PRIMARY KEY,
-    created_at REAL NOT NULL,
-    finished_at REAL,
-    status TEXT NOT NULL,               -- queued | running | done | failed | cancelled
-    total INTEGER NOT NULL,
-    done INTEGER NOT NULL DEFAULT 0,
-    failed INTEGER NOT NULL DEFAULT 0,
-    cancelled INTEGER NOT NULL DEFAULT 0,
-    running INTEGER NOT NULL DEFAULT 0,
-    scene TEXT NOT NULL                 -- the scene JSON as submitted
-);
-CREATE TABLE IF NOT EXISTS items (
-    batch_id TEXT NOT NULL REFERENCES batches(id) ON DELETE CASCADE,
-    idx INTEGER NOT NULL,
-    name TEXT,
-    request TEXT NOT NULL,              -- the item's fields as submitted, without the scene
-    key TEXT NOT NULL,
-    meta TEXT NOT NULL,                 -- manifest fields
-    status TEXT NOT NULL,               -- pending | running | done | failed | cancelled
-    error TEXT,
-    bytes INTEGER,
-    PRIMARY KEY (batch_id, idx)
-) WITHOUT ROWID;
-CREATE INDEX IF NOT EXISTS items_by_status ON items (batch_id, status, idx);
-"""
-
-_BATCH_COLS = "id, status, total, done, failed, cancelled, running, created_at, finished_at"
-_ITEM_COLS = "idx, name, key, meta, status, error, bytes"
+__all__ = ["TERMINAL", "BatchDB", "BatchRow", "ItemRow", "Work"]
 
 
-@dataclass(frozen=True)
-class BatchRow:
-    id: str
-    status: str
-    total: int
-    done: int
-    failed: int
-    cancelled: int
-    running: int
-    created_at: float
-    finished_at: float | None
+class BatchDB(SqliteThread):
+    """The batches and their items: reads, and the transitions of their states."""
 
-    @property
-    def pending(self) -> int:
-        return self.total - self.done - self.failed - self.cancelled - self.running
-
-    @property
-    def ended(self) -> bool:
-        """Nothing will change any more: a final status and no item still rendering."""
-        return self.status in TERMINAL and self.running == 0
-
-
-@dataclass(frozen=True)
-class ItemRow:
-    index: int
-    name: str | None
-    key: str
-    meta: dict[str, Any]
-    status: str
-    error: str | None
-    bytes: int | None
-
-    @property
-    def extension(self) -> str:
-        return str(self.meta["extension"])
-
-
-@dataclass(frozen=True)
-class Work:
-    """What a runner needs to resume a batch: its scene and its pending items."""
-
-    scene: dict[str, Any]
-    items: list[tuple[int, dict[str, Any]]]  # (index, request fields)
-
-
-def _batch(row: Sequence[Any]) -> BatchRow:
-    return BatchRow(*row)
-
-
-def _item(row: Sequence[Any]) -> ItemRow:
-    idx, name, key, meta, status, error, nbytes = row
-    return ItemRow(idx, name, key, json.loads(meta), status, error, nbytes)
-
-
-class BatchDB:
     def __init__(self, path: Path) -> None:
-        self.path = Path(path)
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cubeprobe-batch-db")
-        self._conn: sqlite3.Connection | None = None
-
-    # -- plumbing ------------------------------------------------------------------------
-    async def _call(self, fn: Callable[..., T], *args: Any) -> T:
-        return await asyncio.get_running_loop().run_in_executor(self._pool, fn, *args)
-
-    @property
-    def conn(self) -> sqlite3.Connection:
-        assert self._conn is not None, "BatchDB.open() first"
-        return self._conn
-
-    @contextmanager
-    def _tx(self) -> Iterator[sqlite3.Connection]:
-        conn = self.conn
-        conn.execute("BEGIN IMMEDIATE")
-        try:
-            yield conn
-        except BaseException:
-            conn.execute("ROLLBACK")
-            raise
-        conn.execute("COMMIT")
-
-    async def open(self) -> None:
-        await self._call(self._open)
-
-    def _open(self) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        conn = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
-        conn.execute("PRAGMA journal_mode=WAL")
-        conn.execute("PRAGMA synchronous=NORMAL")
-        conn.execute("PRAGMA foreign_keys=ON")
-        conn.execute("PRAGMA busy_timeout=5000")
-        conn.executescript(_SCHEMA)
-        self._conn = conn
-
-    async def close(self) -> None:
-        await self._call(self._close)
-        self._pool.shutdown(wait=True)
-
-    def _close(self) -> None:
-        if self._conn is not None:
-            self._conn.close()
-            self._conn = None
+        super().__init__(path, SCHEMA, "cubeprobe-batch-db")
 
     def _get(self, batch_id: str) -> BatchRow | None:
         row = self.conn.execute(
-            f"SELECT {_BATCH_COLS} FROM batches WHERE id = ?", (batch_id,)
+            f"SELECT {BATCH_COLS} FROM batches WHERE id = ?", (batch_id,)
         ).fetchone()
-        return _batch(row) if row else None
+        return batch_row(row) if row else None
 
     # -- reads ---------------------------------------------------------------------------
     async def get(self, batch_id: str) -> BatchRow | None:
@@ -176,10 +52,10 @@ class BatchDB:
 
     def _items(self, batch_id: str, offset: int, limit: int) -> list[ItemRow]:
         rows = self.conn.execute(
-            f"SELECT {_ITEM_COLS} FROM items WHERE batch_id = ? AND idx >= ? ORDER BY idx LIMIT ?",
+            f"SELECT {ITEM_COLS} FROM items WHERE batch_id = ? AND idx >= ? ORDER BY idx LIMIT ?",
             (batch_id, offset, limit),
         )
-        return [_item(r) for r in rows]
+        return [item_row(r) for r in rows]
 
     async def work(self, batch_id: str) -> Work:
         return await self._call(self._work, batch_id)
@@ -344,12 +220,12 @@ class BatchDB:
                 (was_running, batch_id),
             )
             item = conn.execute(
-                f"SELECT {_ITEM_COLS} FROM items WHERE batch_id = ? AND idx = ?",
+                f"SELECT {ITEM_COLS} FROM items WHERE batch_id = ? AND idx = ?",
                 (batch_id, index),
             ).fetchone()
         batch = self._get(batch_id)
         assert batch is not None
-        return batch, _item(item)
+        return batch, item_row(item)
 
     async def cancel(self, batch_id: str) -> BatchRow | None:
         """Pending items -> cancelled, the batch -> cancelled (unless it had ended)."""
