@@ -5,7 +5,9 @@ the probe in the middle of the grid at N = 256.
 - first probe: a cold renderer cache, i.e. import + GPU upload + render (`render_ms`), and
   the import + upload part of it (`upload_ms`);
 - warm probe: the same scene again (cache hit): its render only;
-- over HTTP: `cubeprobe serve` with one worker: POST /scenes, then the first and warm probes;
+- over HTTP (gltf_http.py): `cubeprobe serve` with one worker, POST /scenes, then the first
+  probe right after the answer and warm probes, with the upload warm-up off and on; with it
+  on, also how long the worker takes to hold a second upload, and that file's first probe;
 - pyrender: a separate process loads the same GLB with trimesh and renders the six faces
   with pyrender (PYOPENGL_PLATFORM=egl), timed whole (load + six renders) and render only.
 
@@ -23,6 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from bench.gltf_http import over_http
 from renderer.gltf import inspect_gltf
 from renderer.pipeline import render_request
 from renderer.render.face_render import get_renderer
@@ -40,14 +43,14 @@ def _glb_parts(data: bytes) -> tuple[dict[str, Any], bytes]:
     return doc, rest[8 : 8 + bin_len]
 
 
-def grid_glb(grid: int = GRID) -> bytes:
+def grid_glb(grid: int = GRID, spacing: float = SPACING) -> bytes:
     """DamagedHelmet's GLB with its one node repeated on a grid x grid in the XZ plane
     (the same mesh, so the file stays small: instancing)."""
     doc, body = _glb_parts((HELMET / "DamagedHelmet.glb").read_bytes())
     node = doc["nodes"][0]
     half = (grid - 1) / 2
     doc["nodes"] = [
-        {**node, "translation": [(i - half) * SPACING, 0.0, (j - half) * SPACING]}
+        {**node, "translation": [(i - half) * spacing, 0.0, (j - half) * spacing]}
         for j in range(grid)
         for i in range(grid)
     ]
@@ -137,57 +140,6 @@ def _pyrender(path: Path, repeat: int, n: int = N) -> dict[str, float] | None:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _over_http(data: bytes, warm_repeat: int) -> dict[str, float]:
-    """`cubeprobe serve` with one worker: POST /scenes (stream, hash, validate, store), the
-    first probe (the worker imports and uploads the scene) and warm probes at new positions
-    (no result-cache hits), each timed at the client and by the answer's render_ms."""
-    import tempfile
-
-    import httpx
-
-    from bench.processes import free_port, process
-
-    out: dict[str, float] = {}
-    with tempfile.TemporaryDirectory(prefix="cubeprobe-gltf-bench-") as tmp_s:
-        tmp = Path(tmp_s)
-        port = free_port()
-        env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
-        env |= {
-            "CUBEPROBE_PORT": str(port),
-            "CUBEPROBE_WORKERS": "1",
-            "CUBEPROBE_DATA_DIR": str(tmp / "data"),
-            "CUBEPROBE_LOG_LEVEL": "warning",
-        }
-        url = f"http://127.0.0.1:{port}"
-        cli = str(Path(sys.executable).parent / "cubeprobe")
-        with process([cli, "serve"], env, f"{url}/readyz", tmp / "service.log"):
-            t = time.perf_counter()
-            answer = httpx.post(
-                f"{url}/scenes",
-                content=data,
-                headers={"Content-Type": "model/gltf-binary"},
-                timeout=600,
-            )
-            answer.raise_for_status()
-            out["upload_ms"] = (time.perf_counter() - t) * 1e3
-            body = _request(answer.json()["id"]).model_dump(mode="json")
-            times = []
-            for i in range(1 + warm_repeat):
-                body["position"] = [0.0, 0.3 + 0.01 * i, 0.0]
-                t = time.perf_counter()
-                r = httpx.post(
-                    f"{url}/cubemap",
-                    json=body,
-                    headers={"Accept": "application/json"},
-                    timeout=600,
-                )
-                r.raise_for_status()
-                times.append(((time.perf_counter() - t) * 1e3, float(r.json()["render_ms"])))
-            out["first_ms"], out["first_render_ms"] = times[0]
-            out["warm_ms"], out["warm_render_ms"] = min(times[1:])
-    return out
-
-
 def run(quick: bool = False) -> str:
     if not HELMET.is_dir():
         return "(no ../shared/gltf/DamagedHelmet: skipped)"
@@ -221,20 +173,37 @@ def run(quick: bool = False) -> str:
         f"  warm probe (render only)        {warm.render_ms:8.1f}   ({warm.scene_cache})",
         f"  first / (2 x warm + upload)     {cold_ratio:8.2f}   goal <= 1",
     ]
+
+    def body(scene_id: str) -> dict[str, Any]:
+        return dict(_request(scene_id).model_dump(mode="json"))
+
     try:
-        http = _over_http(data, repeat)
+        other = grid_glb(spacing=SPACING * 1.01)  # another file of the same cost
+        off, on = (over_http(data, other, body, repeat, warmup=w) for w in (False, True))
     except Exception as exc:  # the service part is optional for this table
         lines.append(f"  over HTTP: not measured ({type(exc).__name__}: {exc})")
     else:
-        http_ratio = http["first_ms"] / (2 * http["warm_ms"] + http["upload_ms"])
+        lines += ["  over HTTP, one worker, ms (client; the answer's render_ms): warm-up off | on"]
+        for label, key in (("POST /scenes", "upload_ms"), ("warm probe", "warm_ms")):
+            lines.append(f"    {label:34s}{off[key]:9.1f} | {on[key]:9.1f}")
+        lines.append(
+            f"    {'first probe right after the answer':34s}{off['first_ms']:9.1f} | "
+            f"{on['first_ms']:9.1f}   ({off['first_render_ms']:.1f} | {on['first_render_ms']:.1f})"
+        )
+        rows = {
+            "first / (2 x warm + upload)": [
+                h["first_ms"] / (2 * h["warm_ms"] + h["upload_ms"]) for h in (off, on)
+            ],
+            "first over HTTP / in-process": [h["first_ms"] / first.render_ms for h in (off, on)],
+            "renders that imported their scene": [h["render_imports"] for h in (off, on)],
+        }
+        lines += [f"    {k:34s}{a:9.2f} | {b:9.2f}" for k, (a, b) in rows.items()]
+        settled = on["settled_ms"] / (2 * on["warm_ms"] + on["upload_ms"])
         lines += [
-            "  over HTTP, one worker (client time; the answer's render_ms):",
-            f"    POST /scenes (stream, hash, validate, store) {http['upload_ms']:8.1f}",
-            f"    first probe (cold worker)   {http['first_ms']:8.1f}   "
-            f"({http['first_render_ms']:.1f})",
-            f"    warm probe                  {http['warm_ms']:8.1f}   "
-            f"({http['warm_render_ms']:.1f})",
-            f"    first / (2 x warm + upload) {http_ratio:8.2f}   goal <= 1",
+            "    warm-up on, a second file of the same cost: the worker holds it "
+            f"{on['warmed_after_ms']:.1f} after its answer;",
+            f"    its first probe sent then {on['settled_ms']:9.1f}   "
+            f"({on['settled_render_ms']:.1f})   first / (2 x warm + upload) {settled:.2f}",
         ]
     if pyr is None:
         lines.append("  pyrender: not installed (pip install -e '.[bench]')")
