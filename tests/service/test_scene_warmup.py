@@ -81,6 +81,19 @@ def test_without_the_warm_up_the_first_probe_imports_its_scene(tmp_path: Path) -
         assert _metric(http, "cubeprobe_scene_warmups_total") == 0
 
 
+def test_a_failing_warm_up_never_fails_the_upload(tmp_path: Path) -> None:
+    def broken(scene_id: str) -> None:
+        raise RuntimeError("no warm-up today")
+
+    with asgi_app(tmp_path, workers=1) as (app, http):
+        app.state.scenes.on_upload = broken
+        answer = http.post("/scenes", content=_scene(6), headers=GLB)
+        assert answer.status_code == 201, answer.text
+        assert http.post("/scenes", content=_scene(6), headers=GLB).status_code == 200
+        probe = http.post("/cubemap", json=_probe(answer.json()["id"]))
+        assert probe.status_code == 200, probe.text
+
+
 def _pool(tmp: Path, cache_bytes: int, workers: int = 1, slow_s: float = 0.0) -> ProcessPool:
     options = WorkerOptions(
         scene_source=StoreSceneSource(tmp),
