@@ -135,6 +135,11 @@ class ServiceSettings(RenderLimits):
         ge=0,
         description="Bytes of decoded images each worker keeps on its GPU (LRU; 12 per pixel).",
     )
+    scene_warmup: bool = Field(
+        True,
+        description="After POST /scenes, one idle local worker imports the scene, so its "
+        "first probe finds it hot (within worker_scene_cache_bytes).",
+    )
     scene_validate_timeout_s: float = Field(
         300.0, gt=0, description="Longest the validation of one upload may take (422 beyond)."
     )
