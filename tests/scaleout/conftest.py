@@ -21,6 +21,12 @@ import pytest
 from tests.service.conftest import CUBEPROBE, LiveServer, free_port, run_server
 
 redis = pytest.importorskip("redis")
+# Workers and replicas run the venv's `cubeprobe` script, whose editable install may point
+# at another checkout: this tree goes first on their path, so they run the code under test.
+_ROOT = str(Path(__file__).resolve().parents[2])
+os.environ["PYTHONPATH"] = os.pathsep.join(
+    [_ROOT, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != _ROOT)]
+)
 REDIS_SERVER = shutil.which("redis-server") or "/usr/bin/redis-server"
 START_S = 90.0
 SLOW_S = 0.5  # render delay of the shared cluster's workers: renders overlap for sure
