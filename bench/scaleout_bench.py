@@ -35,6 +35,7 @@ from bench.service_bench import _get_load
 from renderer.demo import demo_request
 
 BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
 GOAL_MS = 5.0
 
 
@@ -66,6 +67,9 @@ def _redis(tmp: Path) -> Iterator[str]:
 
 def _env(**settings: Any) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
+    # the venv's `cubeprobe` script may be an editable install of another checkout: the
+    # servers and the worker run this tree's code, as the bench itself does
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     env.update({f"CUBEPROBE_{k.upper()}": str(v) for k, v in settings.items()})
     return env
 

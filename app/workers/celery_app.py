@@ -8,9 +8,13 @@ passes its hard time limit (the render deadline), and replace a process after
 (worker_process_init), never in the parent, which forks them.
 
 The task never returns result bytes: it writes the entry into the shared Redis tier under
-the cache key and returns metadata. It counts its deliveries in Redis, so a request that
-killed the process on both of its deliveries is refused on the third instead of being
-retried forever.
+the cache key and returns metadata, which it also publishes on the sending replica's channel
+(`reply`). It counts its deliveries in Redis, so a request that killed the process on both
+of its deliveries is refused on the third instead of being retried forever. A task whose
+result is in the shared tier already (the other copy of a promoted batch job) returns at once.
+
+Only workers store Celery's result records (the replicas' sweep reads them with MGET): a
+replica's app has no result backend, which would subscribe to every task's record.
 """
 
 from __future__ import annotations
@@ -38,16 +42,20 @@ TASK = "cubeprobe.render"
 QUEUES = ("interactive", "batch")  # the order workers take them in
 MAX_DELIVERIES = 2
 DELIVERIES = "cubeprobe:deliveries:"
-DONE = "cubeprobe:done:"  # pub/sub channel per task: its metadata, once it is stored
+DONE = "cubeprobe:done:"  # + a replica id: its channel, where tasks announce their end
 REGISTRY = "cubeprobe:worker:"  # one key per live pool process, refreshed by a heartbeat
 HEARTBEAT_S = 1.0
 REGISTRY_TTL_MS = 3000  # a killed process drops out of /readyz within this
 
 
-def make_celery(broker_url: str, deadline_s: float, recycle_after: int = 1000) -> Celery:
+def make_celery(
+    broker_url: str, deadline_s: float, recycle_after: int = 1000, results: bool = True
+) -> Celery:
+    """The app; `results=False` for a replica, which sends tasks and reads no records."""
     from celery import Celery
 
-    app = Celery("cubeprobe", broker=broker_url, backend=broker_url, set_as_current=False)
+    backend = broker_url if results else "disabled"
+    app = Celery("cubeprobe", broker=broker_url, backend=backend, set_as_current=False)
     app.conf.update(
         task_queues=[Queue(name, routing_key=name) for name in QUEUES],
         task_default_queue="interactive",
@@ -171,11 +179,13 @@ def install_worker(app: Celery, config: WorkerConfig) -> None:
     app.task(name=TASK, bind=True)(render_task)
 
 
-def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
+def render_task(self: Any, request_json: str, key: str, reply: str | None = None) -> dict[str, Any]:
     """Render one request and store it in the shared tier; returns metadata only.
 
-    Two Redis round trips per task (each one a pipeline): count the delivery and mark the
-    process busy; store the result, mark the process ready and announce the metadata."""
+    Two Redis round trips per task (each one a pipeline): count the delivery, see whether
+    the result is stored already and mark the process busy; store the result, mark the
+    process ready and announce the metadata on `reply` (the replica's channel; without one,
+    on the task's own `cubeprobe:done:<id>`)."""
     state = _state
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
@@ -186,16 +196,23 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
 
     from ..respond import rendered_result
     from ..store.base import StoredResult
+    from ..store.redis_tier import PREFIX
 
     state.state = "busy"
     with state.redis.pipeline(transaction=False) as pipe:
         pipe.incr(DELIVERIES + self.request.id)
         pipe.expire(DELIVERIES + self.request.id, 3600)
+        pipe.exists(PREFIX + key)
         state.publish(pipe)
-        delivery = int(pipe.execute()[0])
+        replies = pipe.execute()
+    delivery, stored = int(replies[0]), bool(replies[2])
     done: dict[str, Any] | None = None  # what the task returns; None while it raises
     result: StoredResult | None = None
     try:
+        if stored:  # the other copy of a promoted job rendered it: nothing to do
+            done = {"status": "ok", "key": key, "render_ms": 0.0, "encode_ms": 0.0,
+                    "pid": state.pid, "delivery": delivery, "stored": True}  # fmt: skip
+            return done
         if delivery > MAX_DELIVERIES:
             log.error("task %s killed its worker on every delivery; refused", self.request.id)
             done = {"status": "poison", "deliveries": delivery - 1}
@@ -223,5 +240,8 @@ def render_task(self: Any, request_json: str, key: str) -> dict[str, Any]:
             state.publish(pipe)
             if done is not None:  # interrupted (time limit, shutdown): Celery's record says
                 # the waiting replica hears of it now, before Celery stores the same metadata
-                pipe.publish(DONE + self.request.id, json.dumps(done))
+                if reply is not None:
+                    pipe.publish(reply, json.dumps({"id": self.request.id, "result": done}))
+                else:
+                    pipe.publish(DONE + self.request.id, json.dumps(done))
             pipe.execute()

@@ -4,7 +4,8 @@ A render is a Celery task on the `interactive` or `batch` queue (see celery_app.
 replica hears of its end through celery_results.py. Failures map onto the Executor errors:
 Celery's time limit -> RenderTimeout (504), a request that killed its worker twice ->
 RenderFailed (500), Redis unreachable -> BrokerUnavailable (503 + Retry-After), or the local
-pool when the replica has one (`fallback`).
+pool when the replica has one (`fallback`). An interactive caller joining a queued batch
+render promotes it (celery_promotion.py).
 
 `status()` never does I/O: a background task refreshes a snapshot every second
 (celery_health.py: queue lengths, the worker processes' heartbeat keys, whether the broker
@@ -37,6 +38,7 @@ from .base import (
 )
 from .celery_app import QUEUES, TASK, make_celery
 from .celery_health import ClusterHealth
+from .celery_promotion import Promotions, QueuedJob
 from .celery_results import ResultListener
 
 if TYPE_CHECKING:
@@ -72,7 +74,7 @@ class CeleryExecutor:
         self.fallback = fallback
         self._on_render = on_render
         self._on_remote = on_remote
-        self.celery = make_celery(broker_url, deadline_s)
+        self.celery = make_celery(broker_url, deadline_s, results=False)
         # Publishing must fail fast when Redis is gone (kombu would retry connecting forever)
         self.celery.conf.broker_transport_options = {
             **self.celery.conf.broker_transport_options,
@@ -86,6 +88,7 @@ class CeleryExecutor:
         )
         self.health = ClusterHealth(self.redis, broker_url, self.capacity)
         self.results = ResultListener(self.redis, self.health.down)
+        self.promotions = Promotions(tier.client, self.results, self._publish, self._may_send)
         self._tasks: list[asyncio.Task[None]] = []
         self._counts: Counter[str] = Counter()
 
@@ -98,19 +101,25 @@ class CeleryExecutor:
             asyncio.ensure_future(self._refresher()),
             asyncio.ensure_future(self.results.listen()),
         ]
+        if self.health.broker_up:  # the first tasks' announcements are heard, not swept
+            try:
+                await asyncio.wait_for(self.results.subscribed.wait(), 2)
+            except TimeoutError:
+                pass
 
     async def stop(self) -> None:
         for task in self._tasks:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)
+        await self.promotions.stop()
         self.results.fail_all(RendererUnavailable("the service is stopping"))
         if self.fallback is not None:
             await self.fallback.stop()
         await self.redis.aclose()
 
     def promote(self, req: RenderRequest) -> bool:
-        # A message on the batch list cannot be moved without scanning it; a waiting
-        # interactive caller still gets it, at batch priority.
+        if self.promotions.promote(req):
+            return True
         return self.fallback.promote(req) if self.fallback is not None else False
 
     def status(self) -> ExecutorStatus:
@@ -138,20 +147,21 @@ class CeleryExecutor:
         task_id = uuid.uuid4().hex
         started = time.monotonic()
         fut = self.results.expect(task_id)
+        job: QueuedJob | None = None
         try:
             if not self.health.broker_up:  # seen down by the listener or the refresher
                 raise BrokerUnavailable("the broker is unreachable")
             if self.health.depth(queue) >= self.capacity[priority]:
                 self._counts["rejected"] += 1
                 raise QueueFull(self.retry_after_s)
+            body = req.model_dump_json()
             try:
-                await self.results.subscribe(task_id)
-                body = req.model_dump_json()
-                await asyncio.to_thread(self._send, task_id, body, key, queue)
-                self.health.sent[queue] += 1
+                await self._publish(task_id, body, key, queue)
             except (RedisError, OSError, OperationalError) as exc:
-                self.health.down(exc)
                 raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
+            if priority == Priority.BATCH:  # an interactive joiner may promote it
+                job = QueuedJob(req, body, key, task_id, fut)
+                self.promotions.track(job)
             try:
                 meta = await asyncio.wait_for(asyncio.shield(fut), self.wait_s)
             except TimeoutError:
@@ -159,13 +169,33 @@ class CeleryExecutor:
                 raise RenderTimeout(f"no result from the workers in {self.wait_s:g} s") from None
             return await self._outcome(req, key, meta, started)
         finally:
-            await self.results.forget(task_id)
+            self.results.forget(task_id)
+            if job is not None:
+                self.promotions.untrack(job)
+
+    def _may_send(self, priority: Priority) -> bool:
+        queue = QUEUES[int(priority)]
+        return self.health.broker_up and self.health.depth(queue) < self.capacity[priority]
+
+    async def _publish(self, task_id: str, body: str, key: str, queue: str) -> None:
+        """Send the task (kombu blocks: in a thread); marks the broker down on failure."""
+        from kombu.exceptions import OperationalError
+        from redis.exceptions import RedisError
+
+        try:
+            await asyncio.to_thread(self._send, task_id, body, key, queue)
+        except (RedisError, OSError, OperationalError) as exc:
+            self.health.down(exc)
+            raise
+        self.health.sent[queue] += 1
 
     def _send(self, task_id: str, body: str, key: str, queue: str) -> None:
         self.celery.send_task(
             TASK,
             args=[body, key],
+            kwargs={"reply": self.results.channel},
             task_id=task_id,
+            queue=queue,  # without it Celery routes every task to its default (interactive)
             exchange="",  # the default exchange: kombu pushes to the list `queue` directly,
             routing_key=queue,  # without reading the exchange's bindings from Redis first
             time_limit=self.deadline_s,

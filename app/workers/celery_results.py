@@ -1,15 +1,18 @@
 """How a replica hears that its Celery tasks ended: one Redis pub/sub connection and a sweep.
 
-The task announces its metadata (the bytes are in the shared tier) on `cubeprobe:done:<id>`
-as it stores the result; the sweep, run every second, reads Celery's result records of all
-waiting tasks, which covers what the task could not announce (its process was killed at the
-time limit) and a message published before our subscription.
+Each replica listens on its own channel, `cubeprobe:done:<replica id>`, subscribed once and
+named in every task it sends (no SUBSCRIBE and UNSUBSCRIBE per render): the task announces
+its id and metadata there (the bytes are in the shared tier) as it stores the result. The
+sweep, run every second, reads Celery's result records of all waiting tasks, which covers
+what the task could not announce (its process was killed at the time limit) and a message
+published while the connection was down.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import uuid
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -28,28 +31,22 @@ class ResultListener:
     ) -> None:
         self.client = client
         self._on_lost = on_lost  # the connection failed: the broker is presumed down
+        self.channel = DONE + uuid.uuid4().hex  # the tasks' `reply`
         self._waiters: dict[str, asyncio.Future[dict[str, Any]]] = {}
-        self._pubsub: Any = None
+        self.subscribed = asyncio.Event()
 
-    def expect(self, task_id: str) -> asyncio.Future[dict[str, Any]]:
-        """The future of `task_id`'s Celery metadata (status SUCCESS or FAILURE)."""
-        fut: asyncio.Future[dict[str, Any]] = asyncio.get_running_loop().create_future()
+    def expect(
+        self, task_id: str, fut: asyncio.Future[dict[str, Any]] | None = None
+    ) -> asyncio.Future[dict[str, Any]]:
+        """The future of `task_id`'s Celery metadata (status SUCCESS or FAILURE); `fut` when
+        given (another copy of the same job: the first to end resolves it)."""
+        if fut is None:
+            fut = asyncio.get_running_loop().create_future()
         self._waiters[task_id] = fut
         return fut
 
-    async def subscribe(self, task_id: str) -> None:
-        if self._pubsub is not None:
-            await self._pubsub.subscribe(DONE + task_id)
-
-    async def forget(self, task_id: str) -> None:
-        from redis.exceptions import RedisError
-
+    def forget(self, task_id: str) -> None:
         self._waiters.pop(task_id, None)
-        if self._pubsub is not None:
-            try:
-                await self._pubsub.unsubscribe(DONE + task_id)
-            except (RedisError, OSError):
-                pass
 
     def deliver(self, task_id: str, meta: dict[str, Any]) -> None:
         fut = self._waiters.get(task_id)
@@ -69,25 +66,21 @@ class ResultListener:
         while True:
             pubsub = self.client.pubsub()
             try:
-                await pubsub.subscribe("cubeprobe:executor")  # a channel, so listen() blocks
-                self._pubsub = pubsub
-                for task_id in list(self._waiters):  # subscribed before this connection
-                    await pubsub.subscribe(DONE + task_id)
+                await pubsub.subscribe(self.channel)
                 async for message in pubsub.listen():
+                    if message["type"] == "subscribe":
+                        self.subscribed.set()
                     if message["type"] != "message":
                         continue
-                    channel = message["channel"]
-                    channel = channel.decode() if isinstance(channel, bytes) else channel
-                    if channel.startswith(DONE):  # the task's own return value, as Celery's
-                        result = json.loads(message["data"])  # record would hold it
-                        self.deliver(channel[len(DONE) :], {"status": "SUCCESS", "result": result})
+                    done = json.loads(message["data"])  # the task's own return value, as
+                    # Celery's record would hold it
+                    self.deliver(done["id"], {"status": "SUCCESS", "result": done["result"]})
             except (RedisError, OSError) as exc:
-                self._pubsub = None
                 self._on_lost(exc)
                 self.fail_all(BrokerUnavailable(f"the broker connection was lost ({exc})"))
                 await asyncio.sleep(0.5)
             finally:
-                self._pubsub = None
+                self.subscribed.clear()
                 try:
                     await pubsub.aclose()
                 except (RedisError, OSError):

@@ -1,0 +1,63 @@
+"""A queued remote batch render is promoted when an interactive request joins its single
+flight, as the local pool's is (tests/service/test_render_service.py): real Redis, one real
+Celery worker process rendering slowly, one replica without a local pool."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+import pytest
+
+from tests.batches.conftest import scene, submit, unique_defaults, wait_for
+from tests.service.conftest import run_server
+
+from .conftest import run_redis, run_worker, worker_processes
+
+pytestmark = pytest.mark.slow
+
+ITEMS = 6
+DELAY_S = 0.4  # per render: the batch takes about ITEMS * DELAY_S on the one process
+
+
+def _wait_queued(client: Any, queue: str, n: int, timeout: float = 30) -> None:
+    deadline = time.monotonic() + timeout
+    while client.llen(queue) < n:
+        if time.monotonic() > deadline:
+            pytest.fail(f"{queue} never held {n} tasks (has {client.llen(queue)})")
+        time.sleep(0.02)
+
+
+def test_an_interactive_request_promotes_the_queued_remote_batch_item(tmp_path: Path) -> None:
+    defaults = unique_defaults(size=16)
+    positions = [[float(i), 1.0, 0.0] for i in range(ITEMS)]
+    body = {"scene": scene(), "defaults": defaults, "probes": [{"position": p} for p in positions]}
+    with (
+        run_redis(tmp_path) as r,
+        run_worker(r, tmp_path, test_render_delay_s=DELAY_S),
+        run_server(tmp_path, broker_url=r.url, workers=0, batch_in_flight=ITEMS) as api,
+        api.client() as http,
+    ):
+        redis = r.client()
+        batch = submit(http, body)
+        # one task held by the worker process (prefetch 1), the others on the batch list
+        _wait_queued(redis, "batch", ITEMS - 1)
+        # the same probe as the batch's last item, queued behind all the others
+        single = {**defaults, "scene": scene(), "position": positions[-1]}
+        answer = http.post("/cubemap", json=single, timeout=60)
+        left = redis.llen("batch")
+        assert answer.status_code == 200, answer.text
+        assert answer.headers["x-cache"] == "hit"  # it joined the batch item's render
+        # Promoted, it was rendered next, ahead of the batch items queued before it; at
+        # batch priority it would have waited for all of them (the list would be empty).
+        assert left >= ITEMS - 4, left
+        final = wait_for(http, batch["id"], timeout=60)
+        assert final["status"] == "done" and final["done"] == ITEMS, final
+        # The batch's own copy of the promoted item found the result stored: no second render.
+        assert sum(p["renders"] for p in worker_processes(r)) == ITEMS
+        items = http.get(f"/batches/{batch['id']}", params={"limit": ITEMS}).json()["items"]
+        assert items[-1]["url"] == answer.headers["location"]
+        stored = httpx.get(api.url + answer.headers["location"], timeout=10)
+        assert stored.content == answer.content
