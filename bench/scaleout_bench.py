@@ -12,6 +12,9 @@ shared Redis tier).
   A and C at once.
 
 `run(quick)` returns the printed table; `python -m bench.scaleout_bench [--quick]` prints it.
+`--against TREE` (a checkout of another commit, e.g. `git archive main | tar -x -C TREE`)
+adds a remote replica and worker running TREE's code on their own Redis database, measured
+in the same turns: a before/after of the remote miss from one run.
 """
 
 from __future__ import annotations
@@ -65,30 +68,30 @@ def _redis(tmp: Path) -> Iterator[str]:
         proc.wait(timeout=10)
 
 
-def _env(**settings: Any) -> dict[str, str]:
+def _env(tree: Path = ROOT, **settings: Any) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
     # the venv's `cubeprobe` script may be an editable install of another checkout: the
-    # servers and the worker run this tree's code, as the bench itself does
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    # servers and the worker run this tree's code (or the baseline's), not that one
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(tree), env.get("PYTHONPATH")]))
     env.update({f"CUBEPROBE_{k.upper()}": str(v) for k, v in settings.items()})
     return env
 
 
-def _serve(stack: ExitStack, tmp: Path, name: str, **settings: Any) -> str:
+def _serve(stack: ExitStack, tmp: Path, name: str, tree: Path = ROOT, **settings: Any) -> str:
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    env = _env(port=port, data_dir=tmp / name, log_level="warning", **settings)
+    env = _env(tree, port=port, data_dir=tmp / name, log_level="warning", **settings)
     cmd = [str(BIN / "cubeprobe"), "serve"]
     stack.enter_context(process(cmd, env, f"{url}/readyz", tmp / f"{name}.log"))
     return url
 
 
-def _worker(stack: ExitStack, tmp: Path, broker: str) -> None:
+def _worker(stack: ExitStack, tmp: Path, broker: str, tree: Path = ROOT) -> None:
     cmd = [str(BIN / "cubeprobe"), "worker", "--broker", broker, "--concurrency", "1",
            "--log-level", "warning"]  # fmt: skip
-    with open(tmp / "worker.log", "wb") as out:
-        proc = subprocess.Popen(cmd, env=_env(), stdout=out, stderr=subprocess.STDOUT,
-                                start_new_session=True)  # fmt: skip
+    with open(tmp / f"worker-{tree.name}.log", "wb") as out:
+        proc = subprocess.Popen(cmd, env=_env(tree), cwd=tree, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
 
     def stop() -> None:
         proc.terminate()
@@ -127,7 +130,7 @@ def _interleaved(
     return times
 
 
-def run(quick: bool = False) -> str:
+def run(quick: bool = False, against: Path | None = None) -> str:
     n = 40 if quick else 200
     seconds = 3.0 if quick else 8.0
     base = {**demo_request(), "size": 64}
@@ -136,9 +139,14 @@ def run(quick: bool = False) -> str:
         tmp = Path(tmp_s)
         broker = stack.enter_context(_redis(tmp))
         _worker(stack, tmp, broker)
-        remote = {"broker_url": broker, "workers": 0}
+        remote: dict[str, Any] = {"broker_url": broker, "workers": 0}
         local = _serve(stack, tmp, "local", workers=1)
         a = _serve(stack, tmp, "a", **remote)
+        misses = [local, a]
+        if against is not None:  # the baseline's own worker and queues: database 1
+            other = broker.removesuffix("/0") + "/1"
+            _worker(stack, tmp, other, against)
+            misses.append(_serve(stack, tmp, "baseline", against, broker_url=other, workers=0))
         b = _serve(stack, tmp, "b", memory_cache_bytes=0, disk_cache_bytes=0, **remote)
         c = _serve(stack, tmp, "c", **remote)
 
@@ -149,13 +157,16 @@ def run(quick: bool = False) -> str:
                 yield {**base, "exposure": 1.0 + i * 1e-6}  # a new key each time
 
         keys = distinct()
-        _interleaved([local, a], keys, 5, "miss")  # warm both paths
-        t_local, t_remote = _interleaved([local, a], keys, n, "miss")
+        _interleaved(misses, keys, 5, "miss")  # warm every path
+        t_local, t_remote, *t_base = _interleaved(misses, keys, n, "miss")
         added = _p50(t_remote) - _p50(t_local)
         lines.append("case                                   p50 ms   added ms  goal")
         lines.append(f"miss N=64, local pool (L)            {_p50(t_local):8.2f}")
         lines.append(f"miss N=64, remote worker (A)         {_p50(t_remote):8.2f}   {added:8.2f}"
                      f"  <= {GOAL_MS:g} {'met' if added <= GOAL_MS else 'NOT met'}")  # fmt: skip
+        for t in t_base:
+            lines.append(f"miss N=64, remote, --against tree    {_p50(t):8.2f}   "
+                         f"{_p50(t) - _p50(t_local):8.2f}")  # fmt: skip
 
         hit = {**base, "exposure": 0.5}
         first = httpx.post(f"{local}/cubemap", json=hit, timeout=60)
@@ -189,4 +200,10 @@ def run(quick: bool = False) -> str:
 
 
 if __name__ == "__main__":
-    print(run(quick="--quick" in sys.argv))
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.scaleout_bench")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--against", type=Path, help="a baseline checkout, measured alongside")
+    args = parser.parse_args()
+    print(run(quick=args.quick, against=args.against.resolve() if args.against else None))
