@@ -4,6 +4,8 @@ Celery worker process rendering slowly, one replica without a local pool."""
 
 from __future__ import annotations
 
+import base64
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,16 @@ def _wait_queued(client: Any, queue: str, n: int, timeout: float = 30) -> None:
         time.sleep(0.02)
 
 
+def _newest_queued(client: Any, queue: str) -> tuple[str, str]:
+    """(request JSON, cache key) of the task a worker would take last: the head of the list
+    (kombu LPUSHes and its workers BRPOP). Read from kombu's message, not guessed from the
+    order the batch's items were sent in, which their concurrent sends do not fix."""
+    message = json.loads(client.lindex(queue, 0))
+    assert message["properties"]["body_encoding"] == "base64"
+    args, _kwargs, _embed = json.loads(base64.b64decode(message["body"]))
+    return args[0], args[1]
+
+
 def test_an_interactive_request_promotes_the_queued_remote_batch_item(tmp_path: Path) -> None:
     defaults = unique_defaults(size=16)
     positions = [[float(i), 1.0, 0.0] for i in range(ITEMS)]
@@ -44,8 +56,10 @@ def test_an_interactive_request_promotes_the_queued_remote_batch_item(tmp_path: 
         batch = submit(http, body)
         # one task held by the worker process (prefetch 1), the others on the batch list
         _wait_queued(redis, "batch", ITEMS - 1)
-        # the same probe as the batch's last item, queued behind all the others
-        single = {**defaults, "scene": scene(), "position": positions[-1]}
+        # the same probe as the batch item queued behind all the others
+        request_json, key = _newest_queued(redis, "batch")
+        position = json.loads(request_json)["position"]
+        single = {**defaults, "scene": scene(), "position": position}
         answer = http.post("/cubemap", json=single, timeout=60)
         left = redis.llen("batch")
         assert answer.status_code == 200, answer.text
@@ -57,7 +71,6 @@ def test_an_interactive_request_promotes_the_queued_remote_batch_item(tmp_path: 
         assert final["status"] == "done" and final["done"] == ITEMS, final
         # The batch's own copy of the promoted item found the result stored: no second render.
         assert sum(p["renders"] for p in worker_processes(r)) == ITEMS
-        items = http.get(f"/batches/{batch['id']}", params={"limit": ITEMS}).json()["items"]
-        assert items[-1]["url"] == answer.headers["location"]
+        assert answer.headers["etag"] == f'"{key}"'  # that very item's render
         stored = httpx.get(api.url + answer.headers["location"], timeout=10)
         assert stored.content == answer.content
