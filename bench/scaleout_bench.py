@@ -111,13 +111,16 @@ def _p50(values: list[float]) -> float:
 def _interleaved(
     urls: list[str], bodies: Iterator[dict[str, Any]], n: int, expect: str
 ) -> list[list[float]]:
-    """n POSTs to each url, in turns; seconds per request, per url."""
+    """n POSTs to each url, in turns; seconds per request, per url. The order rotates each
+    turn, so that no url always follows another (and the tail of its work)."""
     clients = [httpx.Client(base_url=u, timeout=60) for u in urls]
     times: list[list[float]] = [[] for _ in urls]
     try:
-        for _ in range(n):
+        for turn in range(n):
             body = next(bodies)
-            for i, http in enumerate(clients):
+            for j in range(len(clients)):
+                i = (turn + j) % len(clients)
+                http = clients[i]
                 started = time.perf_counter()
                 answer = http.post("/cubemap", json=body)
                 elapsed = time.perf_counter() - started
