@@ -20,6 +20,7 @@ in the same turns: a before/after of the remote miss from one run.
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import shutil
 import subprocess
@@ -80,7 +81,8 @@ def _env(tree: Path = ROOT, **settings: Any) -> dict[str, str]:
 def _serve(stack: ExitStack, tmp: Path, name: str, tree: Path = ROOT, **settings: Any) -> str:
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    env = _env(tree, port=port, data_dir=tmp / name, log_level="warning", **settings)
+    settings.setdefault("log_level", "warning")
+    env = _env(tree, port=port, data_dir=tmp / name, **settings)
     cmd = [str(BIN / "cubeprobe"), "serve"]
     stack.enter_context(process(cmd, env, f"{url}/readyz", tmp / f"{name}.log"))
     return url
@@ -101,6 +103,18 @@ def _worker(stack: ExitStack, tmp: Path, broker: str, tree: Path = ROOT) -> None
             proc.kill()
 
     stack.callback(stop)
+
+
+def _less_render(log: Path, n: int) -> list[float]:
+    """Seconds each of the last n POST /cubemap took in the server, less the worker's render
+    (its access log's `ms - render_ms`): the path's own cost, without the render, whose time
+    varies most on a loaded machine."""
+    spent = []
+    for line in log.read_text().splitlines():
+        if '"route": "/cubemap"' in line and '"render_ms"' in line:
+            entry = json.loads(line)
+            spent.append((entry["ms"] - entry["render_ms"]) / 1e3)
+    return spent[-n:]
 
 
 def _p50(values: list[float]) -> float:
@@ -143,13 +157,16 @@ def run(quick: bool = False, against: Path | None = None) -> str:
         broker = stack.enter_context(_redis(tmp))
         _worker(stack, tmp, broker)
         remote: dict[str, Any] = {"broker_url": broker, "workers": 0}
-        local = _serve(stack, tmp, "local", workers=1)
-        a = _serve(stack, tmp, "a", **remote)
+        logged: dict[str, Any] = {"log_level": "info"}  # access logs: time in the server
+        local = _serve(stack, tmp, "local", workers=1, **logged)
+        a = _serve(stack, tmp, "a", **remote, **logged)
         misses = [local, a]
         if against is not None:  # the baseline's own worker and queues: database 1
             other = broker.removesuffix("/0") + "/1"
             _worker(stack, tmp, other, against)
-            misses.append(_serve(stack, tmp, "baseline", against, broker_url=other, workers=0))
+            misses.append(
+                _serve(stack, tmp, "baseline", against, broker_url=other, workers=0, **logged)
+            )
         b = _serve(stack, tmp, "b", memory_cache_bytes=0, disk_cache_bytes=0, **remote)
         c = _serve(stack, tmp, "c", **remote)
 
@@ -170,6 +187,11 @@ def run(quick: bool = False, against: Path | None = None) -> str:
         for t in t_base:
             lines.append(f"miss N=64, remote, --against tree    {_p50(t):8.2f}   "
                          f"{_p50(t) - _p50(t_local):8.2f}")  # fmt: skip
+        spent = [_less_render(tmp / f"{name}.log", n) for name in ("local", "a", "baseline")[
+            : len(misses)]]  # fmt: skip
+        for label, values in zip(("L", "A", "--against"), spent, strict=False):
+            lines.append(f"  in the server less render, {label:9s} {_p50(values):8.2f}   "
+                         f"{_p50(values) - _p50(spent[0]):8.2f}")  # fmt: skip
 
         hit = {**base, "exposure": 0.5}
         first = httpx.post(f"{local}/cubemap", json=hit, timeout=60)
