@@ -12,11 +12,15 @@ shared Redis tier).
   A and C at once.
 
 `run(quick)` returns the printed table; `python -m bench.scaleout_bench [--quick]` prints it.
+`--against TREE` (a checkout of another commit, e.g. `git archive main | tar -x -C TREE`)
+adds a remote replica and worker running TREE's code on their own Redis database, measured
+in the same turns: a before/after of the remote miss from one run.
 """
 
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import shutil
 import subprocess
@@ -35,6 +39,7 @@ from bench.service_bench import _get_load
 from renderer.demo import demo_request
 
 BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
 GOAL_MS = 5.0
 
 
@@ -64,27 +69,31 @@ def _redis(tmp: Path) -> Iterator[str]:
         proc.wait(timeout=10)
 
 
-def _env(**settings: Any) -> dict[str, str]:
+def _env(tree: Path = ROOT, **settings: Any) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
+    # the venv's `cubeprobe` script may be an editable install of another checkout: the
+    # servers and the worker run this tree's code (or the baseline's), not that one
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(tree), env.get("PYTHONPATH")]))
     env.update({f"CUBEPROBE_{k.upper()}": str(v) for k, v in settings.items()})
     return env
 
 
-def _serve(stack: ExitStack, tmp: Path, name: str, **settings: Any) -> str:
+def _serve(stack: ExitStack, tmp: Path, name: str, tree: Path = ROOT, **settings: Any) -> str:
     port = free_port()
     url = f"http://127.0.0.1:{port}"
-    env = _env(port=port, data_dir=tmp / name, log_level="warning", **settings)
+    settings.setdefault("log_level", "warning")
+    env = _env(tree, port=port, data_dir=tmp / name, **settings)
     cmd = [str(BIN / "cubeprobe"), "serve"]
     stack.enter_context(process(cmd, env, f"{url}/readyz", tmp / f"{name}.log"))
     return url
 
 
-def _worker(stack: ExitStack, tmp: Path, broker: str) -> None:
+def _worker(stack: ExitStack, tmp: Path, broker: str, tree: Path = ROOT) -> None:
     cmd = [str(BIN / "cubeprobe"), "worker", "--broker", broker, "--concurrency", "1",
            "--log-level", "warning"]  # fmt: skip
-    with open(tmp / "worker.log", "wb") as out:
-        proc = subprocess.Popen(cmd, env=_env(), stdout=out, stderr=subprocess.STDOUT,
-                                start_new_session=True)  # fmt: skip
+    with open(tmp / f"worker-{tree.name}.log", "wb") as out:
+        proc = subprocess.Popen(cmd, env=_env(tree), cwd=tree, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
 
     def stop() -> None:
         proc.terminate()
@@ -96,6 +105,18 @@ def _worker(stack: ExitStack, tmp: Path, broker: str) -> None:
     stack.callback(stop)
 
 
+def _less_render(log: Path, n: int) -> list[float]:
+    """Seconds each of the last n POST /cubemap took in the server, less the worker's render
+    (its access log's `ms - render_ms`): the path's own cost, without the render, whose time
+    varies most on a loaded machine."""
+    spent = []
+    for line in log.read_text().splitlines():
+        if '"route": "/cubemap"' in line and '"render_ms"' in line:
+            entry = json.loads(line)
+            spent.append((entry["ms"] - entry["render_ms"]) / 1e3)
+    return spent[-n:]
+
+
 def _p50(values: list[float]) -> float:
     values = sorted(values)
     return values[len(values) // 2] * 1e3
@@ -104,13 +125,16 @@ def _p50(values: list[float]) -> float:
 def _interleaved(
     urls: list[str], bodies: Iterator[dict[str, Any]], n: int, expect: str
 ) -> list[list[float]]:
-    """n POSTs to each url, in turns; seconds per request, per url."""
+    """n POSTs to each url, in turns; seconds per request, per url. The order rotates each
+    turn, so that no url always follows another (and the tail of its work)."""
     clients = [httpx.Client(base_url=u, timeout=60) for u in urls]
     times: list[list[float]] = [[] for _ in urls]
     try:
-        for _ in range(n):
+        for turn in range(n):
             body = next(bodies)
-            for i, http in enumerate(clients):
+            for j in range(len(clients)):
+                i = (turn + j) % len(clients)
+                http = clients[i]
                 started = time.perf_counter()
                 answer = http.post("/cubemap", json=body)
                 elapsed = time.perf_counter() - started
@@ -123,7 +147,7 @@ def _interleaved(
     return times
 
 
-def run(quick: bool = False) -> str:
+def run(quick: bool = False, against: Path | None = None) -> str:
     n = 40 if quick else 200
     seconds = 3.0 if quick else 8.0
     base = {**demo_request(), "size": 64}
@@ -132,9 +156,17 @@ def run(quick: bool = False) -> str:
         tmp = Path(tmp_s)
         broker = stack.enter_context(_redis(tmp))
         _worker(stack, tmp, broker)
-        remote = {"broker_url": broker, "workers": 0}
-        local = _serve(stack, tmp, "local", workers=1)
-        a = _serve(stack, tmp, "a", **remote)
+        remote: dict[str, Any] = {"broker_url": broker, "workers": 0}
+        logged: dict[str, Any] = {"log_level": "info"}  # access logs: time in the server
+        local = _serve(stack, tmp, "local", workers=1, **logged)
+        a = _serve(stack, tmp, "a", **remote, **logged)
+        misses = [local, a]
+        if against is not None:  # the baseline's own worker and queues: database 1
+            other = broker.removesuffix("/0") + "/1"
+            _worker(stack, tmp, other, against)
+            misses.append(
+                _serve(stack, tmp, "baseline", against, broker_url=other, workers=0, **logged)
+            )
         b = _serve(stack, tmp, "b", memory_cache_bytes=0, disk_cache_bytes=0, **remote)
         c = _serve(stack, tmp, "c", **remote)
 
@@ -145,13 +177,21 @@ def run(quick: bool = False) -> str:
                 yield {**base, "exposure": 1.0 + i * 1e-6}  # a new key each time
 
         keys = distinct()
-        _interleaved([local, a], keys, 5, "miss")  # warm both paths
-        t_local, t_remote = _interleaved([local, a], keys, n, "miss")
+        _interleaved(misses, keys, 5, "miss")  # warm every path
+        t_local, t_remote, *t_base = _interleaved(misses, keys, n, "miss")
         added = _p50(t_remote) - _p50(t_local)
         lines.append("case                                   p50 ms   added ms  goal")
         lines.append(f"miss N=64, local pool (L)            {_p50(t_local):8.2f}")
         lines.append(f"miss N=64, remote worker (A)         {_p50(t_remote):8.2f}   {added:8.2f}"
                      f"  <= {GOAL_MS:g} {'met' if added <= GOAL_MS else 'NOT met'}")  # fmt: skip
+        for t in t_base:
+            lines.append(f"miss N=64, remote, --against tree    {_p50(t):8.2f}   "
+                         f"{_p50(t) - _p50(t_local):8.2f}")  # fmt: skip
+        spent = [_less_render(tmp / f"{name}.log", n) for name in ("local", "a", "baseline")[
+            : len(misses)]]  # fmt: skip
+        for label, values in zip(("L", "A", "--against"), spent, strict=False):
+            lines.append(f"  in the server less render, {label:9s} {_p50(values):8.2f}   "
+                         f"{_p50(values) - _p50(spent[0]):8.2f}")  # fmt: skip
 
         hit = {**base, "exposure": 0.5}
         first = httpx.post(f"{local}/cubemap", json=hit, timeout=60)
@@ -185,4 +225,10 @@ def run(quick: bool = False) -> str:
 
 
 if __name__ == "__main__":
-    print(run(quick="--quick" in sys.argv))
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m bench.scaleout_bench")
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    parser.add_argument("--against", type=Path, help="a baseline checkout, measured alongside")
+    args = parser.parse_args()
+    print(run(quick=args.quick, against=args.against.resolve() if args.against else None))

@@ -1,0 +1,97 @@
+"""How a replica hears that its Celery tasks ended: one Redis pub/sub connection and a sweep.
+
+Each replica listens on its own channel, `cubeprobe:done:<replica id>`, subscribed once and
+named in every task it sends (no SUBSCRIBE and UNSUBSCRIBE per render): the task announces
+its id and metadata there (the bytes are in the shared tier) as it stores the result. The
+sweep, run every second, reads Celery's result records of all waiting tasks, which covers
+what the task could not announce (its process was killed at the time limit) and a message
+published while the connection was down.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import uuid
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+from .base import BrokerUnavailable, RendererUnavailable
+from .celery_app import DONE
+
+if TYPE_CHECKING:
+    import redis.asyncio
+
+META = "celery-task-meta-"
+
+
+class ResultListener:
+    def __init__(
+        self, client: redis.asyncio.Redis, on_lost: Callable[[BaseException], None]
+    ) -> None:
+        self.client = client
+        self._on_lost = on_lost  # the connection failed: the broker is presumed down
+        self.channel = DONE + uuid.uuid4().hex  # the tasks' `reply`
+        self._waiters: dict[str, asyncio.Future[dict[str, Any]]] = {}
+        self.subscribed = asyncio.Event()
+
+    def expect(
+        self, task_id: str, fut: asyncio.Future[dict[str, Any]] | None = None
+    ) -> asyncio.Future[dict[str, Any]]:
+        """The future of `task_id`'s Celery metadata (status SUCCESS or FAILURE); `fut` when
+        given (another copy of the same job: the first to end resolves it)."""
+        if fut is None:
+            fut = asyncio.get_running_loop().create_future()
+        self._waiters[task_id] = fut
+        return fut
+
+    def forget(self, task_id: str) -> None:
+        self._waiters.pop(task_id, None)
+
+    def deliver(self, task_id: str, meta: dict[str, Any]) -> None:
+        fut = self._waiters.get(task_id)
+        if fut is None or fut.done():
+            return
+        if meta.get("status") in ("SUCCESS", "FAILURE"):
+            fut.set_result(meta)
+
+    def fail_all(self, exc: RendererUnavailable) -> None:
+        for fut in self._waiters.values():
+            if not fut.done():
+                fut.set_exception(exc)
+
+    async def listen(self) -> None:
+        from redis.exceptions import RedisError
+
+        while True:
+            pubsub = self.client.pubsub()
+            try:
+                await pubsub.subscribe(self.channel)
+                async for message in pubsub.listen():
+                    if message["type"] == "subscribe":
+                        self.subscribed.set()
+                    if message["type"] != "message":
+                        continue
+                    done = json.loads(message["data"])  # the task's own return value, as
+                    # Celery's record would hold it
+                    self.deliver(done["id"], {"status": "SUCCESS", "result": done["result"]})
+            except (RedisError, OSError) as exc:
+                self._on_lost(exc)
+                self.fail_all(BrokerUnavailable(f"the broker connection was lost ({exc})"))
+                await asyncio.sleep(0.5)
+            finally:
+                self.subscribed.clear()
+                try:
+                    await pubsub.aclose()
+                except (RedisError, OSError):
+                    pass
+
+    async def sweep(self) -> None:
+        """Deliver the Celery records of waiting tasks whose message we missed (raises
+        RedisError when the broker cannot be read)."""
+        pending = [t for t, f in self._waiters.items() if not f.done()]
+        if pending:
+            records = await self.client.mget([META + t for t in pending])
+            for task_id, raw in zip(pending, records, strict=True):
+                if raw is not None:
+                    self.deliver(task_id, json.loads(raw))
