@@ -24,6 +24,7 @@ import numpy as np
 
 from ..request import DirectionalLight, PointLight, SpotLight
 from .passes import column_major, view_proj
+from .shadow_casters import skipped_faces
 
 SHADOW_UNIT = 7  # texture unit of the atlas (glTF materials use 0..4)
 MAX_ATLAS_TEXELS = 64 << 20  # 256 MiB of 32-bit depth: tiles shrink to fit
@@ -31,8 +32,8 @@ MAX_SPOT_HALF_ANGLE = math.radians(80.0)
 PCF_MARGIN = 3.0  # texels of a cube face rendered beyond 90 degrees, for the filter taps
 NEAR_RATIO = 1e-3  # near = far * NEAR_RATIO for perspective tiles
 
-# Draws every caster with this clip matrix; `cull`: closed objects may drop back faces.
-Draw = Callable[[bytes, bool], None]
+FIT_MARGIN = 2  # empty texels around a directional tile's casters: receivers beyond read lit
+Box = tuple[np.ndarray, np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,11 @@ class Tile:
     size: int
     viewproj: np.ndarray  # world -> clip
     cull: bool = False  # a directional light is outside every closed object
+    skip: frozenset[int] = frozenset()  # faces of the scene box whose triangles cast nothing
+
+
+# Draws every caster of the tile with this clip matrix.
+Draw = Callable[[bytes, Tile], None]
 
 
 @dataclass
@@ -54,6 +60,7 @@ class ShadowPlan:
     tile: int  # tile edge, texels
     tiles: list[Tile]
     uniforms: dict[str, list[list[float]]]
+    groups: Any = None  # shadow_casters.CasterGroups of the request's triangles, if any
 
 
 def _basis(fwd: np.ndarray) -> np.ndarray:
@@ -76,13 +83,19 @@ def _to_atlas(x: int, y: int, s: int, w: int, h: int) -> np.ndarray:
     return m
 
 
-def _ortho(d: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float]:
-    """Clip matrix of a directional light's tile, and the world size of its extent."""
+def _ortho(d: np.ndarray, casters: Box, bounds: Box, tile: int) -> tuple[np.ndarray, float]:
+    """Clip matrix of a directional light's tile, and the world size of its extent: across
+    the light fitted to the casters' bounds with FIT_MARGIN empty texels around them (a
+    receiver outside reads an empty texel, lit), along it to every receiver's."""
     rot = _basis(d)
-    p = _corners(lo, hi) @ rot.T
-    plo, phi = p.min(axis=0), p.max(axis=0)
+    c = _corners(*casters) @ rot.T
+    r = _corners(*bounds) @ rot.T
+    plo = np.r_[c[:, :2].min(axis=0), r[:, 2].min()]
+    phi = np.r_[c[:, :2].max(axis=0), r[:, 2].max()]
     pad = 1e-3 * max(float(np.max(phi - plo)), 1e-6) + 1e-4
     plo, phi = plo - pad, phi + pad
+    grow = (phi[:2] - plo[:2]) * FIT_MARGIN / max(tile - 2 * FIT_MARGIN, 1)
+    plo[:2], phi[:2] = plo[:2] - grow, phi[:2] + grow
     scale = 2.0 / (phi - plo)
     m = np.eye(4)
     m[:3, :3] = rot * scale[:, None]
@@ -121,18 +134,33 @@ def _layout(n_single: int, n_cube: int, tile: int, max_dim: int) -> tuple[int, i
 
 
 def plan(
-    lights: Sequence[Any], bounds: tuple[np.ndarray, np.ndarray] | None, tile: int, max_dim: int
+    lights: Sequence[Any],
+    bounds: Box | None,
+    tile: int,
+    max_dim: int,
+    casters: Callable[[frozenset[int]], Box | None] | None = None,
 ) -> ShadowPlan | None:
-    """The tiles of every light with `shadows` on (None when none casts, or nothing can)."""
+    """The tiles of every light with `shadows` on (None when none casts, or nothing can).
+    `bounds` hold every receiver; `casters(skip)` bounds what casts once the triangles on
+    the box faces `skip` are left out (None: nothing; default: `bounds`)."""
+    if bounds is None:
+        return None
+    lo, hi = bounds
+    fit: dict[int, tuple[frozenset[int], Box]] = {}  # id(light) -> (skip, casters' bounds)
+    for light in lights:
+        if light.shadows:
+            skip = skipped_faces(light, lo, hi) if casters is not None else frozenset()
+            box = casters(skip) if casters is not None else bounds
+            if box is not None:
+                fit[id(light)] = (skip, box)
     directional = [x for x in lights if isinstance(x, DirectionalLight)]
     points = [x for x in lights if isinstance(x, PointLight)]
     spots = [x for x in lights if isinstance(x, SpotLight)]
-    cast_dir = [x for x in directional if x.shadows]
-    cast_spot = [x for x in spots if x.shadows]
-    cast_point = [x for x in points if x.shadows]
-    if bounds is None or not (cast_dir or cast_spot or cast_point):
+    cast_dir = [x for x in directional if id(x) in fit]
+    cast_spot = [x for x in spots if id(x) in fit]
+    cast_point = [x for x in points if id(x) in fit]
+    if not (cast_dir or cast_spot or cast_point):
         return None
-    lo, hi = bounds
     tile, cols, rows = _layout(len(cast_dir) + len(cast_spot), len(cast_point), tile, max_dim)
     w, h = cols * tile, rows * tile
     tiles: list[Tile] = []
@@ -152,24 +180,25 @@ def plan(
     for light in directional:
         mat, ext = (np.eye(4), 0.0)
         r = [0.0, 0.0, 0.0, 0.0]
-        if light.shadows:
+        if id(light) in fit:
             x, y = single()
-            mat, ext = _ortho(np.asarray(light.direction, dtype=np.float64), lo, hi)
-            tiles.append(Tile(x, y, tile, mat, cull=True))
+            skip, box = fit[id(light)]
+            mat, ext = _ortho(np.asarray(light.direction, dtype=np.float64), box, bounds, tile)
+            tiles.append(Tile(x, y, tile, mat, cull=True, skip=skip))
             mat, r = _to_atlas(x, y, tile, w, h) @ mat, rect(x, y)
         u.setdefault("u_dir_smat", []).append(list(mat.T.reshape(-1)))
         u.setdefault("u_dir_srect", []).append(r)
         u.setdefault("u_dir_sbias", []).append([ext / tile, 0.0])
     for spot in spots:
         mat, r, k = np.eye(4), [0.0, 0.0, 0.0, 0.0], 0.0
-        if spot.shadows:
+        if id(spot) in fit:
             x, y = single()
             pos = np.asarray(spot.position, dtype=np.float64)
             tan = math.tan(min(spot.outer_cone_angle + 2.0 / tile, MAX_SPOT_HALF_ANGLE))
             far = _far(pos, lo, hi, spot.range)
             fwd = np.asarray(spot.direction, dtype=np.float64)
             mat = _perspective(pos, fwd, tan, far * NEAR_RATIO, far)
-            tiles.append(Tile(x, y, tile, mat))
+            tiles.append(Tile(x, y, tile, mat, skip=fit[id(spot)][0]))
             mat, r, k = _to_atlas(x, y, tile, w, h) @ mat, rect(x, y), 2.0 * tan / tile
         u.setdefault("u_spot_smat", []).append(list(mat.T.reshape(-1)))
         u.setdefault("u_spot_srect", []).append(r)
@@ -177,15 +206,17 @@ def plan(
     cube = iter(slot)
     for point in points:
         info, z = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
-        if point.shadows:
+        if id(point) in fit:
             first = next(cube)
             x0, y0 = (first % cols) * tile, (first // cols) * tile
             pos = np.asarray(point.position, dtype=np.float64)
             tan = tile / (tile - 2.0 * PCF_MARGIN)
             far = _far(pos, lo, hi, point.range)
             near = far * NEAR_RATIO
+            skip = fit[id(point)][0]
             for face in range(6):
-                tiles.append(Tile(x0 + face * tile, y0, tile, view_proj(face, pos, tan, near, far)))
+                vp = view_proj(face, pos, tan, near, far)
+                tiles.append(Tile(x0 + face * tile, y0, tile, vp, skip=skip))
             info = [x0 / w, y0 / h, tile / w, tile / h]
             # Depth of a point at distance z along the face axis: A - B / z.
             z = [far / (far - near), far * near / (far - near), tan, 2.0 * tan / tile]
@@ -248,7 +279,7 @@ class ShadowAtlas:
                 ctx.viewport = ctx.scissor = (t.x, t.y, t.size, t.size)
                 vp = column_major(t.viewproj)
                 for draw in draws:
-                    draw(vp, t.cull)
+                    draw(vp, t)
         finally:  # the context outlives this render
             ctx.scissor = None
             ctx.disable(moderngl.CULL_FACE)

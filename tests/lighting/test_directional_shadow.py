@@ -80,3 +80,50 @@ def test_plane_in_the_shadow_ellipse_reads_ambient(n: int, samples: int) -> None
     assert np.abs(shadowed[inside] - unlit).max() <= 1
     assert np.abs(lit[inside] - unlit).min() > 20  # the sun does reach there unshadowed
     assert np.abs(shadowed[outside] - lit[outside]).max() <= 1
+
+
+def sphere_classes(
+    eye: np.ndarray, travel: np.ndarray, n: int, offset: tuple[float, float]
+) -> np.ndarray:
+    """Per texel: 0 not the sphere, 1 the sphere turned well towards the light (n.l > 0.2),
+    2 the rest of the sphere."""
+    d = texel_directions(n, offset)
+    t_sphere = hit_sphere(eye, d, CENTRE, RADIUS)
+    t_plane, _ = hit_plane_y(eye, d, 0.0, HALF)
+    seen = np.isfinite(t_sphere) & (t_sphere < t_plane)
+    normal = (eye + np.where(seen, t_sphere, 0.0)[..., None] * d - CENTRE) / RADIUS
+    facing = normal @ -travel > 0.2
+    return np.where(seen, np.where(facing, 1, 2), 0)
+
+
+def test_the_lit_side_of_the_sphere_has_no_acne() -> None:
+    """The sphere is a receiver and a caster of the same map: where it faces the sun, the
+    slope-scaled offset keeps it clear of its own depth (its ground is never in the map)."""
+    n = 64
+    lit = rgb(request(n, 1, shadows=False))
+    shadowed = rgb(request(n, 1, shadows=True))
+    cls = stable_classes(lambda m, off: sphere_classes(EYE, TRAVEL, m, off), n)
+    facing = cls == 1
+    assert facing.sum() > 100
+    assert np.abs(shadowed[facing] - lit[facing]).max() <= 1
+
+
+def test_a_ground_lit_from_below_shadows_what_is_above() -> None:
+    """With the light under the ground, the ground is the caster: the sphere's underside,
+    turned to the light, reads the ambient value only (the map must not leave the ground
+    out, as it does for a sun above it)."""
+    n = 64
+    up = TRAVEL * np.array([1.0, -1.0, 1.0])
+    eye = np.array([-2.5, 0.4, -1.5])  # low, on the side the light comes from
+    req = request(n, 1, shadows=True)
+    req["position"] = eye.tolist()
+    req["scene"]["lights"][0]["direction"] = up.tolist()
+    req["scene"]["objects"][0]["material"] = {"color": [ALBEDO] * 3, "roughness": 1.0}
+    got = rgb(req)
+    req["scene"]["lights"][0]["shadows"] = False
+    unshadowed = rgb(req)
+    cls = stable_classes(lambda m, off: sphere_classes(eye, up, m, off), n)
+    facing = cls == 1
+    assert facing.sum() > 20
+    assert np.abs(unshadowed[facing] - srgb8(AMBIENT * ALBEDO)).min() > 20  # it is lit
+    assert np.abs(got[facing] - srgb8(AMBIENT * ALBEDO)).max() <= 1

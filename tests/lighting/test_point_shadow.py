@@ -86,3 +86,21 @@ def test_floor_in_the_light_s_shadow_reads_ambient(n: int, samples: int, kind: s
     # The walls and ceiling (not the floor) are lit alike: nothing shadows them.
     walls = cls == 0
     assert np.mean(np.abs(shadowed[walls] - lit[walls]) <= 1) > 0.9
+
+
+@pytest.mark.parametrize("kind", ["point", "spot"])
+def test_a_light_outside_the_room_does_not_reach_in(kind: str) -> None:
+    """The room's walls lie on the scene's bounds. A light inside needs none of them in its
+    map (they shadow nothing); one outside must keep the wall it shines on: the room then
+    reads as it does without the light."""
+    outside = request(32, 1, True, kind)
+    src = outside["scene"]["lights"][0]
+    src["position"] = [HALF + 2.0, 2.0, 0.5]
+    if kind == "spot":
+        src["direction"] = [-1.0, -0.1, 0.0]
+    dark = request(32, 1, True, kind)
+    dark["scene"]["lights"] = []
+    without = request(32, 1, False, kind)
+    without["scene"]["lights"] = [{**src, "shadows": False}]
+    assert np.abs(rgb(without) - rgb(dark)).max() > 20  # unshadowed, it shines through
+    assert np.abs(rgb(outside) - rgb(dark)).max() <= 1
