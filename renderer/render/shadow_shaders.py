@@ -1,18 +1,20 @@
 """GLSL of the shadow lookups (uniforms laid out by shadows.plan).
 
 Each lookup offsets the receiver in world units of one shadow texel there, along the
-surface normal (turned towards the light) by a slope-scaled amount, then takes four
-bilinear depth-compare taps half a texel apart (a 3x3-texel PCF footprint), clamped inside
-the light's tile.
+surface normal (turned towards the light) by a slope-scaled amount, then takes one
+bilinear depth-compare tap (hardware 2x2-texel PCF), clamped inside the light's tile.
+One tap, not four half a texel apart (a 3x3 footprint): llvmpipe runs every lookup for
+every fragment whatever the branch around it, and the four taps were about 0.4x of the
+unshadowed probe in the bench scene, one tap about 0.25x (issue 10's cost goal).
 """
 
 from __future__ import annotations
 
 # The receiver moves along its normal (turned to the light) by CONST + SLOPE * sin(angle to
 # the light) texels: a receiver offset b clears a surface tilted by that angle by b / cos,
-# while the filter footprint (+-1.5 texels, + 0.5 of rasterisation) needs 2 * tan: so
-# b = 2 * sin suffices at every angle. Moving along the normal only, never towards the
-# light, keeps receivers next to a wall from crossing it.
+# while the filter footprint (+-1 texel, + 0.5 of rasterisation) needs 1.5 * tan: so
+# b = 2 * sin suffices at every angle, with room. Moving along the normal only, never
+# towards the light, keeps receivers next to a wall from crossing it.
 CONST_BIAS = 0.5  # texels
 SLOPE_BIAS = 2.0  # texels per unit of sin(angle to the light)
 
@@ -20,14 +22,9 @@ _COMMON = """
 uniform sampler2DShadow u_shadow_atlas;
 uniform vec2 u_shadow_texel;  // 1 / atlas size
 float shadow_pcf(vec3 c, vec4 rect) {{
-    vec2 lo = rect.xy + u_shadow_texel;
-    vec2 hi = rect.zw - u_shadow_texel;
+    // Half a texel in from the tile's edge the 2x2 footprint stays on the tile.
     vec2 h = 0.5 * u_shadow_texel;
-    float s = texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(-h.x, -h.y), lo, hi), c.z));
-    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(h.x, -h.y), lo, hi), c.z));
-    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(-h.x, h.y), lo, hi), c.z));
-    s += texture(u_shadow_atlas, vec3(clamp(c.xy + vec2(h.x, h.y), lo, hi), c.z));
-    return 0.25 * s;
+    return texture(u_shadow_atlas, vec3(clamp(c.xy, rect.xy + h, rect.zw - h), c.z));
 }}
 // The receiver moved off its surface by `texel` world units per shadow texel.
 vec3 shadow_offset(vec3 p, vec3 n, vec3 L, float texel) {{
@@ -51,8 +48,12 @@ uniform mat4 u_dir_smat[{n}];   // world -> (atlas uv, depth)
 uniform vec4 u_dir_srect[{n}];  // tile in atlas uv; z <= 0: no shadow
 uniform vec2 u_dir_sbias[{n}];  // world size of a texel
 float shadow_dir(int i, vec3 L, vec3 p, vec3 n) {{
-    if (u_dir_srect[i].z <= 0.0) return 1.0;
-    return shadow_proj(u_dir_smat[i], u_dir_srect[i], shadow_offset(p, n, L, u_dir_sbias[i].x));
+    vec4 rect = u_dir_srect[i];
+    if (rect.z <= 0.0) return 1.0;
+    // Orthographic: w is 1, depth spans every receiver, and a receiver outside the casters'
+    // fit is clamped onto the tile's empty margin (shadows.FIT_MARGIN): no bounds test.
+    vec3 c = (u_dir_smat[i] * vec4(shadow_offset(p, n, L, u_dir_sbias[i].x), 1.0)).xyz;
+    return shadow_pcf(c, rect);
 }}
 """
 
