@@ -9,11 +9,10 @@ import moderngl
 import numpy as np
 
 from ..request import RenderRequest
-from . import shadows
+from . import shadow_gltf, shadows
 from .geometry import SceneGeometry
 from .gl_cache import GLCache, Scope
 from .gltf_scene import GpuScene
-from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
 from .shadow_casters import CasterGroups, group
 
 
@@ -25,7 +24,7 @@ def plan(
     max_dim: int,
 ) -> shadows.ShadowPlan | None:
     box = None
-    if gltf is not None and gltf.opaque:
+    if gltf is not None and shadow_gltf.casts(gltf):
         box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
     pts = geometry.positions() if geometry.triangle_count else None
     bounds = shadows.scene_bounds(pts, box)
@@ -58,14 +57,15 @@ def draw_atlas(
     gltf: GpuScene | None,
     scope: Scope,
 ) -> shadows.ShadowAtlas:
-    """Depth of every opaque and masked surface (blended ones cast nothing) per tile, but
-    for the triangles a tile's light cannot shadow anything with (shadow_casters);
-    `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
+    """Depth of every surface that casts (request objects; glTF items as shadow_gltf says)
+    per tile, but for the triangles a tile's light cannot shadow anything with
+    (shadow_casters); `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
     draws: list[shadows.Draw] = []
     viewproj = cast(moderngl.Uniform, prog["u_viewproj"])
-    for vao, ranges in _casters(ctx, prog, geometry, gltf, p.groups, scope):
+    if geometry.triangle_count and p.groups is not None:
+        vao, ranges = _request_casters(ctx, prog, geometry, p.groups, scope)
 
-        def draw(vp: bytes, tile: shadows.Tile, vao: Any = vao, ranges: Any = ranges) -> None:
+        def draw(vp: bytes, tile: shadows.Tile) -> None:
             viewproj.write(vp)
             for g, first, count, closed in ranges:
                 if g in tile.skip:
@@ -78,41 +78,26 @@ def draw_atlas(
                     vao.render(moderngl.TRIANGLES, vertices=count, first=first)
 
         draws.append(draw)
+    if gltf is not None and shadow_gltf.casts(gltf):
+        items = shadow_gltf.GltfCasters(ctx, prog, gltf, scope)
+        draws.append(lambda vp, tile: items.draw(vp))
     w, h = p.size
     target = targets.get(p.size, lambda: shadows.make_target(ctx, p.size), nbytes=4 * w * h)
     return shadows.ShadowAtlas(ctx, p, draws, target)
 
 
-Ranges = tuple[tuple[int, int, int, bool], ...]  # (group, first index, count, closed)
-
-
-def _casters(
+def _request_casters(
     ctx: moderngl.Context,
     prog: moderngl.Program,
     geometry: SceneGeometry,
-    gltf: GpuScene | None,
-    groups: CasterGroups | None,
+    groups: CasterGroups,
     scope: Scope,
-) -> list[tuple[Any, Ranges]]:
-    """(vertex array of positions, its index ranges) of the request's objects and the glTF
-    scene."""
-    out = []
-    if geometry.triangle_count and groups is not None:
-        vbo = scope.add(ctx.buffer(geometry.positions().astype("f4").tobytes()))
-        ibo = scope.add(ctx.buffer(groups.indices.tobytes()))
-        out.append((_vao(ctx, prog, vbo, ibo, 12, scope), groups.ranges))
-    if gltf is not None and gltf.opaque:
-        # Opaque and masked ranges come first in the index buffer, back to back.
-        count = sum(r.count for r in gltf.opaque)
-        vao = _vao(ctx, prog, gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, scope)
-        out.append((vao, ((-1, 0, count, False),)))
-    return out
-
-
-def _vao(
-    ctx: moderngl.Context, prog: moderngl.Program, vbo: Any, ibo: Any, stride: int, scope: Scope
-) -> Any:
-    fmt = f"3f {stride - 12}x" if stride > 12 else "3f"
-    return scope.add(
-        ctx.vertex_array(prog, [(vbo, fmt, "in_pos")], index_buffer=ibo, index_element_size=4)
+) -> tuple[Any, tuple[tuple[int, int, int, bool], ...]]:
+    """(vertex array of the request's positions with the regrouped indices, their ranges:
+    group, first index, count, closed)."""
+    vbo = scope.add(ctx.buffer(geometry.positions().astype("f4").tobytes()))
+    ibo = scope.add(ctx.buffer(groups.indices.tobytes()))
+    vao = scope.add(
+        ctx.vertex_array(prog, [(vbo, "3f", "in_pos")], index_buffer=ibo, index_element_size=4)
     )
+    return vao, groups.ranges

@@ -112,3 +112,44 @@ def shadow_glsl(n_directional: int, n_point: int, n_spot: int) -> str:
     if n_spot:
         parts.append(_SPOT.format(n=n_spot))
     return "".join(parts)
+
+
+# Depth of glTF MASK (and BLEND, see shadow_gltf) materials: a texel whose alpha (factor x
+# vertex colour x base colour texture, as the material shader computes it) is under the
+# cutoff casts nothing. Vertex layout as gltf_shaders.VERTEX_FORMAT.
+CUTOUT_VS = """
+#version 330
+uniform mat4 u_viewproj;
+in vec3 in_pos;
+in vec2 in_uv0;
+in vec2 in_uv1;
+in float in_alpha;
+out vec2 v_uv0;
+out vec2 v_uv1;
+out float v_alpha;
+void main() {
+    v_uv0 = in_uv0;
+    v_uv1 = in_uv1;
+    v_alpha = in_alpha;
+    gl_Position = u_viewproj * vec4(in_pos, 1.0);
+}
+"""
+
+CUTOUT_FS = """
+#version 330
+uniform float u_alpha;         // base colour factor's alpha
+uniform float u_alpha_cutoff;
+uniform bool u_textured;
+uniform bool u_uv1;            // the base colour texture's TEXCOORD_1
+uniform sampler2D u_base_tex;
+uniform mat3 u_base_xf;        // KHR_texture_transform on (u, v, 1)
+in vec2 v_uv0;
+in vec2 v_uv1;
+in float v_alpha;
+void main() {
+    float a = u_alpha * v_alpha;
+    if (u_textured)
+        a *= texture(u_base_tex, (u_base_xf * vec3(u_uv1 ? v_uv1 : v_uv0, 1.0)).xy).a;
+    if (a < u_alpha_cutoff) discard;
+}
+"""
