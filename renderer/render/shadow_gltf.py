@@ -1,7 +1,11 @@
-"""The glTF scene's casters in a shadow tile: OPAQUE materials as plain depth (one draw),
-MASK materials with their alpha cutout (a texel under alphaCutoff casts nothing), and BLEND
+"""The glTF scene's casters in a shadow tile: OPAQUE materials as plain depth, MASK
+materials with their alpha cutout (a texel under alphaCutoff casts nothing), and BLEND
 materials as if MASK with a cutoff of 0.5 (a pane of alpha 0.2 lets the light through, an
 alpha-blended leaf or fence casts its shape), the common choice of engines that bake.
+
+Items lying flat on a face of the scene's box are left out of the tiles whose light they
+cannot shadow anything for (shadow_casters; the request's triangles are left out alike, so
+a scene written as request objects and as glTF still renders the same bytes).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from .gl_cache import Scope
 from .gl_samplers import GLSampler
 from .gltf_scene import GpuScene
 from .gltf_shaders import FLOATS_PER_VERTEX
+from .shadow_casters import INTERIOR
 from .shadow_shaders import CUTOUT_FS, CUTOUT_VS
 
 BLEND_CUTOFF = 0.5
@@ -39,13 +44,74 @@ def casts(gpu: GpuScene) -> bool:
     return bool(gpu.opaque or gpu.blend)
 
 
+class GltfGroups:
+    """Each item's face of the scene box (lo, hi) it lies flat on (INTERIOR: none), and
+    per set of faces left out, the bounds of the rest and the runs that draw it."""
+
+    def __init__(self, gpu: GpuScene, lo: np.ndarray, hi: np.ndarray) -> None:
+        tol = 1e-6 * max(float(np.max(hi - lo)), 1e-6)
+        self.ranges = [*gpu.opaque, *gpu.blend]
+        self.faces: list[np.ndarray] = []
+        for r in self.ranges:
+            c = np.asarray(r.corners, dtype=np.float64).reshape(-1, 8, 3)
+            face = np.full(len(c), INTERIOR)
+            for k in reversed(range(6)):
+                a, bound = k // 2, (lo, hi)[k % 2][k // 2]
+                flat = np.all(np.abs(c[:, :, a] - bound) <= tol, axis=1)
+                face[flat] = k
+            if len(r.parts) <= 1:  # one item (or a range without its parts)
+                face = face[:1] if len(face) else np.array([INTERIOR])
+            self.faces.append(face)
+        self._cache: dict[frozenset[int], tuple[Any, list[list[tuple[int, int]]]]] = {}
+
+    def _keep(self, skip: frozenset[int]) -> tuple[Any, list[list[tuple[int, int]]]]:
+        if skip not in self._cache:
+            boxes, runs = [], []
+            for r, face in zip(self.ranges, self.faces, strict=True):
+                parts = r.parts if len(r.parts) > 1 else ((r.first, r.count),)
+                corners = np.asarray(r.corners, dtype=np.float64).reshape(-1, 8, 3)
+                out: list[tuple[int, int]] = []
+                for i, (first, count) in enumerate(parts):
+                    if int(face[i]) in skip:
+                        continue
+                    boxes.append(corners[i] if len(corners) > i else _box(r.lo, r.hi))
+                    if out and sum(out[-1]) == first:
+                        out[-1] = (out[-1][0], out[-1][1] + count)
+                    else:
+                        out.append((first, count))
+                runs.append(out)
+            box = None
+            if boxes:
+                pts = np.concatenate(boxes)
+                box = (pts.min(axis=0), pts.max(axis=0))
+            self._cache[skip] = (box, runs)
+        return self._cache[skip]
+
+    def bounds(self, skip: frozenset[int]) -> tuple[np.ndarray, np.ndarray] | None:
+        return cast(Any, self._keep(skip)[0])
+
+    def runs(self, skip: frozenset[int]) -> list[list[tuple[int, int]]]:
+        """Per range (opaque, then blend), its (first, count) runs to draw."""
+        return self._keep(skip)[1]
+
+
+def _box(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    return np.array([[(lo, hi)[k >> b & 1][b] for b in range(3)] for k in range(8)], float)
+
+
 class GltfCasters:
-    """Draws the scene's casters into the bound tile (`draw(viewproj bytes)`)."""
+    """Draws the scene's casters into the bound tile (`draw(viewproj bytes, faces left
+    out)`)."""
 
     def __init__(
-        self, ctx: moderngl.Context, depth: moderngl.Program, gpu: GpuScene, scope: Scope
+        self,
+        ctx: moderngl.Context,
+        depth: moderngl.Program,
+        gpu: GpuScene,
+        groups: GltfGroups,
+        scope: Scope,
     ) -> None:
-        self.ctx, self.gpu = ctx, gpu
+        self.ctx, self.gpu, self.groups = ctx, gpu, groups
         self.depth_vp = cast(moderngl.Uniform, depth["u_viewproj"])
         stride = 4 * FLOATS_PER_VERTEX
         self.depth = scope.add(
@@ -56,42 +122,47 @@ class GltfCasters:
                 index_element_size=4,
             )
         )
-        # Opaque runs merged where they are back to back; cutout ranges one by one.
-        self.solid: list[tuple[int, int]] = []
-        self.cutout: list[tuple[int, int, MaterialData, float]] = []
-        for r in (*gpu.opaque, *gpu.blend):
+        # Per range: None (plain depth) or (material, cutoff).
+        self.cutouts: list[tuple[MaterialData, float] | None] = []
+        for r in groups.ranges:
             m = gpu.materials[r.material]
             c = cutoff(m)
-            if c is not None:
-                self.cutout.append((r.first, r.count, m, c))
-            elif self.solid and sum(self.solid[-1]) == r.first:
-                self.solid[-1] = (self.solid[-1][0], self.solid[-1][1] + r.count)
-            else:
-                self.solid.append((r.first, r.count))
+            self.cutouts.append(None if c is None else (m, c))
         self.masked = None
-        if self.cutout:
-            prog = _cutout_program(ctx)
+        if any(c is not None for c in self.cutouts):
             self.masked = scope.add(
                 ctx.vertex_array(
-                    prog,
+                    _cutout_program(ctx),
                     [(gpu.vbo, *_CUTOUT_FORMAT)],
                     index_buffer=gpu.ibo,
                     index_element_size=4,
                 )
             )
 
-    def draw(self, vp: bytes) -> None:
+    def draw(self, vp: bytes, skip: frozenset[int]) -> None:
+        runs = self.groups.runs(skip)
         self.depth_vp.write(vp)
-        for first, count in self.solid:
+        solid: list[tuple[int, int]] = []  # back to back opaque runs in one draw
+        for out, c in zip(runs, self.cutouts, strict=True):
+            if c is None:
+                for first, count in out:
+                    if solid and sum(solid[-1]) == first:
+                        solid[-1] = (solid[-1][0], solid[-1][1] + count)
+                    else:
+                        solid.append((first, count))
+        for first, count in solid:
             self.depth.render(moderngl.TRIANGLES, vertices=count, first=first)
         if self.masked is None:
             return
         prog = self.masked.program
         cast(moderngl.Uniform, prog["u_viewproj"]).write(vp)
         try:
-            for first, count, m, c in self.cutout:
-                self._bind(prog, m, c)
-                self.masked.render(moderngl.TRIANGLES, vertices=count, first=first)
+            for out, c in zip(runs, self.cutouts, strict=True):
+                if c is None or not out:
+                    continue
+                self._bind(prog, *c)
+                for first, count in out:
+                    self.masked.render(moderngl.TRIANGLES, vertices=count, first=first)
         finally:  # the context outlives this render: leave no sampler behind
             GLSampler.unbind(BASE_UNIT)
 

@@ -33,18 +33,21 @@ def plan(
     groups = None
     if pts is not None:
         groups = group(pts, geometry.indices, geometry.one_sided, *bounds)
-    gltf_box = None if box is None else (np.asarray(box[0]), np.asarray(box[1]))
+    items = None
+    if gltf is not None and box is not None:
+        items = shadow_gltf.GltfGroups(gltf, *bounds)
 
     def casters(skip: frozenset[int]) -> shadows.Box | None:
         mine = groups.caster_bounds(skip) if groups is not None else None
-        boxes = [b for b in (mine, gltf_box) if b is not None]
+        theirs = items.bounds(skip) if items is not None else None
+        boxes = [b for b in (mine, theirs) if b is not None]
         if not boxes:
             return None
         return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
 
     p = shadows.plan(lights, bounds, req.scene.shadow_map_size, max_dim, casters)
     if p is not None:
-        p.groups = groups
+        p.groups, p.gltf_groups = groups, items
     return p
 
 
@@ -78,9 +81,9 @@ def draw_atlas(
                     vao.render(moderngl.TRIANGLES, vertices=count, first=first)
 
         draws.append(draw)
-    if gltf is not None and shadow_gltf.casts(gltf):
-        items = shadow_gltf.GltfCasters(ctx, prog, gltf, scope)
-        draws.append(lambda vp, tile: items.draw(vp))
+    if gltf is not None and p.gltf_groups is not None:
+        items = shadow_gltf.GltfCasters(ctx, prog, gltf, p.gltf_groups, scope)
+        draws.append(lambda vp, tile: items.draw(vp, tile.skip))
     w, h = p.size
     target = targets.get(p.size, lambda: shadows.make_target(ctx, p.size), nbytes=4 * w * h)
     return shadows.ShadowAtlas(ctx, p, draws, target)

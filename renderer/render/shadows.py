@@ -61,6 +61,7 @@ class ShadowPlan:
     tiles: list[Tile]
     uniforms: dict[str, list[list[float]]]
     groups: Any = None  # shadow_casters.CasterGroups of the request's triangles, if any
+    gltf_groups: Any = None  # shadow_gltf.GltfGroups of the glTF items, if any
 
 
 def _basis(fwd: np.ndarray) -> np.ndarray:
