@@ -8,8 +8,8 @@ plane at the bottom of the scene under a sun, or the walls of a room around a po
 are then left out of the map: their fill was most of a shadow map's cost on llvmpipe, and
 the directional fit to what remains gives the map finer texels.
 
-The triangles are regrouped once per render by the face they lie on (6 = none), each group
-closed objects first, so a tile draws its casters as a few index ranges.
+A tile draws the request's index buffer as it is, in the runs between the triangles it
+leaves out.
 """
 
 from __future__ import annotations
@@ -27,12 +27,12 @@ OUTWARD = np.repeat(np.eye(3), 2, axis=0) * np.array([-1.0, 1.0] * 3)[:, None]
 
 @dataclass(frozen=True)
 class CasterGroups:
-    """The request's index buffer regrouped, and where each group lies."""
+    """Which of the request's triangles lie on a face of the box, and where the rest lie."""
 
-    indices: np.ndarray  # uint32, grouped
-    # (group, first index, index count, closed: may be drawn with back faces culled)
-    ranges: tuple[tuple[int, int, int, bool], ...]
-    bounds: dict[int, tuple[np.ndarray, np.ndarray]]  # world bounds of each group present
+    closed: int  # leading triangles of closed objects (may be drawn with back faces culled)
+    count: int  # triangles
+    on_face: list[tuple[int, int]]  # (triangle, face) of those on a face, by triangle
+    bounds: dict[int, tuple[np.ndarray, np.ndarray]]  # of INTERIOR and of each face's
 
     def caster_bounds(self, skip: frozenset[int]) -> tuple[np.ndarray, np.ndarray] | None:
         boxes = [b for g, b in self.bounds.items() if g not in skip]
@@ -40,42 +40,61 @@ class CasterGroups:
             return None
         return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
 
+    def ranges(self, skip: frozenset[int]) -> list[tuple[int, int, bool]]:
+        """(first index, index count, closed) of the runs of triangles left to draw."""
+        cuts = [t for t, face in self.on_face if face in skip]
+        out: list[tuple[int, int, bool]] = []
+        start = 0
+        for stop in [*cuts, self.count]:
+            for lo, hi, closed in ((start, min(stop, self.closed), True),
+                                   (max(start, self.closed), stop, False)):  # fmt: skip
+                if hi > lo:
+                    out.append((3 * lo, 3 * (hi - lo), closed))
+            start = stop + 1
+        return out
+
 
 def group(
     positions: np.ndarray, indices: np.ndarray, closed: int, lo: np.ndarray, hi: np.ndarray
 ) -> CasterGroups:
-    """Regroup the triangles (`closed` leading indices are of closed objects) by the face of
-    the box (lo, hi) that all three of their corners lie on."""
+    """Find the triangles (`closed` leading indices are of closed objects) all three of whose
+    corners lie on one face of the box (lo, hi). A few passes over the arrays: this runs for
+    every render, beside a shadow map that costs milliseconds."""
     tol = 1e-6 * max(float(np.max(hi - lo)), 1e-6)
-    bits = np.zeros(len(positions), dtype=np.uint8)
+    cols = np.ascontiguousarray(positions.T)  # (3, V): reductions along rows are fast
+    bits = np.zeros(cols.shape[1], dtype=np.uint8)
     for k in range(6):
-        a, bound = k // 2, (lo, hi)[k % 2][k // 2]
-        bits |= (np.abs(positions[:, a] - bound) <= tol).astype(np.uint8) << k
+        c = cols[k // 2]
+        on_k = c <= lo[k // 2] + tol if k % 2 == 0 else c >= hi[k // 2] - tol
+        bits |= on_k.view(np.uint8) << k
     tri = indices.reshape(-1, 3)
-    on = np.bitwise_and.reduce(bits[tri], axis=1)
-    # Lowest set bit = the first face the triangle lies on; none: INTERIOR.
-    face = np.full(len(tri), INTERIOR, dtype=np.int64)
-    for k in reversed(range(6)):
-        face[(on >> k) & 1 == 1] = k
-    is_open = np.arange(len(tri)) >= closed // 3
-    key = np.where(face == INTERIOR, -1, face) * 2 + is_open  # interior first
-    order = np.argsort(key, kind="stable")
-    keys = key[order]
-    grouped = tri[order]
-    ranges: list[tuple[int, int, int, bool]] = []
+    bt = bits[indices]
+    on = bt[0::3] & bt[1::3] & bt[2::3]
+    sel = np.flatnonzero(on)
+    box = (np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
+    if not len(sel):  # the common case: every triangle is interior
+        return CasterGroups(closed // 3, len(tri), [], {INTERIOR: box})
+    # The interior's bounds: of every vertex but those only triangles on a face use.
+    uses = np.bincount(indices, minlength=cols.shape[1])
+    uses -= np.bincount(tri[sel].reshape(-1), minlength=cols.shape[1])
     bounds: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-    ends = np.r_[starts[1:], len(keys)]
-    for s, e in zip(starts.tolist(), ends.tolist(), strict=True):
-        k = int(keys[s])
-        g = INTERIOR if k < 0 else k // 2
-        ranges.append((g, 3 * s, 3 * (e - s), k % 2 == 0))
-        pts = positions[grouped[s:e].reshape(-1)]
-        b = (pts.min(axis=0).astype(np.float64), pts.max(axis=0).astype(np.float64))
-        if g in bounds:
-            b = (np.minimum(bounds[g][0], b[0]), np.maximum(bounds[g][1], b[1]))
-        bounds[g] = b
-    return CasterGroups(grouped.reshape(-1).astype(np.uint32), tuple(ranges), bounds)
+    if len(sel) < len(tri):
+        used = uses > 0  # (a 2D boolean gather is slow in numpy: one row at a time)
+        rows = [c[used] for c in cols]
+        bounds[INTERIOR] = (
+            np.array([r.min() for r in rows], dtype=np.float64),
+            np.array([r.max() for r in rows], dtype=np.float64),
+        )
+    on_face: list[tuple[int, int]] = []
+    faces: dict[int, list[int]] = {}
+    for t, b in zip(sel.tolist(), on[sel].tolist(), strict=True):
+        face = (b & -b).bit_length() - 1  # the first face it lies on
+        on_face.append((t, face))
+        faces.setdefault(face, []).append(t)
+    for face, ts in faces.items():
+        c = cols[:, tri[ts].reshape(-1)]
+        bounds[face] = (c.min(axis=1).astype(np.float64), c.max(axis=1).astype(np.float64))
+    return CasterGroups(closed // 3, len(tri), on_face, bounds)
 
 
 def skipped_faces(light: object, lo: np.ndarray, hi: np.ndarray) -> frozenset[int]:

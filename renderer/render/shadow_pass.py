@@ -66,13 +66,15 @@ def draw_atlas(
     draws: list[shadows.Draw] = []
     viewproj = cast(moderngl.Uniform, prog["u_viewproj"])
     if geometry.triangle_count and p.groups is not None:
-        vao, ranges = _request_casters(ctx, prog, geometry, p.groups, scope)
+        vao = _request_casters(ctx, prog, geometry, scope)
+        groups: CasterGroups = p.groups
+        runs: dict[frozenset[int], list[tuple[int, int, bool]]] = {}
 
         def draw(vp: bytes, tile: shadows.Tile) -> None:
             viewproj.write(vp)
-            for g, first, count, closed in ranges:
-                if g in tile.skip:
-                    continue
+            if tile.skip not in runs:
+                runs[tile.skip] = groups.ranges(tile.skip)
+            for first, count, closed in runs[tile.skip]:
                 if closed and tile.cull:  # their faces turned away are hidden anyway
                     ctx.enable(moderngl.CULL_FACE)
                     vao.render(moderngl.TRIANGLES, vertices=count, first=first)
@@ -90,17 +92,11 @@ def draw_atlas(
 
 
 def _request_casters(
-    ctx: moderngl.Context,
-    prog: moderngl.Program,
-    geometry: SceneGeometry,
-    groups: CasterGroups,
-    scope: Scope,
-) -> tuple[Any, tuple[tuple[int, int, int, bool], ...]]:
-    """(vertex array of the request's positions with the regrouped indices, their ranges:
-    group, first index, count, closed)."""
+    ctx: moderngl.Context, prog: moderngl.Program, geometry: SceneGeometry, scope: Scope
+) -> Any:
+    """A vertex array of the request's positions and indices."""
     vbo = scope.add(ctx.buffer(geometry.positions().astype("f4").tobytes()))
-    ibo = scope.add(ctx.buffer(groups.indices.tobytes()))
-    vao = scope.add(
+    ibo = scope.add(ctx.buffer(geometry.indices.astype("u4").tobytes()))
+    return scope.add(
         ctx.vertex_array(prog, [(vbo, "3f", "in_pos")], index_buffer=ibo, index_element_size=4)
     )
-    return vao, groups.ranges
