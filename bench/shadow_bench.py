@@ -45,12 +45,14 @@ def rows(
         for n in sizes:
             for count in counts:
                 on, off = _request(n, kind, count, True), _request(n, kind, count, False)
+                # The goal's row is cheap and the machine noisy: three times the repeats.
+                goal = (kind, n, count) == ("directional", 256, 1)
                 best = interleaved_best(
                     {
                         "on": timed(partial(renderer.render, on)),
                         "off": timed(partial(renderer.render, off)),
                     },
-                    repeat,
+                    3 * repeat if goal else repeat,
                 )
                 yield kind, n, count, best["off"], best["on"]
 
