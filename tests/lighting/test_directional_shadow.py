@@ -127,3 +127,20 @@ def test_a_ground_lit_from_below_shadows_what_is_above() -> None:
     assert facing.sum() > 20
     assert np.abs(unshadowed[facing] - srgb8(AMBIENT * ALBEDO)).min() > 20  # it is lit
     assert np.abs(got[facing] - srgb8(AMBIENT * ALBEDO)).max() <= 1
+
+
+def test_the_plane_beyond_the_casters_fit_reads_lit() -> None:
+    """The tile covers the sphere, not the plane: plane texels far beyond it are looked up
+    clamped onto the tile's empty margin, and read the lit value (a small map, where the
+    margin is most of what keeps the sphere off the tile's edge)."""
+    n = 64
+    lit = rgb(request(n, 1, shadows=False))
+    req = request(n, 1, shadows=True)
+    req["scene"]["shadow_map_size"] = 32
+    shadowed = rgb(req)
+    cls = classify(n, (0.0, 0.0))
+    d = texel_directions(n)
+    _, p = hit_plane_y(EYE, d, 0.0, HALF)
+    far = (cls == 1) & (np.hypot(p[..., 0], p[..., 2]) > 4.0)
+    assert far.sum() > 500
+    assert np.abs(shadowed[far] - lit[far]).max() <= 1
