@@ -6,13 +6,14 @@ from __future__ import annotations
 from typing import Any, cast
 
 import moderngl
+import numpy as np
 
 from ..request import RenderRequest
-from . import shadows
+from . import shadow_gltf, shadows
 from .geometry import SceneGeometry
 from .gl_cache import GLCache, Scope
 from .gltf_scene import GpuScene
-from .gltf_shaders import FLOATS_PER_VERTEX as GLTF_FLOATS_PER_VERTEX
+from .shadow_casters import CasterGroups, group
 
 
 def plan(
@@ -23,11 +24,31 @@ def plan(
     max_dim: int,
 ) -> shadows.ShadowPlan | None:
     box = None
-    if gltf is not None and gltf.opaque:
+    if gltf is not None and shadow_gltf.casts(gltf):
         box = (gltf.imported.bounds_min, gltf.imported.bounds_max)
-    pts = geometry.vertices[:, :3] if geometry.triangle_count else None
+    pts = geometry.positions() if geometry.triangle_count else None
     bounds = shadows.scene_bounds(pts, box)
-    return shadows.plan(lights, bounds, req.scene.shadow_map_size, max_dim)
+    if bounds is None or not any(light.shadows for light in lights):
+        return None
+    groups = None
+    if pts is not None:
+        groups = group(pts, geometry.indices, geometry.one_sided, *bounds)
+    items = None
+    if gltf is not None and box is not None:
+        items = shadow_gltf.GltfGroups(gltf, *bounds)
+
+    def casters(skip: frozenset[int]) -> shadows.Box | None:
+        mine = groups.caster_bounds(skip) if groups is not None else None
+        theirs = items.bounds(skip) if items is not None else None
+        boxes = [b for b in (mine, theirs) if b is not None]
+        if not boxes:
+            return None
+        return np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)
+
+    p = shadows.plan(lights, bounds, req.scene.shadow_map_size, max_dim, casters)
+    if p is not None:
+        p.groups, p.gltf_groups = groups, items
+    return p
 
 
 def draw_atlas(
@@ -39,49 +60,43 @@ def draw_atlas(
     gltf: GpuScene | None,
     scope: Scope,
 ) -> shadows.ShadowAtlas:
-    """Depth of every opaque and masked surface (blended ones cast nothing) per tile;
-    `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
+    """Depth of every surface that casts (request objects; glTF items as shadow_gltf says)
+    per tile, but for the triangles a tile's light cannot shadow anything with
+    (shadow_casters); `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
     draws: list[shadows.Draw] = []
     viewproj = cast(moderngl.Uniform, prog["u_viewproj"])
-    for vbo, ibo, stride, count, closed in _casters(ctx, geometry, gltf, scope):
-        vao = scope.add(
-            ctx.vertex_array(
-                prog,
-                [(vbo, f"3f {stride - 12}x", "in_pos")],
-                index_buffer=ibo,
-                index_element_size=4,
-            )
-        )
+    if geometry.triangle_count and p.groups is not None:
+        vao = _request_casters(ctx, prog, geometry, scope)
+        groups: CasterGroups = p.groups
+        runs: dict[frozenset[int], list[tuple[int, int, bool]]] = {}
 
-        def draw(
-            vp: bytes, cull: bool, vao: Any = vao, count: int = count, closed: int = closed
-        ) -> None:
+        def draw(vp: bytes, tile: shadows.Tile) -> None:
             viewproj.write(vp)
-            first = closed if cull else 0
-            if first:  # closed objects: their faces turned away are hidden anyway
-                ctx.enable(moderngl.CULL_FACE)
-                vao.render(moderngl.TRIANGLES, vertices=first)
-                ctx.disable(moderngl.CULL_FACE)
-            vao.render(moderngl.TRIANGLES, vertices=count - first, first=first)
+            if tile.skip not in runs:
+                runs[tile.skip] = groups.ranges(tile.skip)
+            for first, count, closed in runs[tile.skip]:
+                if closed and tile.cull:  # their faces turned away are hidden anyway
+                    ctx.enable(moderngl.CULL_FACE)
+                    vao.render(moderngl.TRIANGLES, vertices=count, first=first)
+                    ctx.disable(moderngl.CULL_FACE)
+                else:
+                    vao.render(moderngl.TRIANGLES, vertices=count, first=first)
 
         draws.append(draw)
+    if gltf is not None and p.gltf_groups is not None:
+        items = shadow_gltf.GltfCasters(ctx, prog, gltf, p.gltf_groups, scope)
+        draws.append(lambda vp, tile: items.draw(vp, tile.skip))
     w, h = p.size
     target = targets.get(p.size, lambda: shadows.make_target(ctx, p.size), nbytes=4 * w * h)
     return shadows.ShadowAtlas(ctx, p, draws, target)
 
 
-def _casters(
-    ctx: moderngl.Context, geometry: SceneGeometry, gltf: GpuScene | None, scope: Scope
-) -> list[tuple[moderngl.Buffer, moderngl.Buffer, int, int, int]]:
-    """(vertices, indices, stride, index count, leading indices of closed objects)."""
-    out = []
-    if geometry.triangle_count:
-        vbo = scope.add(ctx.buffer(geometry.vertices.astype("f4").tobytes()))
-        ibo = scope.add(ctx.buffer(geometry.indices.astype("u4").tobytes()))
-        stride = 4 * geometry.vertices.shape[1]
-        out.append((vbo, ibo, stride, len(geometry.indices), geometry.one_sided))
-    if gltf is not None and gltf.opaque:
-        # Opaque and masked ranges come first in the index buffer, back to back.
-        count = sum(r.count for r in gltf.opaque)
-        out.append((gltf.vbo, gltf.ibo, 4 * GLTF_FLOATS_PER_VERTEX, count, 0))
-    return out
+def _request_casters(
+    ctx: moderngl.Context, prog: moderngl.Program, geometry: SceneGeometry, scope: Scope
+) -> Any:
+    """A vertex array of the request's positions and indices."""
+    vbo = scope.add(ctx.buffer(geometry.positions().astype("f4").tobytes()))
+    ibo = scope.add(ctx.buffer(geometry.indices.astype("u4").tobytes()))
+    return scope.add(
+        ctx.vertex_array(prog, [(vbo, "3f", "in_pos")], index_buffer=ibo, index_element_size=4)
+    )
