@@ -53,6 +53,7 @@ def request(scene_id: str, shadows: bool) -> dict:
         "scene": {
             "background": {"type": "color", "color": [0, 0, 0]},
             "ambient": [AMBIENT] * 3,
+            "bounces": 0,  # direct light alone: no light bounced off the ground and square
             "lights": [
                 {
                     "type": "directional",
