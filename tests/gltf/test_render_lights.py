@@ -153,10 +153,11 @@ def test_spot_cone_falloff() -> None:
             "position": [0.0, 1.0, 0.0],
             "format": "ktx2",
             "pixel": "rgba16f",
-            # bounces 0: the lights alone (the floor's bounce would light it a little)
+            # the lights alone: no sky light, no bounce off the floor
             "scene": {
                 **SCENE,
                 "ambient": [0, 0, 0],
+                "sky_light": 0.0,
                 "bounces": 0,
                 "objects": [floor],
                 "lights": [light],

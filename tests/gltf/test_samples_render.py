@@ -22,7 +22,13 @@ from tests.gltf.samples import SAMPLES
 from tests.gltf.samples import sample_file as _file
 from tests.readers import levels_from_output
 
-AMBIENT = {"background": {"type": "color", "color": [0, 0, 0]}, "ambient": [1, 1, 1]}
+# Flat white ambient alone: no sky light and no bounce, so a texel reads its texture's colour.
+AMBIENT = {
+    "background": {"type": "color", "color": [0, 0, 0]},
+    "ambient": [1, 1, 1],
+    "sky_light": 0.0,
+    "bounces": 0,
+}
 
 pytestmark = pytest.mark.skipif(not SAMPLES.is_dir(), reason="no ../shared/gltf samples")
 
