@@ -213,29 +213,110 @@ def test_lookup_correction_hits_texel_centres(harness: Any) -> None:
     assert errs[True] <= 2 and errs[False] >= 4, errs
 
 
+SH_VIEW = {"fov": 45.0, "position": [1.0, 2.0, 2.0], "target": [0.0, 0.0, 0.0]}
+
+
+def light_probe_sphere(harness: Any, url: str) -> tuple[Any, np.ndarray, list[Any]]:
+    """A white Lambert sphere lit by loadLightProbe(url): the page's answer, the canvas, and
+    40 sample pixels (row, col, normal) spread over the sphere's interior."""
+    hit, normals, _ = sphere_hits(SH_VIEW, CANVAS)
+    rows, cols = np.nonzero(interior(hit, 2))
+    pick = np.linspace(0, len(rows) - 1, 40).astype(int)
+    samples = [(int(rows[i]), int(cols[i]), normals[rows[i], cols[i]]) for i in pick]
+    out = harness.evaluate(
+        "(a) => harness.lightProbeScene(a)",
+        {"url": url, "size": CANVAS, "view": SH_VIEW, "sphere": SPHERE_SEGMENTS,
+         "normals": [list(n) for _, _, n in samples]},
+    )  # fmt: skip
+    assert out["isLightProbe"]
+    return out, pixels(out["pixels"], CANVAS), samples
+
+
 def test_light_probe_matches_get_irradiance_at(harness: Any, files: dict[str, bytes]) -> None:
     coefficients = [[0.9, 0.7, 0.5], [0.2, 0.05, -0.1], [0.1, 0.2, 0.05], [-0.15, 0.1, 0.2],
                     [0.05, -0.04, 0.03], [0.02, 0.06, -0.05], [-0.03, 0.02, 0.04],
                     [0.04, -0.02, 0.01], [0.06, 0.03, -0.04]]  # fmt: skip
     doc = {"coefficients": coefficients, "basis": "three.js SphericalHarmonics3"}
     files["sh.json"] = json.dumps(doc).encode()
-    view = {"fov": 45.0, "position": [1.0, 2.0, 2.0], "target": [0.0, 0.0, 0.0]}
-    hit, normals, _ = sphere_hits(view, CANVAS)
-    inside = interior(hit, 2)
-    rows, cols = np.nonzero(inside)
-    pick = np.linspace(0, len(rows) - 1, 40).astype(int)
-    samples = [(int(rows[i]), int(cols[i])) for i in pick]
-    out = harness.evaluate(
-        "(a) => harness.lightProbeScene(a)",
-        {"url": "/files/sh.json", "size": CANVAS, "view": view, "sphere": SPHERE_SEGMENTS,
-         "normals": [list(normals[r, c]) for r, c in samples]},
-    )  # fmt: skip
-    assert out["isLightProbe"]
-    img = pixels(out["pixels"], CANVAS)
-    for (r, c), irradiance in zip(samples, out["irradiance"], strict=True):
+    out, img, samples = light_probe_sphere(harness, "/files/sh.json")
+    for (r, c, _), irradiance in zip(samples, out["irradiance"], strict=True):
         # White Lambert: outgoing radiance = irradiance / pi.
         want = srgb8(np.asarray(irradiance) / math.pi)
         assert np.abs(img[r, c, :3].astype(int) - want).max() <= 2, (r, c)
+
+
+# A sky of two colours over a horizon band (the renderer's gradient: mix(horizon, zenith or
+# ground, |y|)), whose irradiance has band-2 and higher terms.
+GRADIENT = {"type": "gradient", "zenith": [0.9, 0.6, 0.2], "horizon": [0.3, 0.5, 0.4],
+            "ground": [0.05, 0.2, 0.6]}  # fmt: skip
+# Real orthonormal SH in three.js's order (Y00, Y1-1, Y10, Y11, Y2-2, Y2-1, Y20, Y21, Y22)
+# and the cosine lobe's factor per band (Ramamoorthi & Hanrahan 2001): pi, 2 pi / 3, pi / 4.
+SH_LOBE = np.array([math.pi] + [2 * math.pi / 3] * 3 + [math.pi / 4] * 5)
+
+
+def sh_basis(d: np.ndarray) -> np.ndarray:
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    return np.stack([np.full_like(x, 0.282095), 0.488603 * y, 0.488603 * z, 0.488603 * x,
+                     1.092548 * x * y, 1.092548 * y * z, 0.315392 * (3 * z * z - 1),
+                     1.092548 * x * z, 0.546274 * (x * x - y * y)], axis=-1)  # fmt: skip
+
+
+def sky_quadrature(sky: dict[str, Any], steps: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """Midpoint rule over (theta, phi): directions (M, 3) and radiance times solid angle."""
+    theta = (np.arange(steps) + 0.5) * math.pi / steps
+    phi = (np.arange(2 * steps) + 0.5) * math.pi / steps
+    t, p = np.meshgrid(theta, phi, indexing="ij")
+    d = np.stack([np.sin(t) * np.cos(p), np.cos(t), np.sin(t) * np.sin(p)], -1).reshape(-1, 3)
+    weight = (np.sin(t) * (math.pi / steps) ** 2).reshape(-1, 1)
+    if sky["type"] == "direction":
+        radiance = 0.5 * d + 0.5
+    else:
+        y = d[:, 1:2]
+        pole = np.where(y >= 0, np.asarray(sky["zenith"]), np.asarray(sky["ground"]))
+        radiance = np.asarray(sky["horizon"]) + (pole - sky["horizon"]) * np.abs(y)
+    return d, radiance * weight
+
+
+@pytest.mark.parametrize("sky", ["direction", "gradient"])
+def test_served_sh_lights_the_sphere_like_the_sky(
+    harness: Any, files: dict[str, bytes], server: Any, sky: str
+) -> None:
+    """The `format: "sh"` document the service renders for a sky, through loadLightProbe.
+    References computed here: the sky's SH projection and its exact irradiance
+    E(n) = integral of L(w) max(0, n.w) dw, both by quadrature (for the direction sky also
+    in closed form: E / pi = 0.5 + n / 3, linear in n, so nine coefficients hold it
+    exactly). The served coefficients match the projection, getIrradianceAt matches the
+    projection's irradiance, and the lit white Lambert sphere shows E / pi."""
+    import httpx
+
+    scene = {"background": GRADIENT if sky == "gradient" else {"type": "direction"}}
+    r = httpx.post(
+        server.url + "/cubemap", json={"format": "sh", "size": 64, "scene": scene}, timeout=60
+    )
+    assert r.status_code == 200 and r.headers["content-type"].startswith("application/json")
+    doc = r.json()
+    assert doc["basis"] == "three.js SphericalHarmonics3"
+    d, lw = sky_quadrature(scene["background"])
+    projected = sh_basis(d).T @ lw  # (9, 3)
+    assert np.abs(np.asarray(doc["coefficients"]) - projected).max() <= 2e-3, doc["coefficients"]
+    files[f"sh-{sky}.json"] = r.content
+    out, img, samples = light_probe_sphere(harness, f"/files/sh-{sky}.json")
+    worst = {"getIrradianceAt": 0.0, "truncation": 0.0, "pixel": 0}
+    for (row, col, n), irradiance in zip(samples, out["irradiance"], strict=True):
+        exact = (lw * np.maximum(d @ n, 0.0)[:, None]).sum(axis=0) / math.pi
+        if sky == "direction":
+            assert np.abs(exact - (0.5 + n / 3)).max() <= 1e-4, (n, exact)
+        band_limited = (sh_basis(n) * SH_LOBE) @ projected / math.pi
+        got = np.asarray(irradiance) / math.pi
+        worst["getIrradianceAt"] = max(worst["getIrradianceAt"], np.abs(got - band_limited).max())
+        assert np.abs(got - band_limited).max() <= 1e-3, (n, got, band_limited)
+        # Nine coefficients drop the sky's bands above 2: 0.0016 of E / pi here at most.
+        worst["truncation"] = max(worst["truncation"], np.abs(band_limited - exact).max())
+        assert np.abs(band_limited - exact).max() <= (1e-4 if sky == "direction" else 0.004)
+        err = int(np.abs(img[row, col, :3].astype(int) - srgb8(exact)).max())
+        worst["pixel"] = max(worst["pixel"], err)
+        assert err <= 2, (row, col, img[row, col, :3], srgb8(exact))
+    print(f"served SH, {sky} sky: {worst}")
 
 
 def test_module_is_served_and_works_from_a_copy(harness: Any, server: Any) -> None:
