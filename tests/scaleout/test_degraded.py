@@ -99,6 +99,16 @@ def test_shared_tier_keeps_its_byte_budget_least_recently_used_first(tmp_path: P
         assert await tier.get(keys[0]) is None
         assert tier.stats()["shared"].corrupt == 1
         assert not await client.exists("cubeprobe:result:" + keys[0])
+        # so is a well-formed entry with one byte of its data flipped: only the checksum
+        # (sha256 of meta and data) tells it from the real one
+        stored = await client.get("cubeprobe:result:" + keys[3])
+        assert isinstance(stored, bytes)
+        blob = bytearray(stored)
+        blob[-1] ^= 0x01
+        await client.set("cubeprobe:result:" + keys[3], bytes(blob))
+        assert await tier.get(keys[3]) is None
+        assert tier.stats()["shared"].corrupt == 2
+        assert not await client.exists("cubeprobe:result:" + keys[3])
         await client.aclose()
 
     with run_redis(tmp_path) as r:
