@@ -118,11 +118,11 @@ def shown(refl: np.ndarray, pixel: str) -> np.ndarray:
     return np.floor(np.clip(linear, 0, 1) ** (1 / 2.2) * 255 + 0.5)
 
 
-def mirror(babylon: Any, name: str, via: str, texels: bool = False) -> Any:
+def mirror(babylon: Any, name: str, via: str, texels: bool = False, pbr: bool = False) -> Any:
     return babylon.evaluate(
         "(a) => babylon.mirrorSphere(a)",
         {"url": f"/files/{name}", "via": via, "size": CANVAS, "view": VIEW,
-         "segments": SEGMENTS, "texels": texels},
+         "segments": SEGMENTS, "texels": texels, "pbr": pbr},
     )  # fmt: skip
 
 
@@ -177,8 +177,13 @@ def test_module_cube_on_a_mirror_sphere(babylon: Any, files: dict[str, bytes], n
     for level, (mine, theirs) in enumerate(zip(got, ktx2, strict=True)):
         want = theirs[[1, 0, 2, 3, 4, 5], :, ::-1, :channels].astype(np.float64)
         assert np.abs(mine[..., :channels] - want).max() <= 1e-3, (name, level)
+    worst = check_mirror(canvas(out["pixels"]), name, pixel)
+    print(f"{name}: Babylon mirror sphere, worst of 10 directions: {worst} steps")
+
+
+def check_mirror(img: np.ndarray, name: str, pixel: str) -> int:
+    """The worst error, in steps, at the pixels that reflect the axes and diagonals."""
     inside, refl = reflections(VIEW, CANVAS)
-    img = canvas(out["pixels"])
     worst = 0
     for d in AXES + DIAGONALS:
         score = np.where(inside, refl @ unit(d), -2.0)
@@ -192,7 +197,17 @@ def test_module_cube_on_a_mirror_sphere(babylon: Any, files: dict[str, bytes], n
         # across the -Y face's darkest texels) 12 steps.
         dark = np.abs((got_px / 255) ** 2.2 - (want / 255) ** 2.2).max() <= 0.002
         assert err <= 4 or (pixel == "rgba16f" and dark), (name, d, got_px, want)
-    print(f"{name}: Babylon mirror sphere, worst of 10 directions: {worst} steps")
+    return worst
+
+
+@pytest.mark.parametrize("pixel", ["rgba8", "rgba16f"])
+def test_module_cube_as_the_pbr_environment(babylon: Any, pixel: str) -> None:
+    """scene.environmentTexture for a PBRMaterial mirror (metallic 1, roughness 0): PBR
+    decodes rgba8 (gammaSpace) to linear and takes rgba16f as linear, and encodes its output
+    with x^(1/2.2): the same picture as StandardMaterial's."""
+    out = mirror(babylon, f"sky-{pixel}.ktx2", "module", pbr=True)
+    worst = check_mirror(canvas(out["pixels"]), f"pbr {pixel}", pixel)
+    print(f"sky-{pixel}.ktx2: Babylon PBR environment, worst of 10 directions: {worst} steps")
 
 
 @pytest.mark.parametrize("pixel", ["rgba8", "rgba16f"])

@@ -12,6 +12,7 @@ const { FreeCamera } = await import(B + 'Cameras/freeCamera.js');
 const { Vector3, Color3, Color4 } = await import(B + 'Maths/math.js');
 const { DDSTools } = await import(B + 'Misc/dds.js');
 const { CreateSphere } = await import(B + 'Meshes/Builders/sphereBuilder.js');
+const { PBRMaterial } = await import(B + 'Materials/PBR/pbrMaterial.js');
 const { loadProbe, ktx2ToDds, SUPPORTED_BABYLON } = await import('/static/cubeprobe-babylon.js');
 
 const canvas = document.getElementById('c');
@@ -73,8 +74,9 @@ function base64(view) {
 // by a FreeCamera at view.position looking at the origin (vertical fov in degrees), with the
 // cube from cubeprobe-babylon.js (via 'module') or Babylon's own DDS loader (via 'babylon').
 // Returns the canvas (rows bottom first, as GL reads them), the texture's description and,
-// with `texels`, every level of every face as Babylon reads its texels back.
-async function mirrorSphere({ url, via, size, view, segments, texels }) {
+// with `texels`, every level of every face as Babylon reads its texels back. With `pbr`: a
+// PBRMaterial (metallic 1, roughness 0, white) lit by the cube as scene.environmentTexture.
+async function mirrorSphere({ url, via, size, view, segments, texels, pbr }) {
   canvas.width = size;
   canvas.height = size;
   engine.resize();
@@ -90,12 +92,21 @@ async function mirrorSphere({ url, via, size, view, segments, texels }) {
   }
   scene.clearColor = new Color4(0, 0, 0, 1);
   const ball = CreateSphere('ball', { diameter: 2, segments }, scene);
-  const material = new StandardMaterial('mirror', scene);
-  material.disableLighting = true;
-  material.diffuseColor = new Color3(0, 0, 0);
-  material.specularColor = new Color3(0, 0, 0);
-  material.reflectionTexture = texture;
-  ball.material = material;
+  if (pbr) {
+    const material = new PBRMaterial('mirror', scene);
+    material.metallic = 1;
+    material.roughness = 0;
+    material.albedoColor = new Color3(1, 1, 1);
+    scene.environmentTexture = texture;
+    ball.material = material;
+  } else {
+    const material = new StandardMaterial('mirror', scene);
+    material.disableLighting = true;
+    material.diffuseColor = new Color3(0, 0, 0);
+    material.specularColor = new Color3(0, 0, 0);
+    material.reflectionTexture = texture;
+    ball.material = material;
+  }
   const camera = new FreeCamera('eye', new Vector3(...view.position), scene);
   camera.setTarget(new Vector3(...view.target));
   camera.fov = (view.fov * Math.PI) / 180;
