@@ -21,6 +21,7 @@ ROOTS = {
     "/static/": ROOT / "app" / "static",
     "/harness/": HARNESS,
     "/copy/cubeprobe-three.js": MODULE,  # the module alone, as a user's copy
+    "/copy/cubeprobe-babylon.js": ROOT / "app" / "static" / "cubeprobe-babylon.js",
 }
 
 

@@ -233,3 +233,9 @@ def test_module_is_served(server: Any) -> None:
     assert r.content == (ROOT / "app" / "static" / "cubeprobe-babylon.js").read_bytes()
     # No static imports: the caller's BABYLON, and ktx-parse / fzstd only on demand.
     assert not [line for line in r.text.splitlines() if line.startswith("import ")]
+
+
+def test_module_works_from_a_copy(babylon: Any) -> None:
+    out = babylon.evaluate("(a) => babylon.fromACopy(a)", {"url": "/files/sky-zstd.ktx2"})
+    assert out["isCube"] and out["ready"] and out["info"]["levels"] == 7
+    assert out["missing"] is not None  # without them, nothing next to the copy to import

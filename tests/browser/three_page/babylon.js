@@ -136,5 +136,23 @@ async function toDds({ url }) {
   return base64(await ktx2ToDds(url));
 }
 
-window.babylon = { skybox, mirrorSphere, toDds, version: Engine.Version, SUPPORTED_BABYLON };
+// The module copied elsewhere (nothing next to it), given ktx-parse and fzstd by the caller.
+async function fromACopy({ url }) {
+  const copy = await import('/copy/cubeprobe-babylon.js');
+  const ktxParse = await import('/static/vendor/ktx-parse/ktx-parse.js');
+  const { decompress } = await import('/static/vendor/fzstd/fzstd.js');
+  const scene = new Scene(engine);
+  const probe = await copy.loadProbe(url, { BABYLON: { CubeTexture }, scene, ktxParse, zstdDecompress: decompress });
+  let missing = null;
+  try {
+    await copy.loadProbe(url, { BABYLON: { CubeTexture }, scene });
+  } catch (error) {
+    missing = String(error);
+  }
+  const result = { info: probe.metadata.cubeprobe, isCube: probe.isCube, ready: probe.isReady(), missing };
+  scene.dispose();
+  return result;
+}
+
+window.babylon = { skybox, mirrorSphere, toDds, fromACopy, version: Engine.Version, SUPPORTED_BABYLON };
 document.body.dataset.ready = 'true';
