@@ -221,6 +221,11 @@ export async function loadProbe(source, options = {}) {
   } else {
     throw new Error('cubeprobe: neither a KTX2 nor a DDS file');
   }
+  if (probe.size & (probe.size - 1)) {
+    // Babylon's DDS loader halves a float width per level (9.37.1: 3 -> 1.5): a chain of
+    // such a size never finishes loading, and what loads reads back black (tested at 48).
+    throw new Error(`cubeprobe: Babylon's DDS loader does not load cube maps of ${probe.size} texels; ask for a power-of-two size`);
+  }
   const name = options.name ?? `cubeprobe-${++loads}.dds`;
   const texture = await new Promise((resolve, reject) => {
     const cube = new BABYLON.CubeTexture(name, options.scene, {

@@ -44,6 +44,7 @@ def files() -> dict[str, bytes]:
         "sky-zstd.ktx2": {"format": "ktx2", "mipmaps": True, "supercompression": "zstd"},
         "sky-rgba8.dds": {"format": "dds", "mipmaps": True},
         "sky-rgba16f.dds": {"format": "dds", "pixel": "rgba16f", "mipmaps": True},
+        "npot-48.ktx2": {"format": "ktx2", "size": 48},
     }.items():
         out[name] = render_request(validate_request({"size": 64, "scene": SKY, **fields})).data
     return out
@@ -233,6 +234,17 @@ def test_module_is_served(server: Any) -> None:
     assert r.content == (ROOT / "app" / "static" / "cubeprobe-babylon.js").read_bytes()
     # No static imports: the caller's BABYLON, and ktx-parse / fzstd only on demand.
     assert not [line for line in r.text.splitlines() if line.startswith("import ")]
+
+
+def test_module_refuses_sizes_babylons_dds_loader_cannot_take(babylon: Any) -> None:
+    """A 48-texel cube (no mips) through Babylon's DDS loader reads back black (9.37.1): the
+    module says so instead of handing back an empty texture."""
+    with pytest.raises(Exception, match="power-of-two size"):
+        babylon.evaluate(
+            "(a) => babylon.mirrorSphere(a)",
+            {"url": "/files/npot-48.ktx2", "via": "module", "size": 16, "view": VIEW,
+             "segments": 8, "texels": False},
+        )  # fmt: skip
 
 
 def test_module_works_from_a_copy(babylon: Any) -> None:
