@@ -139,7 +139,12 @@ def run_tests(repo: Path, tests: tuple[str, ...], timeout_s: float) -> tuple[str
     return status, seconds, tail
 
 
-def try_mutant(repo: Path, m: Mutant, baseline: bool) -> Outcome:
+BaselineCache = dict[tuple[str, ...], tuple[str, float, str]]
+
+
+def try_mutant(
+    repo: Path, m: Mutant, baseline: bool, baselines: BaselineCache | None = None
+) -> Outcome:
     path = repo / m.file
     if not path.is_file():
         return Outcome(m, "BROKEN", 0.0, f"{m.file} does not exist")
@@ -149,7 +154,12 @@ def try_mutant(repo: Path, m: Mutant, baseline: bool) -> Outcome:
         return Outcome(m, "BROKEN", 0.0, problem)
     base_s = 0.0
     if baseline:
-        status, base_s, tail = run_tests(repo, m.tests, m.timeout_s)
+        # One unmutated run per selection: several mutants share one (the copy is restored
+        # after each mutant, so its result holds for all of them).
+        cache = {} if baselines is None else baselines
+        if m.tests not in cache:
+            cache[m.tests] = run_tests(repo, m.tests, m.timeout_s)
+        status, base_s, tail = cache[m.tests]
         if status != "pass":
             return Outcome(m, "BROKEN", base_s, f"baseline {status} without the mutant:\n{tail}")
     path.write_text(text.replace(m.original, m.replacement))
@@ -183,8 +193,9 @@ def main(argv: list[str] | None = None) -> int:
     outcomes: list[Outcome] = []
     with tempfile.TemporaryDirectory(prefix="cubeprobe-mutants-") as tmp:
         repo = copy_tree(Path(tmp))
+        baselines: BaselineCache = {}
         for m in mutants:
-            outcome = try_mutant(repo, m, baseline=not args.no_baseline)
+            outcome = try_mutant(repo, m, baseline=not args.no_baseline, baselines=baselines)
             outcomes.append(outcome)
             print(
                 f"{outcome.status:8} {m.name:32} {outcome.seconds:6.1f} s"
