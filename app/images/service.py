@@ -21,6 +21,7 @@ from renderer.request import ImageBackground, Scene
 from ..scenes.inspect import SceneInspector
 from ..scenes.source import StoreSceneSource
 from ..scenes.store import SceneStore
+from ..uploads.stream import Upload, store_upload, stored_info
 from .upload import receive_image
 
 log = logging.getLogger("cubeprobe.images")
@@ -38,6 +39,17 @@ class ImagesUnavailable(Exception):
 
 def image_url(image_id: str) -> str:
     return f"/images/{image_id}"
+
+
+def _summary(upload: Upload, fields: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "id": upload.id,
+        "url": image_url(upload.id),
+        "file_url": f"{image_url(upload.id)}/file",
+        "bytes": upload.size,
+        "media_type": upload.media_type,
+        **fields,
+    }
 
 
 class ImageService:
@@ -66,30 +78,12 @@ class ImageService:
         if not self.available:
             raise ImagesUnavailable()
         upload = await receive_image(request, self.store.tmp_path(), self.max_image_bytes)
-        try:
-            stored = await self.info_or_none(upload.image_id)
-            if stored is not None:
-                return stored, False
-            fields = await self.inspector.inspect(upload.path)
-            info = {
-                "id": upload.image_id,
-                "url": image_url(upload.image_id),
-                "file_url": f"{image_url(upload.image_id)}/file",
-                "bytes": upload.size,
-                "media_type": upload.media_type,
-                **fields,
-            }
-            created = await asyncio.to_thread(self.store.put, upload.image_id, upload.path, info)
-            if created:
-                log.info("stored image %s (%d bytes)", upload.image_id[:16], upload.size)
-            return info, created
-        finally:
-            upload.path.unlink(missing_ok=True)
+        return await store_upload(
+            self.store, upload, self.inspector.inspect, _summary, log, "image"
+        )
 
     async def info_or_none(self, image_id: str) -> dict[str, Any] | None:
-        if not self.store.has(image_id):
-            return None
-        return await asyncio.to_thread(self.store.info, image_id)
+        return await stored_info(self.store, image_id)
 
     async def info(self, image_id: str) -> dict[str, Any]:
         found = await self.info_or_none(image_id)

@@ -16,6 +16,7 @@ from renderer.limits import RenderLimits
 from renderer.request import GltfRef, Scene
 from renderer.validate import triangle_count
 
+from ..uploads.stream import Upload, store_upload, stored_info
 from .inspect import SceneInspector
 from .source import StoreSceneSource
 from .store import SceneStore
@@ -72,20 +73,11 @@ class SceneService:
         if not self.available:
             raise ScenesUnavailable()
         upload = await receive_upload(request, self.store.tmp_path(), self.max_scene_bytes)
-        try:
-            stored = await self.info_or_none(upload.scene_id)
-            if stored is not None:  # the same bytes again: nothing to validate
-                self._uploaded(upload.scene_id)
-                return stored, False
-            fields = await self.inspector.inspect(upload.path)
-            info = summary(upload.scene_id, upload.size, upload.media_type, fields)
-            created = await asyncio.to_thread(self.store.put, upload.scene_id, upload.path, info)
-            if created:
-                log.info("stored scene %s (%d bytes)", upload.scene_id[:16], upload.size)
-            self._uploaded(upload.scene_id)
-            return info, created
-        finally:
-            upload.path.unlink(missing_ok=True)  # moved into the store, or not wanted
+        info, created = await store_upload(
+            self.store, upload, self.inspector.inspect, _summary, log, "scene"
+        )
+        self._uploaded(upload.id)  # also for bytes stored already: the pool may not have them
+        return info, created
 
     def _uploaded(self, scene_id: str) -> None:
         if self.on_upload is None:
@@ -96,9 +88,7 @@ class SceneService:
             log.exception("scene warm-up of %s not sent", scene_id[:16])
 
     async def info_or_none(self, scene_id: str) -> dict[str, Any] | None:
-        if not self.store.has(scene_id):
-            return None
-        return await asyncio.to_thread(self.store.info, scene_id)
+        return await stored_info(self.store, scene_id)
 
     async def info(self, scene_id: str) -> dict[str, Any]:
         found = await self.info_or_none(scene_id)
@@ -135,6 +125,10 @@ class SceneService:
         errors = scene_errors(ref, request_triangles, info, limits, loc)
         if errors:
             raise ValidationError.from_exception_data("RenderRequest", errors)
+
+
+def _summary(upload: Upload, fields: dict[str, Any]) -> dict[str, Any]:
+    return summary(upload.id, upload.size, upload.media_type, fields)
 
 
 def _err(loc: tuple[str | int, ...], msg: str, value: Any) -> InitErrorDetails:

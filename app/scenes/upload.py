@@ -1,21 +1,17 @@
-"""Read an upload: check its media type, stream it to a temporary file within the byte limit,
-hashing as it goes (the id is the SHA-256 hex of the bytes as uploaded)."""
+"""Read a scene upload: glTF media types, messages and magic-byte check for the shared
+upload path in app/uploads/stream.py."""
 
 from __future__ import annotations
 
-import asyncio
-import hashlib
-from dataclasses import dataclass
 from pathlib import Path
 
 from starlette.requests import Request
 
 from renderer.gltf.model import GltfError
 
-from ..http.request_body import drain
+from ..uploads.stream import Upload, media_type, receive
 from .store import MEDIA_TYPES
 
-_WRITE_CHUNK = 1 << 20  # bytes gathered before one write, done off the event loop
 GLB_MAGIC = b"glTF"
 
 
@@ -32,65 +28,21 @@ class UnsupportedSceneType(Exception):
         )
 
 
-@dataclass(frozen=True)
-class Upload:
-    path: Path  # temporary file; the caller moves it into the store or deletes it
-    scene_id: str
-    size: int
-    media_type: str
-
-
 def scene_media_type(content_type: str | None) -> str:
-    media = (content_type or "").split(";", 1)[0].strip().lower()
-    if media not in MEDIA_TYPES:
-        raise UnsupportedSceneType(content_type)
-    return media
+    return media_type(content_type, MEDIA_TYPES, UnsupportedSceneType)
 
 
-def _append(path: Path, chunk: bytes) -> None:
-    with open(path, "ab") as fh:
-        fh.write(chunk)
-
-
-async def receive_upload(request: Request, tmp: Path, limit: int) -> Upload:
-    """The body in `tmp`, or SceneTooLarge as soon as it passes `limit` (the partial file is
-    removed; the rest of the body is not read, the connection is closed after the answer)."""
-    media = scene_media_type(request.headers.get("content-type"))
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit:
-        await drain(request, 0)
-        raise SceneTooLarge(limit)
-    digest = hashlib.sha256()
-    size = 0
-    head = b""
-    pending: list[bytes] = []
-    pending_bytes = 0
-    tmp.parent.mkdir(parents=True, exist_ok=True)
-    tmp.write_bytes(b"")
-    try:
-        async for chunk in request.stream():
-            size += len(chunk)
-            if size > limit:
-                tmp.unlink(missing_ok=True)
-                await drain(request, size)
-                raise SceneTooLarge(limit)
-            digest.update(chunk)
-            if len(head) < 16:
-                head += chunk[:16]
-            pending.append(chunk)
-            pending_bytes += len(chunk)
-            if pending_bytes >= _WRITE_CHUNK:
-                await asyncio.to_thread(_append, tmp, b"".join(pending))
-                pending, pending_bytes = [], 0
-        if pending:
-            await asyncio.to_thread(_append, tmp, b"".join(pending))
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+def _check_head(media: str, head: bytes, size: int) -> None:
     is_glb = head[:4] == GLB_MAGIC
     looks_json = head.lstrip(b" \t\r\n\xef\xbb\xbf")[:1] == b"{"
     if (media == MEDIA_TYPES[0] and not is_glb) or (media == MEDIA_TYPES[1] and not looks_json):
-        tmp.unlink(missing_ok=True)
         what = "a GLB (starting with 'glTF')" if media == MEDIA_TYPES[0] else "JSON"
         raise GltfError("body", f"Content-Type {media} but the file is not {what}")
-    return Upload(tmp, digest.hexdigest(), size, media)
+
+
+async def receive_upload(request: Request, tmp: Path, limit: int) -> Upload:
+    """The body in `tmp` (its id is the SHA-256 hex), or SceneTooLarge as soon as it passes
+    `limit`; GltfError when it does not start as its media type says."""
+    return await receive(
+        request, tmp, limit, MEDIA_TYPES, UnsupportedSceneType, SceneTooLarge, _check_head
+    )

@@ -1,0 +1,1 @@
+"""Content-addressed uploads shared by scenes and images."""
