@@ -123,6 +123,7 @@ class CubeRenderer:
         # Milliseconds of the last render: GPU work until finished, then the readback.
         self.last_timings: dict[str, float] = {}
         self._mark = 0.0
+        self._depth = 0  # renders in progress (a sky-light chain renders inside its probe)
 
     def release(self) -> None:
         self.scenes.clear()
@@ -153,7 +154,13 @@ class CubeRenderer:
             geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
         )
         # First, as renders of their own: the environment chain its surfaces are lit by.
-        env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
+        # Nested renders must not trim: the scene cache would release `gltf` under this one.
+        self._depth += 1
+        try:
+            env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
+        except BaseException:
+            self._depth -= 1
+            raise
         eight_bit = req.pixel == "rgba8"
         self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
         self._mark = time.perf_counter()
@@ -200,11 +207,13 @@ class CubeRenderer:
                     levels.append(_finish(level, eight_bit))
                 return levels
         finally:
-            self.targets.trim()
-            self.shadow_targets.trim()
-            self.gltf_programs.trim()
-            self.scenes.trim()
-            self.sky_images.trim()
+            self._depth -= 1
+            if self._depth == 0:
+                self.targets.trim()
+                self.shadow_targets.trim()
+                self.gltf_programs.trim()
+                self.scenes.trim()
+                self.sky_images.trim()
 
     @staticmethod
     def _lit_programs(scene_prog: moderngl.Program, scene: _Drawables) -> list[moderngl.Program]:
