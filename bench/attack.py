@@ -15,6 +15,7 @@ import argparse
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -100,9 +101,10 @@ def one_round(url: str, seed: int, examples: int, phases: str, out: Path) -> dic
         "-H", f"Authorization: Bearer {KEY}",
     ]  # fmt: skip
     started = time.monotonic()
-    run = subprocess.run(cmd, capture_output=True, text=True, cwd=out)
-    text = run.stdout + run.stderr
-    (out / f"round-{seed}.txt").write_text(text)
+    path = out / f"round-{seed}.txt"  # written as it runs: a cut-off round keeps its output
+    with open(path, "wb") as sink:
+        run = subprocess.run(cmd, stdout=sink, stderr=subprocess.STDOUT, cwd=out)
+    text = path.read_text(errors="replace")
     summary = SUMMARY.search(text)
     checks, curls = failures(text)
     return {
@@ -121,13 +123,15 @@ def one_round(url: str, seed: int, examples: int, phases: str, out: Path) -> dic
 def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m bench.attack")
     parser.add_argument("--target", type=int, default=40_000, help="requests to reach")
-    parser.add_argument("--max-examples", type=int, default=2500, help="per operation, round 1")
-    parser.add_argument("--more-examples", type=int, default=1000, help="later rounds")
+    parser.add_argument("--max-examples", type=int, default=400, help="per operation, round 1")
+    parser.add_argument("--more-examples", type=int, default=400, help="later rounds")
     parser.add_argument("--seed", type=int, default=20261221, help="first round's seed")
     parser.add_argument("--max-rounds", type=int, default=40)
-    parser.add_argument("--deadline-s", type=float, default=4 * 3600, help="stop after this")
+    parser.add_argument("--deadline-s", type=float, default=4 * 3600, help="no new round after")
     parser.add_argument("--out", type=Path, default=Path("attack-output"))
     args = parser.parse_args()
+    # SIGTERM unwinds like Ctrl-C, so the server is stopped and the summary still written.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     (out / "schemathesis.toml").write_text(CONFIG)
@@ -139,16 +143,19 @@ def main() -> None:
     started = time.monotonic()
     with process(cmd, server_env(out / "data", port), f"{url}/readyz", log, timeout=180):
         before = len(served(log))  # the start-up's own /readyz polls are not the attack
-        for i in range(args.max_rounds):
-            # The coverage phase's cases barely depend on the seed: later rounds only fuzz.
-            phases = "examples,coverage,fuzzing,stateful" if i == 0 else "fuzzing,stateful"
-            examples = args.max_examples if i == 0 else args.more_examples
-            rounds.append(one_round(url, args.seed + i, examples, phases, out))
-            count = len(served(log)) - before
-            rounds[-1]["requests_so_far"] = count
-            print(json.dumps(rounds[-1]), flush=True)
-            if count >= args.target or time.monotonic() - started > args.deadline_s:
-                break
+        try:
+            for i in range(args.max_rounds):
+                # The coverage phase's cases barely depend on the seed: later rounds only fuzz.
+                phases = "examples,coverage,fuzzing,stateful" if i == 0 else "fuzzing,stateful"
+                examples = args.max_examples if i == 0 else args.more_examples
+                rounds.append(one_round(url, args.seed + i, examples, phases, out))
+                count = len(served(log)) - before
+                rounds[-1]["requests_so_far"] = count
+                print(json.dumps(rounds[-1]), flush=True)
+                if count >= args.target or time.monotonic() - started > args.deadline_s:
+                    break
+        except KeyboardInterrupt:
+            print("interrupted: the summary covers the requests served so far", flush=True)
     records = served(log)[before:]
     statuses = Counter(str(r["status"]) for r in records)
     errors = [r for r in records if r["status"] >= 500]

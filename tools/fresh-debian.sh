@@ -8,7 +8,8 @@
 #     tools/fresh-debian.sh [DIR]        # DIR defaults to /tmp/cubeprobe-fresh
 #
 # The clone is of this checkout's HEAD: commit first. DIR is debootstrapped unless it already
-# holds an unused debootstrap (no /work in it). The host lends only what its registries
+# holds an unused debootstrap (no /work in it); the debootstrap is kept as DIR.base.tar, and a
+# rerun after `rm -rf DIR` starts from a copy of it. The host lends only what its registries
 # need: /opt (local package indexes) read-only, pip and npm configuration, its CA
 # certificates and its apt sources, and /proc, /sys and /dev for Chromium and EGL. Step
 # timings go to DIR.times, the output of each step to DIR.logs/. Every mount is undone on exit.
@@ -33,8 +34,12 @@ step() {  # step NAME COMMAND...: run it, log its output, record its seconds and
   return "$rc"
 }
 
-if [ ! -f "$ROOT/etc/debian_version" ]; then
+BASE=$ROOT.base.tar  # the untouched debootstrap, so a rerun (rm -rf DIR) skips the download
+if [ ! -f "$ROOT/etc/debian_version" ] && [ -f "$BASE" ]; then
+  mkdir -p "$ROOT" && step unpack-base tar -C "$ROOT" -xpf "$BASE"
+elif [ ! -f "$ROOT/etc/debian_version" ]; then
   step debootstrap debootstrap --variant=minbase bookworm "$ROOT" http://deb.debian.org/debian
+  tar -C "$ROOT" -cpf "$BASE" .
 elif [ -e "$ROOT/work" ]; then
   echo "$ROOT has been used already; remove it for a fresh check" >&2
   exit 1
