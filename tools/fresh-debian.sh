@@ -14,6 +14,8 @@
 # certificates and its apt sources, and /proc, /sys and /dev for Chromium and EGL. Step
 # timings go to DIR.times, the output of each step to DIR.logs/. Every mount is undone on exit.
 set -euo pipefail
+{  # read whole before it runs: editing the file mid-run cannot change what runs
+
 
 ROOT=$(realpath -m "${1:-/tmp/cubeprobe-fresh}")
 REPO=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
@@ -135,3 +137,4 @@ step make-test in_root 'cd /work/cubeprobe && nice -n 10 make test' || rc=1
 tail -3 "$LOGS/make-test.log" || true
 cat "$TIMES"
 exit "$rc"
+}
