@@ -18,6 +18,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections import Counter
 from pathlib import Path
@@ -26,15 +27,18 @@ from typing import Any
 from .processes import free_port, process
 
 BIN = Path(sys.executable).parent
+RUNNING: set[subprocess.Popen[bytes]] = set()  # the schemathesis processes now running
 KEY = "attack-bench-key-0123"
 # The suite's settings (tests/service/test_bad_input.py) with a deep queue: no shedding.
 SETTINGS: dict[str, Any] = {
     "workers": 1,
     "log_level": "info",
     "max_size": 32,
-    "max_objects": 20,
+    # Short lists keep generated bodies small: generating them, not serving, is the cost.
+    "max_objects": 4,
+    "max_lights": 4,
     "max_triangles": 20_000,
-    "batch_max_items": 4,
+    "batch_max_items": 2,
     "queue_size": 100_000,
     "batch_queue_size": 100_000,
     "api_keys": [KEY],
@@ -103,7 +107,10 @@ def one_round(url: str, seed: int, examples: int, phases: str, out: Path) -> dic
     started = time.monotonic()
     path = out / f"round-{seed}.txt"  # written as it runs: a cut-off round keeps its output
     with open(path, "wb") as sink:
-        run = subprocess.run(cmd, stdout=sink, stderr=subprocess.STDOUT, cwd=out)
+        run = subprocess.Popen(cmd, stdout=sink, stderr=subprocess.STDOUT, cwd=out)
+        RUNNING.add(run)
+        run.wait()
+        RUNNING.discard(run)
     text = path.read_text(errors="replace")
     summary = SUMMARY.search(text)
     checks, curls = failures(text)
@@ -123,8 +130,8 @@ def one_round(url: str, seed: int, examples: int, phases: str, out: Path) -> dic
 def main() -> None:
     parser = argparse.ArgumentParser(prog="python -m bench.attack")
     parser.add_argument("--target", type=int, default=40_000, help="requests to reach")
-    parser.add_argument("--max-examples", type=int, default=400, help="per operation, round 1")
-    parser.add_argument("--more-examples", type=int, default=400, help="later rounds")
+    parser.add_argument("--max-examples", type=int, default=400, help="per operation, per round")
+    parser.add_argument("--lanes", type=int, default=3, help="schemathesis processes at once")
     parser.add_argument("--seed", type=int, default=20261221, help="first round's seed")
     parser.add_argument("--max-rounds", type=int, default=40)
     parser.add_argument("--deadline-s", type=float, default=4 * 3600, help="no new round after")
@@ -143,18 +150,37 @@ def main() -> None:
     started = time.monotonic()
     with process(cmd, server_env(out / "data", port), f"{url}/readyz", log, timeout=180):
         before = len(served(log))  # the start-up's own /readyz polls are not the attack
-        try:
+        done = threading.Event()
+
+        def lane(n: int) -> None:  # rounds, each with its own seed, until the target is met
             for i in range(args.max_rounds):
-                # The coverage phase's cases barely depend on the seed: later rounds only fuzz.
-                phases = "examples,coverage,fuzzing,stateful" if i == 0 else "fuzzing,stateful"
-                examples = args.max_examples if i == 0 else args.more_examples
-                rounds.append(one_round(url, args.seed + i, examples, phases, out))
-                count = len(served(log)) - before
-                rounds[-1]["requests_so_far"] = count
-                print(json.dumps(rounds[-1]), flush=True)
-                if count >= args.target or time.monotonic() - started > args.deadline_s:
-                    break
+                if done.is_set():
+                    return
+                # The coverage phase's cases barely depend on the seed: one round runs it.
+                first = n == 0 and i == 0
+                phases = "examples,coverage,fuzzing,stateful" if first else "fuzzing,stateful"
+                seed = args.seed + 1000 * n + i
+                result = one_round(url, seed, args.max_examples, phases, out)
+                result["requests_so_far"] = len(served(log)) - before
+                rounds.append(result)
+                print(json.dumps(result), flush=True)
+                late = time.monotonic() - started > args.deadline_s
+                if result["requests_so_far"] >= args.target or late:
+                    done.set()
+
+        # Several schemathesis processes at once: each is bound by its own data generation.
+        lanes = [threading.Thread(target=lane, args=(n,), daemon=True) for n in range(args.lanes)]
+        for t in lanes:
+            t.start()
+        try:
+            while any(t.is_alive() for t in lanes):
+                time.sleep(1)
         except KeyboardInterrupt:
+            done.set()
+            for run in list(RUNNING):
+                run.terminate()
+            for t in lanes:
+                t.join(timeout=30)
             print("interrupted: the summary covers the requests served so far", flush=True)
     records = served(log)[before:]
     statuses = Counter(str(r["status"]) for r in records)
