@@ -5,7 +5,9 @@
 # request, stop it) and `make test`. Run as root on a Debian host with network access to
 # the package registries:
 #
-#     tools/fresh-debian.sh [DIR]        # DIR defaults to /tmp/cubeprobe-fresh
+#     tools/fresh-debian.sh [DIR [serve]]   # DIR defaults to /tmp/cubeprobe-fresh
+#
+# With `serve`, only the make serve steps run (no make test).
 #
 # The clone is of this checkout's HEAD: commit first. DIR is debootstrapped unless it already
 # holds an unused debootstrap (no /work in it); the debootstrap is kept as DIR.base.tar, and a
@@ -18,6 +20,7 @@ set -euo pipefail
 
 
 ROOT=$(realpath -m "${1:-/tmp/cubeprobe-fresh}")
+ONLY=${2:-all}
 REPO=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
 COMMON=$(realpath "$(git -C "$REPO" rev-parse --git-common-dir)")
 SHARED=$(realpath -m "$REPO/../shared")  # the glTF samples tests read as ../shared/gltf
@@ -133,8 +136,10 @@ rc=0
 step serve serve || rc=1
 [ "$rc" = 0 ] && { step readme-post readme_post || rc=1; }
 stop_serve || true
-step make-test in_root 'cd /work/cubeprobe && nice -n 10 make test' || rc=1
-tail -3 "$LOGS/make-test.log" || true
+if [ "$ONLY" != serve ]; then
+  step make-test in_root 'cd /work/cubeprobe && nice -n 10 make test' || rc=1
+  tail -3 "$LOGS/make-test.log" || true
+fi
 cat "$TIMES"
 exit "$rc"
 }
