@@ -49,24 +49,24 @@ CONFIG = (
     '[checks.positive_data_acceptance]\nexpected-statuses = ["2xx", "3xx", "401", "404", "422"]\n'
 )
 SUMMARY = re.compile(r"Test cases:\s*\n\s*(\d+) generated, (\d+) passed(?:, (\d+) failed)?")
-# In the FAILURES section: a check that failed ("- Server error"), and its reproduction.
-FAILURE = re.compile(r"^- (?P<check>[A-Z][A-Za-z0-9 ,'/-]+?)\s*$")
+# The summary's count per failed check ("  ❌ SE Server error: 3"), and in the FAILURES
+# section the `curl` lines that reproduce each failure.
+FAILED_CHECK = re.compile(r"^\s*❌ (?P<check>.+?): (?P<count>\d+)\s*$")
 SECTION = re.compile(r"^=+ (?P<name>[A-Z ]+?) =+$")
 
 
 def failures(text: str) -> tuple[Counter[str], list[str]]:
-    """Failed checks by name and the `curl` lines that reproduce them."""
+    """Failed checks with their counts, and the `curl` lines that reproduce them."""
     checks: Counter[str] = Counter()
     curls: list[str] = []
     section = ""
     for line in text.splitlines():
         if m := SECTION.match(line.strip()):
             section = m["name"]
-        elif section == "FAILURES":
-            if m := FAILURE.match(line):
-                checks[m["check"]] += 1
-            elif line.strip().startswith("curl "):
-                curls.append(line.strip())
+        elif section == "SUMMARY" and (m := FAILED_CHECK.match(line)):
+            checks[m["check"]] += int(m["count"])
+        elif section == "FAILURES" and line.strip().startswith("curl "):
+            curls.append(line.strip())
     return checks, curls
 
 
