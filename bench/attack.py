@@ -132,6 +132,7 @@ def main() -> None:
     parser.add_argument("--target", type=int, default=40_000, help="requests to reach")
     parser.add_argument("--max-examples", type=int, default=400, help="per operation, per round")
     parser.add_argument("--lanes", type=int, default=3, help="schemathesis processes at once")
+    parser.add_argument("--first-phases", default="examples,coverage,fuzzing,stateful")
     parser.add_argument("--seed", type=int, default=20261221, help="first round's seed")
     parser.add_argument("--max-rounds", type=int, default=40)
     parser.add_argument("--deadline-s", type=float, default=4 * 3600, help="no new round after")
@@ -158,7 +159,7 @@ def main() -> None:
                     return
                 # The coverage phase's cases barely depend on the seed: one round runs it.
                 first = n == 0 and i == 0
-                phases = "examples,coverage,fuzzing,stateful" if first else "fuzzing,stateful"
+                phases = args.first_phases if first else "fuzzing,stateful"
                 seed = args.seed + 1000 * n + i
                 result = one_round(url, seed, args.max_examples, phases, out)
                 result["requests_so_far"] = len(served(log)) - before
