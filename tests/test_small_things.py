@@ -37,3 +37,19 @@ def test_make_demo_output_is_ignored_by_git() -> None:
 def test_bench_sections_say_what_they_measure() -> None:
     for title, _ in SECTIONS:
         assert "issue" not in title.lower() and ":" in title, title
+
+
+def _packages(name: str) -> set[str]:
+    lines = (ROOT / name).read_text().splitlines()
+    return {line.strip() for line in lines if line.strip() and not line.startswith("#")}
+
+
+def test_make_serve_installs_what_a_bare_debian_lacks() -> None:
+    # Found by tools/fresh-debian.sh on a debootstrapped minbase: pip compiles meshoptimizer
+    # (source only on PyPI), and the quick start's /readyz wait and examples are curl commands.
+    serve = _packages("system-packages.txt")
+    assert {"g++", "python3-dev", "python3-venv", "curl"} <= serve
+    assert "meshoptimizer" in (ROOT / "pyproject.toml").read_text()
+    quick_start = README.split("## Quick start", 1)[1].split("\n## ", 1)[0]
+    assert "curl -fsS http://127.0.0.1:8000/readyz" in quick_start
+    assert "tools/fresh-debian.sh" in quick_start and (ROOT / "tools/fresh-debian.sh").exists()
