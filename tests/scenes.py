@@ -25,6 +25,7 @@ def markers_scene(origin: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> dict[
     return {
         "background": {"type": "color", "color": [0, 0, 0]},
         "ambient": [0, 0, 0],
+        "bounces": 0,  # pure colours: no marker reflected in another's glossy black
         "lights": [],
         "objects": objects,
     }

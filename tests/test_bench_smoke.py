@@ -45,5 +45,5 @@ def test_ibl_tables_run() -> None:
     from bench import ibl_bench
 
     lines = ibl_bench.cost_table((16,), repeat=1)
-    assert len(lines) == 2 and len(lines[1].split()) == 9
+    assert len(lines) == 2 and len(lines[1].split()) == 10  # with chain/render
     assert any("worst error" in line for line in ibl_bench.error_table(16, repeat=1))

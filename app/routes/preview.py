@@ -116,6 +116,7 @@ def markers_request() -> dict[str, Any]:
         "scene": {
             "background": {"type": "color", "color": [0.0, 0.0, 0.0]},
             "ambient": [0.0, 0.0, 0.0],
+            "bounces": 0,  # pure colours: no marker reflected in another's glossy black
             "lights": [],
             "objects": objects,
         },
