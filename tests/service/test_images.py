@@ -206,6 +206,41 @@ def test_ggx_of_an_image_on_an_empty_scene(http: AsgiClient) -> None:
         assert np.allclose(level[..., :3].astype(np.float64), 0.25, atol=2e-3)
 
 
+def test_an_image_background_lights_the_scene(http: AsgiClient) -> None:
+    """Sky light comes from whatever the sky pass draws, an image too: a white Lambertian
+    sphere under a constant image of radiance 0.25 reads 0.25 (the furnace test), and
+    nothing with sky_light 0."""
+    from tests.readers import levels_from_ktx2
+
+    info = upload(http, exr_file(np.full((32, 64, 3), 0.25, dtype=np.float32)), "exr")
+    sphere = {
+        "type": "sphere",
+        "center": [0, 0, -3],
+        "radius": 1.0,
+        "material": {"color": [1, 1, 1], "roughness": 1.0, "metallic": 0.0},
+    }
+    seen = []
+    for sky_light in (1.0, 0.0):
+        body = {
+            "size": 16,
+            "format": "ktx2",
+            "pixel": "rgba16f",
+            "scene": {
+                "background": {"type": "image", "image": info["id"]},
+                "ambient": [0, 0, 0],
+                "sky_light": sky_light,
+                "bounces": 0,
+                "objects": [sphere],
+            },
+        }
+        r = http.post("/cubemap", json=body)
+        assert r.status_code == 200, r.text
+        nz = levels_from_ktx2(r.content)[0][5].astype(np.float64)  # -Z face, the sphere
+        seen.append(nz[6:10, 6:10, :3])
+    assert np.allclose(seen[0], 0.25, rtol=0.02), seen[0]
+    assert np.abs(seen[1]).max() < 1e-3
+
+
 # --- what is stored -----------------------------------------------------------------------
 
 
