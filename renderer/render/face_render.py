@@ -158,13 +158,9 @@ class CubeRenderer:
         self._depth += 1
         try:
             env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
-        except BaseException:
-            self._depth -= 1
-            raise
-        eight_bit = req.pixel == "rgba8"
-        self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
-        self._mark = time.perf_counter()
-        try:
+            eight_bit = req.pixel == "rgba8"
+            self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
+            self._mark = time.perf_counter()
             with Scope() as scope:
                 ref = req.scene.gltf
                 lights = light_uniforms.scene_lights(
