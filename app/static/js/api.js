@@ -48,9 +48,10 @@ export async function fetchStored(url, signal) {
   return r;
 }
 
-// POST /scenes: { ok: true, created, info } or { ok: false, status, problem }.
-export async function postScene(body, type, signal) {
-  const r = await fetch('/scenes', {
+// POST of an upload (a scene or an image): { ok: true, created, info } or
+// { ok: false, status, problem }.
+async function postUpload(path, body, type, signal) {
+  const r = await fetch(path, {
     method: 'POST',
     headers: headers({ 'Content-Type': type, Accept: 'application/json' }),
     body,
@@ -60,6 +61,11 @@ export async function postScene(body, type, signal) {
     return { ok: true, created: r.status === 201, info: await r.json() };
   }
   return { ok: false, status: r.status, problem: await readProblem(r) };
+}
+
+// POST /scenes (a GLB or a self-contained glTF).
+export function postScene(body, type, signal) {
+  return postUpload('/scenes', body, type, signal);
 }
 
 // GET /scenes/{id}: the summary, null when the service does not have it; throws otherwise.
@@ -73,16 +79,7 @@ export async function getScene(id, signal) {
   return r.json();
 }
 
-// POST /images (an HDR environment): { ok: true, created, info } or { ok: false, status, problem }.
-export async function postImage(body, type, signal) {
-  const r = await fetch('/images', {
-    method: 'POST',
-    headers: headers({ 'Content-Type': type, Accept: 'application/json' }),
-    body,
-    signal,
-  });
-  if (r.status === 200 || r.status === 201) {
-    return { ok: true, created: r.status === 201, info: await r.json() };
-  }
-  return { ok: false, status: r.status, problem: await readProblem(r) };
+// POST /images (an HDR environment).
+export function postImage(body, type, signal) {
+  return postUpload('/images', body, type, signal);
 }
