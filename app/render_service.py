@@ -122,7 +122,7 @@ class RenderService:
     async def _render_now(self, req: RenderRequest, key: str) -> tuple[StoredResult, bool]:
         flight = self._flights[key]
         flight.queued = True  # from here on a joiner promotes the queued job instead
-        out = await self.executor.render(req, flight.priority)  # errors propagate
+        out = await self.executor.render(req, flight.priority, key)  # errors propagate
         result = rendered_result(req, key, out.data, out.render_ms, out.encode_ms)
         try:
             await self.store.put(key, result)

@@ -169,10 +169,13 @@ def load_image(renderer: CubeRenderer, bg: ImageBackground, images: ImageSource 
 
 
 def render_request(
-    req: RenderRequest, scenes: SceneSource | None = None, images: ImageSource | None = None
+    req: RenderRequest,
+    scenes: SceneSource | None = None,
+    images: ImageSource | None = None,
+    key: str | None = None,
 ) -> RenderResult:
     """Render and encode a validated request; `scenes` supplies a `scene.gltf` file and
-    `images` the file of an image background."""
+    `images` the file of an image background; `key`, the request's cache key when known."""
     t0 = time.perf_counter()
     renderer = _renderer()
     if isinstance(req.scene.background, ImageBackground):
@@ -196,7 +199,7 @@ def render_request(
     t2 = time.perf_counter()
     return RenderResult(
         data=data,
-        key=cache_key(req),
+        key=key or cache_key(req),
         media_type=req.media_type,
         extension=req.extension,
         render_ms=(t1 - t0) * 1e3,

@@ -100,9 +100,10 @@ class Executor(Protocol):
     async def stop(self) -> None: ...
 
     async def render(
-        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
     ) -> RenderOutput:
-        """Render a validated request; raises an ExecutorError subclass when it cannot."""
+        """Render a validated request; raises an ExecutorError subclass when it cannot.
+        `key` is its cache key when the caller has it (else computed where needed)."""
         ...
 
     def promote(self, req: RenderRequest) -> bool:

@@ -223,7 +223,7 @@ def render_task(self: Any, request_json: str, key: str, reply: str | None = None
         if state.config.test_kill_on_exposure == req.exposure:
             os.kill(os.getpid(), signal.SIGKILL)
         try:
-            out = render_request(req)
+            out = render_request(req, key=key)
         except Exception as exc:
             done = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
             return done

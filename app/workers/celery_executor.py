@@ -127,23 +127,25 @@ class CeleryExecutor:
         return self.health.status(dict(self._counts), local)
 
     async def render(
-        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
     ) -> RenderOutput:
         try:
-            return await self._render_remote(req, priority)
+            return await self._render_remote(req, priority, key or cache_key(req))
         except BrokerUnavailable:
             if self.fallback is None:
                 raise
             self._counts["fallback_local"] += 1
-            return await self.fallback.render(req, priority)
+            return await self.fallback.render(req, priority, key)
 
     # -- the remote path ---------------------------------------------------------------
-    async def _render_remote(self, req: RenderRequest, priority: Priority) -> RenderOutput:
+    async def _render_remote(
+        self, req: RenderRequest, priority: Priority, key: str
+    ) -> RenderOutput:
+        """Send the task; the worker stores the result under `key` in the shared tier."""
         from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
         queue = QUEUES[int(priority)]
-        key = cache_key(req)  # the worker stores the result under it
         task_id = uuid.uuid4().hex
         started = time.monotonic()
         fut = self.results.expect(task_id)
@@ -200,6 +202,10 @@ class CeleryExecutor:
             routing_key=queue,  # without reading the exchange's bindings from Redis first
             time_limit=self.deadline_s,
             retry=False,
+            # Celery would otherwise saferepr the whole request into the message's headers,
+            # for its logs: 0.2 ms a task
+            argsrepr="",
+            kwargsrepr="",
         )
 
     async def _outcome(

@@ -83,7 +83,7 @@ class ProcessPool:
             slot.thread.join(timeout=max(10.0, self.deadline_s + 5))
 
     async def render(
-        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
     ) -> RenderOutput:
         job = Job(req, priority)
         self.queue.put(job)  # raises QueueFull

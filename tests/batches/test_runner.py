@@ -50,7 +50,7 @@ class FakeExecutor:
         pass
 
     async def render(
-        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
     ) -> RenderOutput:
         key = cache_key(req)
         self.attempts[key] += 1

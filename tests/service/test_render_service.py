@@ -27,7 +27,7 @@ class GatedExecutor:
         pass
 
     async def render(
-        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE
+        self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
     ) -> RenderOutput:
         self.queued.append((req, priority))
         await self.gate.wait()
