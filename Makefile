@@ -63,7 +63,7 @@ bench-deps:
 test: test-deps
 	$(BIN)/ruff check renderer app tests bench
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=20
 
 lint: test-deps
 	$(BIN)/ruff check renderer app tests bench
