@@ -22,8 +22,9 @@ from renderer.encode.ktx2 import Supercompression, encode_ktx2
 from renderer.encode.layouts import cross_horizontal
 from renderer.encode.png_encode import encode_png
 from renderer.render import shaders
-from renderer.render.face_render import CubeRenderer, column_major, get_renderer, view_proj
+from renderer.render.face_render import CubeRenderer, get_renderer
 from renderer.render.geometry import build_geometry
+from renderer.render.passes import column_major, view_proj
 from renderer.request import RenderRequest
 from renderer.validate import validate_request
 

@@ -138,13 +138,13 @@ def test_closed_objects_come_first_then_near_to_far_with_enclosing_objects_last(
 def test_a_failed_culled_draw_does_not_leave_culling_on(monkeypatch: pytest.MonkeyPatch) -> None:
     import moderngl
 
-    import renderer.render.face_render as fr
+    import renderer.render.scene_draw as sd
 
     renderer = get_renderer()
     culled = validate_request(room("sphere", 1.0))  # the sphere is seen from outside: culled
-    real_draw = fr._SceneDraw.draw
+    real_draw = sd.SceneDraw.draw
 
-    def failing(self: fr._SceneDraw, ctx: moderngl.Context) -> None:
+    def failing(self: sd.SceneDraw, ctx: moderngl.Context) -> None:
         real_render = self.vao.render
 
         def boom(*args: object, **kwargs: object) -> None:
@@ -156,7 +156,7 @@ def test_a_failed_culled_draw_does_not_leave_culling_on(monkeypatch: pytest.Monk
         finally:
             monkeypatch.setattr(self.vao, "render", real_render)
 
-    monkeypatch.setattr(fr._SceneDraw, "draw", failing)
+    monkeypatch.setattr(sd.SceneDraw, "draw", failing)
     with pytest.raises(RuntimeError):
         renderer.render(culled)
     monkeypatch.undo()
