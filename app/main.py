@@ -127,9 +127,11 @@ def create_app(
     if isinstance(executor, ProcessPool) and settings.scene_warmup:
         scene_service.on_upload = executor.warm_scene  # README "Workers": uploads warm them
     if scale is not None and settings.broker_url:
-        from .scaleout.wiring import remote_executor
+        from .scaleout.wiring import remote_executor, stage_uploads
 
-        executor = remote_executor(settings, scale.tier, executor, metrics_)
+        readers = {"scene": scene_service.store.read, "image": image_service.store.read}
+        executor = remote_executor(settings, scale.tier, executor, metrics_, readers)
+        stage_uploads(executor, scene_service, image_service)  # the remote scene warm-up
     assert executor is not None  # settings refuse workers=0 without a broker
     store = store or build_store(
         settings.data_dir, settings.memory_cache_bytes, settings.disk_cache_bytes

@@ -169,6 +169,17 @@ class _StateCollector(Collector):
         for outcome in WARMUP_OUTCOMES:
             warmups.add_metric([outcome], counts.get(f"warmup_{outcome}", 0))
         yield warmups
+        if any(name.startswith("input_") for name in counts):  # a remote executor's
+            inputs = CounterMetricFamily(
+                "cubeprobe_remote_inputs",
+                "Uploaded scenes and images a remote render named, by what staging them in "
+                "Redis took: hit (there already), staged (read from the store and SET), "
+                "restaged (a worker did not find one; sent again), missing (such tasks).",
+                labels=["outcome"],
+            )
+            for outcome in ("hit", "staged", "restaged", "missing"):
+                inputs.add_metric([outcome], counts.get(f"input_{outcome}", 0))
+            yield inputs
         yield CounterMetricFamily(
             "cubeprobe_scene_affinity",
             "glTF renders taken by a worker that had rendered their scene recently.",

@@ -186,6 +186,12 @@ class ServiceSettings(RenderLimits):
     lease_s: float = Field(
         10.0, gt=0, description="Lease on a key being rendered; renewed every third of it."
     )
+    input_ttl_s: float = Field(
+        1800.0,
+        gt=0,
+        description="Life in the shared Redis of an uploaded scene or image staged for remote "
+        "workers; refreshed by every render that uses it.",
+    )
 
     @field_validator("broker_url", "shared_cache_url")
     @classmethod

@@ -20,7 +20,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from renderer.cache_key import cache_key
 from renderer.limits import RenderLimits
-from renderer.request import parse_json
+from renderer.request import ImageBackground, RenderRequest, parse_json
 from renderer.validate import validate_request
 
 # A child holds a parsed body's objects until it returns; replacing children now and then
@@ -45,7 +45,18 @@ def summarize(body: bytes, limits: RenderLimits) -> tuple[str, Any]:
         req = validate_request(parse_json(body), limits)
     except ValueError as exc:
         return encode_failure(exc)
-    return "ok", (req.summary(body), cache_key(req))
+    return "ok", (summary_of(req, body), cache_key(req))
+
+
+def summary_of(req: RenderRequest, body: bytes) -> RenderRequest:
+    """`req.summary(body)` that also keeps an image background (a few fields): the route
+    checks the image is stored, and a remote replica stages it for its workers, as for a
+    small body; `full()` replaces the whole scene from the body anyway."""
+    out = req.summary(body)
+    if isinstance(req.scene.background, ImageBackground):
+        scene = out.scene.model_copy(update={"background": req.scene.background})
+        out = out.model_copy(update={"scene": scene})
+    return out
 
 
 def rebuild_error(value: tuple[str, list[dict[str, Any]]]) -> ValidationError:

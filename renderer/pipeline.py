@@ -101,6 +101,12 @@ def _renderer() -> CubeRenderer:
     return get_renderer()
 
 
+def summary_body(req: RenderRequest) -> bytes | None:
+    """The JSON body a summary (RenderRequest.summary) stands for; None for a full request.
+    Lets a caller pass a summary on to another process without parsing the body."""
+    return req._source
+
+
 def set_scene_cache_bytes(nbytes: int) -> None:
     """Bound this process's cache of uploaded glTF scenes (workers call it at start)."""
     cache = _renderer().scenes

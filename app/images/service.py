@@ -10,6 +10,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+from collections.abc import Callable
 from typing import Any
 
 from pydantic import ValidationError
@@ -58,6 +59,9 @@ class ImageService:
         self.inspector = inspector  # decodes in a child process (app/images/inspect.py)
         self.max_image_bytes = max_image_bytes
         self.available = False
+        # Called with the id after each successful upload (a remote replica stages it for
+        # its workers); it must return at once, and its failure never fails the upload.
+        self.on_upload: Callable[[str], None] | None = None
 
     async def open(self) -> None:
         try:
@@ -78,9 +82,15 @@ class ImageService:
         if not self.available:
             raise ImagesUnavailable()
         upload = await receive_image(request, self.store.tmp_path(), self.max_image_bytes)
-        return await store_upload(
+        stored = await store_upload(
             self.store, upload, self.inspector.inspect, _summary, log, "image"
         )
+        if self.on_upload is not None:
+            try:
+                self.on_upload(upload.id)
+            except Exception:  # staging is an optimisation: the upload has succeeded
+                log.exception("image %s not staged", upload.id[:16])
+        return stored
 
     async def info_or_none(self, image_id: str) -> dict[str, Any] | None:
         return await stored_info(self.store, image_id)

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
+from ..images.service import ImageService
+from ..scenes.service import SceneService
 from ..settings import ServiceSettings
 from ..store import DiskStore, MemoryStore, TieredStore
 from ..store.redis_tier import RedisTier
@@ -40,8 +43,13 @@ def build_scaleout(settings: ServiceSettings) -> ScaleOut:
 
 
 def remote_executor(
-    settings: ServiceSettings, tier: RedisTier, local: Executor | None, metrics: object
+    settings: ServiceSettings,
+    tier: RedisTier,
+    local: Executor | None,
+    metrics: object,
+    readers: Mapping[str, Callable[[str], bytes]] | None = None,
 ) -> Executor:
+    """The CeleryExecutor; `readers` (kind -> the store's read) stage uploaded inputs."""
     from ..metrics import Metrics
     from ..workers.celery_executor import CeleryExecutor
 
@@ -57,4 +65,23 @@ def remote_executor(
         fallback=local,
         on_render=metrics.observe_render,
         on_remote=metrics.observe_remote,
+        readers=readers,
+        input_ttl_s=settings.input_ttl_s,
     )
+
+
+def stage_uploads(executor: Executor, scenes: SceneService, images: ImageService) -> None:
+    """After each upload, the replica puts the file into Redis for the remote workers (the
+    remote form of the local pool's scene warm-up, which still runs for a local fallback)."""
+    from ..workers.celery_executor import CeleryExecutor
+
+    assert isinstance(executor, CeleryExecutor)
+    local = scenes.on_upload
+
+    def scene_uploaded(scene_id: str) -> None:
+        executor.stage_upload("scene", scene_id)
+        if local is not None:
+            local(scene_id)
+
+    scenes.on_upload = scene_uploaded
+    images.on_upload = lambda image_id: executor.stage_upload("image", image_id)

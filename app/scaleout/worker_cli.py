@@ -17,7 +17,8 @@ def add_worker_parser(sub: Any) -> None:
         help="run render workers for remote `cubeprobe serve` replicas (Celery + Redis)",
         description="A Celery worker: --concurrency processes, each with its own GL context, "
         "taking interactive renders before batch ones. Also reads CUBEPROBE_RENDER_DEADLINE_S, "
-        "CUBEPROBE_RECYCLE_AFTER and CUBEPROBE_SHARED_CACHE_BYTES (README, 'Scale-out').",
+        "CUBEPROBE_RECYCLE_AFTER, CUBEPROBE_SHARED_CACHE_BYTES, CUBEPROBE_INPUT_TTL_S and the "
+        "worker scene and image cache sizes (README, 'Scale-out').",
     )
     worker.add_argument("--broker", help="redis://host:port/db (CUBEPROBE_BROKER_URL)")
     worker.add_argument(
@@ -66,6 +67,9 @@ def run_worker(args: argparse.Namespace) -> int:
     config = WorkerConfig(
         shared_url=settings.shared_cache_url or settings.broker_url,
         shared_bytes=settings.shared_cache_bytes,
+        input_ttl_s=settings.input_ttl_s,
+        scene_cache_bytes=settings.worker_scene_cache_bytes,
+        image_cache_bytes=settings.worker_image_cache_bytes,
         test_render_delay_s=settings.test_render_delay_s,
         test_kill_on_exposure=float(kill_on) if kill_on else None,
     )

@@ -13,6 +13,14 @@ the cache key and returns metadata, which it also publishes on the sending repli
 of its deliveries is refused on the third instead of being retried forever. A task whose
 result is in the shared tier already (the other copy of a promoted batch job) returns at once.
 
+Inputs that are not in the task (app/scaleout/inputs.py): a request over INLINE_BYTES comes
+as its summary and `staged_body`, its body read from Redis in the task's first pipeline and
+expanded here with `full()`, as the local pool's worker does; uploaded scenes and images are
+read from Redis through RedisInputSource into the process's scene and image caches (sized
+by the same settings as the local pool's). An input not found there is answered `missing`
+(the replica stages it again and resends); a file the importer refuses, `refused` with the
+request field (422, as from the local pool).
+
 Only workers store Celery's result records (the replicas' sweep reads them with MGET): a
 replica's app has no result backend, which would subscribe to every task's record.
 """
@@ -90,6 +98,9 @@ def make_celery(
 class WorkerConfig:
     shared_url: str
     shared_bytes: int
+    input_ttl_s: float = 1800.0  # refreshed on each read of a staged scene or image
+    scene_cache_bytes: int = 1024 << 20  # the renderer's LRU of imported scenes, per process
+    image_cache_bytes: int = 1024 << 20  # the renderer's LRU of decoded images, per process
     test_render_delay_s: float = 0.0
     test_kill_on_exposure: float | None = None  # tests: a request with it kills its process
 
@@ -100,11 +111,15 @@ class _ProcessState:
     def __init__(self, config: WorkerConfig) -> None:
         import redis
 
+        from ..scaleout.inputs import IMAGE, SCENE, RedisInputSource
         from ..store.redis_tier import SharedTierWriter
 
         self.config = config
         self.redis = redis.Redis.from_url(config.shared_url, socket_connect_timeout=2)
         self.tier: SharedTierWriter = SharedTierWriter(self.redis, config.shared_bytes)
+        ttl_ms = max(1, int(config.input_ttl_s * 1000))
+        self.scenes = RedisInputSource(self.redis, SCENE, ttl_ms)
+        self.images = RedisInputSource(self.redis, IMAGE, ttl_ms)
         self.host = socket.gethostname()
         self.pid = os.getpid()
         self.renders = 0
@@ -112,13 +127,21 @@ class _ProcessState:
         self.renderer: str | None = None
         self.error: str | None = None
         try:
-            from renderer.pipeline import render_request
+            from renderer.gltf.model import GltfError  # noqa: F401 - imported now
+            from renderer.images import ImageError  # noqa: F401
+            from renderer.pipeline import (
+                render_request,
+                set_image_cache_bytes,
+                set_scene_cache_bytes,
+            )
             from renderer.render.gl_context import renderer_string
             from renderer.request import RenderRequest
 
             from ..respond import rendered_result  # noqa: F401 - imported now, not on a task
 
             self.renderer = renderer_string()
+            set_scene_cache_bytes(config.scene_cache_bytes)  # as app/workers/worker.py
+            set_image_cache_bytes(config.image_cache_bytes)
             render_request(RenderRequest(size=2))  # compile shaders now, not on a request
             self.state = "ready"
         except Exception as exc:  # GLUnavailable, a missing driver
@@ -179,8 +202,15 @@ def install_worker(app: Celery, config: WorkerConfig) -> None:
     app.task(name=TASK, bind=True)(render_task)
 
 
-def render_task(self: Any, request_json: str, key: str, reply: str | None = None) -> dict[str, Any]:
+def render_task(
+    self: Any,
+    request_json: str,
+    key: str,
+    reply: str | None = None,
+    staged_body: bool = False,
+) -> dict[str, Any]:
     """Render one request and store it in the shared tier; returns metadata only.
+    `staged_body`: `request_json` is a summary, its body is in Redis (app/scaleout/inputs.py).
 
     Two Redis round trips per task (each one a pipeline): count the delivery, see whether
     the result is stored already and mark the process busy; store the result, mark the
@@ -191,10 +221,13 @@ def render_task(self: Any, request_json: str, key: str, reply: str | None = None
         return {"status": "unavailable", "message": "this worker process has no GL context"}
     if state.state == "failed":
         return {"status": "unavailable", "message": state.error}
-    from renderer.pipeline import render_request
+    from renderer.gltf.model import GltfError
+    from renderer.images import ImageError
+    from renderer.pipeline import ImageNotFound, SceneNotFound, render_request
     from renderer.request import RenderRequest
 
     from ..respond import rendered_result
+    from ..scaleout.inputs import BODY, FIELDS, IMAGE, SCENE, input_key
     from ..store.base import StoredResult
     from ..store.redis_tier import PREFIX
 
@@ -204,8 +237,11 @@ def render_task(self: Any, request_json: str, key: str, reply: str | None = None
         pipe.expire(DELIVERIES + self.request.id, 3600)
         pipe.exists(PREFIX + key)
         state.publish(pipe)
+        if staged_body:
+            pipe.get(input_key(BODY, key))
         replies = pipe.execute()
     delivery, stored = int(replies[0]), bool(replies[2])
+    body: bytes | None = replies[4] if staged_body else None
     done: dict[str, Any] | None = None  # what the task returns; None while it raises
     result: StoredResult | None = None
     try:
@@ -218,12 +254,33 @@ def render_task(self: Any, request_json: str, key: str, reply: str | None = None
             done = {"status": "poison", "deliveries": delivery - 1}
             return done
         req = RenderRequest.model_validate_json(request_json)
+        if staged_body:
+            if body is None:  # gone from Redis since the replica put it there
+                done = {"status": "missing", "kind": BODY, "id": key}
+                return done
+            req = req.summary(body).full()  # the big body is parsed here, not on the replica
         if state.config.test_render_delay_s:
             time.sleep(state.config.test_render_delay_s)
         if state.config.test_kill_on_exposure == req.exposure:
             os.kill(os.getpid(), signal.SIGKILL)
+        state.scenes.missing = state.images.missing = None
         try:
-            out = render_request(req, key=key)
+            out = render_request(req, state.scenes, state.images, key=key)
+        except (SceneNotFound, ImageNotFound) as exc:
+            source, kind = (state.scenes, SCENE) if isinstance(exc, SceneNotFound) else (
+                state.images, IMAGE)  # fmt: skip
+            if source.missing is not None:  # staged, then gone: the replica stages it again
+                done = {"status": "missing", "kind": kind, "id": source.missing}
+            else:
+                done = {"status": "refused", "field": FIELDS[kind], "message": exc.message}
+            return done
+        except ImageError as exc:
+            done = {"status": "refused", "field": FIELDS[IMAGE], "message": exc.message}
+            return done
+        except GltfError as exc:
+            done = {"status": "refused", "field": f"{FIELDS[SCENE]}: {exc.path}",
+                    "message": exc.message}  # fmt: skip
+            return done
         except Exception as exc:
             done = {"status": "error", "message": f"{type(exc).__name__}: {exc}"}
             return done

@@ -7,6 +7,12 @@ RenderFailed (500), Redis unreachable -> BrokerUnavailable (503 + Retry-After), 
 pool when the replica has one (`fallback`). An interactive caller joining a queued batch
 render promotes it (celery_promotion.py).
 
+Inputs the task does not carry are staged in the shared Redis first (app/scaleout/inputs.py):
+an uploaded scene or image the request names, and the body of a summary (a request over
+INLINE_BYTES: the task carries the summary, the worker expands it). A worker that does not
+find one answers `missing`: it is staged again and the task sent once more. A scene or image
+the worker refuses, or that this replica's store no longer has, is SceneRefused (422).
+
 `status()` never does I/O: a background task refreshes a snapshot every second
 (celery_health.py: queue lengths, the worker processes' heartbeat keys, whether the broker
 answers) and sweeps the result records.
@@ -18,12 +24,14 @@ import asyncio
 import time
 import uuid
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Any
 
 from renderer.cache_key import cache_key
+from renderer.pipeline import summary_body
 from renderer.request import RenderRequest
 
+from ..scaleout.inputs import FIELDS, InputStager, InputUnknown, inputs_of
 from .base import (
     BrokerUnavailable,
     Executor,
@@ -34,6 +42,7 @@ from .base import (
     RenderFailed,
     RenderOutput,
     RenderTimeout,
+    SceneRefused,
     WorkerCrashed,
 )
 from .celery_app import QUEUES, TASK, make_celery
@@ -61,6 +70,8 @@ class CeleryExecutor:
         fallback: Executor | None = None,
         on_render: Callable[[RenderRequest, float, str], None] | None = None,
         on_remote: Callable[[float], None] | None = None,
+        readers: Mapping[str, Callable[[str], bytes]] | None = None,
+        input_ttl_s: float = 1800.0,
     ) -> None:
         import redis.asyncio
 
@@ -89,6 +100,8 @@ class CeleryExecutor:
         self.health = ClusterHealth(self.redis, broker_url, self.capacity)
         self.results = ResultListener(self.redis, self.health.down)
         self.promotions = Promotions(tier.client, self.results, self._publish, self._may_send)
+        # inputs go to the shared tier's Redis, where the workers read results and inputs
+        self.inputs = InputStager(tier.client, input_ttl_s, readers or {}, self.wait_s + 60)
         self._tasks: list[asyncio.Task[None]] = []
         self._counts: Counter[str] = Counter()
 
@@ -112,6 +125,7 @@ class CeleryExecutor:
             task.cancel()
         await asyncio.gather(*self._tasks, return_exceptions=True)
         await self.promotions.stop()
+        await self.inputs.stop()
         self.results.fail_all(RendererUnavailable("the service is stopping"))
         if self.fallback is not None:
             await self.fallback.stop()
@@ -124,7 +138,12 @@ class CeleryExecutor:
 
     def status(self) -> ExecutorStatus:
         local = self.fallback.status() if self.fallback is not None else None
-        return self.health.status(dict(self._counts), local)
+        return self.health.status({**self._counts, **self.inputs.counts}, local)
+
+    def stage_upload(self, kind: str, ident: str) -> None:
+        """After POST /scenes or /images: put the file into Redis for the workers now, so the
+        first probe of it does not wait for that (returns at once)."""
+        self.inputs.stage_soon(kind, ident)
 
     async def render(
         self, req: RenderRequest, priority: Priority = Priority.INTERACTIVE, key: str | None = None
@@ -141,7 +160,52 @@ class CeleryExecutor:
     async def _render_remote(
         self, req: RenderRequest, priority: Priority, key: str
     ) -> RenderOutput:
-        """Send the task; the worker stores the result under `key` in the shared tier."""
+        """Stage the inputs, send the task; the worker stores the result under `key` in the
+        shared tier. An input the worker did not find is staged again, the task sent again."""
+        from redis.exceptions import RedisError
+
+        started = time.monotonic()
+        queue = QUEUES[int(priority)]
+        if not self.health.broker_up:  # seen down by the listener or the refresher
+            raise BrokerUnavailable("the broker is unreachable")
+        if self.health.depth(queue) >= self.capacity[priority]:
+            self._counts["rejected"] += 1
+            raise QueueFull(self.retry_after_s)
+        source = summary_body(req)  # a summary: its body is staged, the task carries it
+        body = req.model_dump_json()
+        try:
+            try:
+                await self.inputs.prepare(inputs_of(req), key, source)
+            except InputUnknown as exc:
+                raise SceneRefused(exc.field, exc.message) from None
+            except (RedisError, OSError) as exc:
+                raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
+            meta = await self._send_and_wait(req, priority, key, body, source is not None)
+            missing = _missing(meta)
+            if missing is not None:
+                self._counts["input_missing"] += 1
+                try:
+                    await self.inputs.restage(*missing, source)
+                except InputUnknown as exc:
+                    raise SceneRefused(exc.field, exc.message) from None
+                except (RedisError, OSError) as exc:
+                    raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
+                meta = await self._send_and_wait(req, priority, key, body, source is not None)
+                if _missing(meta) is not None:
+                    self._observe(req, started, "error")
+                    raise RendererUnavailable(
+                        f"{FIELDS[missing[0]]}: the input vanished from Redis twice before a "
+                        "worker read it (is CUBEPROBE_INPUT_TTL_S shorter than the queue wait?)"
+                    )
+            return await self._outcome(req, key, meta, started)
+        finally:
+            if source is not None:
+                await self.inputs.drop_body(key)
+
+    async def _send_and_wait(
+        self, req: RenderRequest, priority: Priority, key: str, body: str, staged_body: bool
+    ) -> dict[str, Any]:
+        """Send one task and wait for its metadata (or the sweep's record of it)."""
         from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
@@ -151,25 +215,18 @@ class CeleryExecutor:
         fut = self.results.expect(task_id)
         job: QueuedJob | None = None
         try:
-            if not self.health.broker_up:  # seen down by the listener or the refresher
-                raise BrokerUnavailable("the broker is unreachable")
-            if self.health.depth(queue) >= self.capacity[priority]:
-                self._counts["rejected"] += 1
-                raise QueueFull(self.retry_after_s)
-            body = req.model_dump_json()
             try:
-                await self._publish(task_id, body, key, queue)
+                await self._publish(task_id, body, key, queue, staged_body)
             except (RedisError, OSError, OperationalError) as exc:
                 raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
             if priority == Priority.BATCH:  # an interactive joiner may promote it
-                job = QueuedJob(req, body, key, task_id, fut)
+                job = QueuedJob(req, body, key, task_id, fut, staged_body=staged_body)
                 self.promotions.track(job)
             try:
-                meta = await asyncio.wait_for(asyncio.shield(fut), self.wait_s)
+                return await asyncio.wait_for(asyncio.shield(fut), self.wait_s)
             except TimeoutError:
                 self._observe(req, started, "timeout")
                 raise RenderTimeout(f"no result from the workers in {self.wait_s:g} s") from None
-            return await self._outcome(req, key, meta, started)
         finally:
             self.results.forget(task_id)
             if job is not None:
@@ -179,23 +236,28 @@ class CeleryExecutor:
         queue = QUEUES[int(priority)]
         return self.health.broker_up and self.health.depth(queue) < self.capacity[priority]
 
-    async def _publish(self, task_id: str, body: str, key: str, queue: str) -> None:
+    async def _publish(
+        self, task_id: str, body: str, key: str, queue: str, staged_body: bool = False
+    ) -> None:
         """Send the task (kombu blocks: in a thread); marks the broker down on failure."""
         from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
         try:
-            await asyncio.to_thread(self._send, task_id, body, key, queue)
+            await asyncio.to_thread(self._send, task_id, body, key, queue, staged_body)
         except (RedisError, OSError, OperationalError) as exc:
             self.health.down(exc)
             raise
         self.health.sent[queue] += 1
 
-    def _send(self, task_id: str, body: str, key: str, queue: str) -> None:
+    def _send(self, task_id: str, body: str, key: str, queue: str, staged_body: bool) -> None:
+        kwargs: dict[str, Any] = {"reply": self.results.channel}
+        if staged_body:  # only then: a worker of the version before takes the same task
+            kwargs["staged_body"] = True
         self.celery.send_task(
             TASK,
             args=[body, key],
-            kwargs={"reply": self.results.channel},
+            kwargs=kwargs,
             task_id=task_id,
             queue=queue,  # without it Celery routes every task to its default (interactive)
             exchange="",  # the default exchange: kombu pushes to the list `queue` directly,
@@ -225,6 +287,9 @@ class CeleryExecutor:
             raise RenderFailed(
                 f"the request killed its worker on {result['deliveries']} deliveries"
             )
+        if status == "refused":  # the worker's importer refused the scene or image
+            self._observe(req, started, "error")
+            raise SceneRefused(str(result.get("field")), str(result.get("message")))
         if status == "unavailable":
             self._observe(req, started, "error")
             raise RendererUnavailable(str(result.get("message")))
@@ -262,3 +327,11 @@ class CeleryExecutor:
         except (RedisError, OSError) as exc:
             self.health.down(exc)
         await self.health.refresh()
+
+
+def _missing(meta: dict[str, Any]) -> tuple[str, str] | None:
+    """(kind, id) of the input a worker did not find in Redis, from a task's metadata."""
+    result = meta.get("result") if meta.get("status") != "FAILURE" else None
+    if isinstance(result, dict) and result.get("status") == "missing":
+        return str(result["kind"]), str(result["id"])
+    return None

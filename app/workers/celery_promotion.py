@@ -29,7 +29,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("cubeprobe.workers")
 
-Send = Callable[[str, str, str, str], Awaitable[None]]  # (task id, body, key, queue)
+# (task id, body, key, queue, staged_body)
+Send = Callable[[str, str, str, str, bool], Awaitable[None]]
 
 
 @dataclass
@@ -43,6 +44,7 @@ class QueuedJob:
     fut: asyncio.Future[dict[str, Any]]
     copies: list[str] = field(default_factory=list)  # task ids of its interactive copies
     promoted: bool = False
+    staged_body: bool = False  # `body` is a summary, the request's body staged in Redis
 
 
 class Promotions:
@@ -98,7 +100,8 @@ class Promotions:
             copy_id = uuid.uuid4().hex
             job.copies.append(copy_id)
             self.results.expect(copy_id, job.fut)
-            await self._send(copy_id, job.body, job.key, QUEUES[int(Priority.INTERACTIVE)])
+            queue = QUEUES[int(Priority.INTERACTIVE)]
+            await self._send(copy_id, job.body, job.key, queue, job.staged_body)
             self.promoted += 1
             log.info("batch task %s promoted: interactive copy %s", job.task_id, copy_id)
         except (RedisError, OSError, OperationalError) as exc:
