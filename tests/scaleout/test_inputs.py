@@ -187,13 +187,17 @@ def test_an_uploaded_hdr_background_renders_remotely_as_locally(inputs: Inputs) 
     body = unique_request(size=16, scene={"background": {"type": "image", "image": image_id}})
     remote, local = both(inputs, body)
     assert remote.content == local.content
-    # the same image through a big body (a summary): staged too, the same bytes
+    # the same image through a big body (a summary): staged too, the same bytes; the
+    # summary names the image, so it is staged before the task, not after a worker's miss
     big = dict(body, size=8, scene={**body["scene"], "objects": [wavy_mesh(70)]})
     raw = json.dumps(big).encode()
     assert len(raw) > INLINE_BYTES
+    hits = inputs.a.metric("cubeprobe_remote_inputs_total", outcome="hit")
     remote, local = post(inputs.a, raw), post(inputs.local, raw)
     assert remote.status_code == local.status_code == 200, remote.text
     assert remote.content == local.content
+    assert inputs.a.metric("cubeprobe_remote_inputs_total", outcome="hit") == hits + 1
+    assert inputs.a.metric("cubeprobe_remote_inputs_total", outcome="missing") == 0
 
 
 def test_an_input_gone_from_redis_mid_flight_is_staged_again(inputs: Inputs) -> None:
