@@ -267,8 +267,8 @@ def render_task(
         try:
             out = render_request(req, state.scenes, state.images, key=key)
         except (SceneNotFound, ImageNotFound) as exc:
-            source, kind = (state.scenes, SCENE) if isinstance(exc, SceneNotFound) else (
-                state.images, IMAGE)  # fmt: skip
+            kind = SCENE if isinstance(exc, SceneNotFound) else IMAGE
+            source = state.scenes if kind == SCENE else state.images
             if source.missing is not None:  # staged, then gone: the replica stages it again
                 done = {"status": "missing", "kind": kind, "id": source.missing}
             else:
