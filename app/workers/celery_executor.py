@@ -1,11 +1,11 @@
 """CeleryExecutor: the Executor that sends renders to `cubeprobe worker`s through Redis.
 
 A render is a Celery task on the `interactive` or `batch` queue (see celery_app.py); the
-replica hears of its end through celery_results.py. Failures map onto the Executor errors:
-Celery's time limit -> RenderTimeout (504), a request that killed its worker twice ->
-RenderFailed (500), Redis unreachable -> BrokerUnavailable (503 + Retry-After), or the local
-pool when the replica has one (`fallback`). An interactive caller joining a queued batch
-render promotes it (celery_promotion.py).
+replica hears of its end through celery_results.py, which also maps failures onto the
+Executor errors (task_failure): Celery's time limit -> RenderTimeout (504), a request that
+killed its worker twice -> RenderFailed (500). Redis unreachable -> BrokerUnavailable (503 +
+Retry-After), or the local pool when the replica has one (`fallback`). An interactive caller
+joining a queued batch render promotes it (celery_promotion.py).
 
 Inputs the task does not carry are staged in the shared Redis first (app/scaleout/inputs.py):
 an uploaded scene or image the request names, and the body of a summary (a request over
@@ -39,7 +39,6 @@ from .base import (
     Priority,
     QueueFull,
     RendererUnavailable,
-    RenderFailed,
     RenderOutput,
     RenderTimeout,
     SceneRefused,
@@ -48,7 +47,7 @@ from .base import (
 from .celery_app import QUEUES, TASK, make_celery
 from .celery_health import ClusterHealth
 from .celery_promotion import Promotions, QueuedJob
-from .celery_results import ResultListener
+from .celery_results import ResultListener, missing_input, task_failure
 
 if TYPE_CHECKING:
     import redis.asyncio
@@ -181,7 +180,7 @@ class CeleryExecutor:
             except (RedisError, OSError) as exc:
                 raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
             meta = await self._send_and_wait(req, priority, key, body, source is not None)
-            missing = _missing(meta)
+            missing = missing_input(meta)
             if missing is not None:
                 self._counts["input_missing"] += 1
                 try:
@@ -191,7 +190,7 @@ class CeleryExecutor:
                 except (RedisError, OSError) as exc:
                     raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
                 meta = await self._send_and_wait(req, priority, key, body, source is not None)
-                if _missing(meta) is not None:
+                if missing_input(meta) is not None:
                     self._observe(req, started, "error")
                     raise RendererUnavailable(
                         f"{FIELDS[missing[0]]}: the input vanished from Redis twice before a "
@@ -273,29 +272,12 @@ class CeleryExecutor:
     async def _outcome(
         self, req: RenderRequest, key: str, meta: dict[str, Any], started: float
     ) -> RenderOutput:
-        if meta.get("status") == "FAILURE":
-            exc_type = (meta.get("result") or {}).get("exc_type", "")
-            if exc_type in ("TimeLimitExceeded", "SoftTimeLimitExceeded"):
-                self._observe(req, started, "timeout")
-                raise RenderTimeout(f"the render passed {self.deadline_s:g} s; worker replaced")
-            self._observe(req, started, "crashed")
-            raise WorkerCrashed(f"the task failed in the worker ({exc_type})")
-        result = meta.get("result") or {}
-        status = result.get("status")
-        if status == "poison":
-            self._observe(req, started, "crashed")
-            raise RenderFailed(
-                f"the request killed its worker on {result['deliveries']} deliveries"
-            )
-        if status == "refused":  # the worker's importer refused the scene or image
-            self._observe(req, started, "error")
-            raise SceneRefused(str(result.get("field")), str(result.get("message")))
-        if status == "unavailable":
-            self._observe(req, started, "error")
-            raise RendererUnavailable(str(result.get("message")))
-        if status != "ok":
-            self._observe(req, started, "error")
-            raise RenderFailed(str(result.get("message")))
+        failure = task_failure(meta, self.deadline_s)
+        if failure is not None:
+            outcome, exc = failure
+            self._observe(req, started, outcome)
+            raise exc
+        result = meta["result"]
         stored = await self.tier.get_fresh(key)
         if stored is None:  # evicted at once (a tiny budget) or the tier is down
             self._observe(req, started, "crashed")
@@ -327,11 +309,3 @@ class CeleryExecutor:
         except (RedisError, OSError) as exc:
             self.health.down(exc)
         await self.health.refresh()
-
-
-def _missing(meta: dict[str, Any]) -> tuple[str, str] | None:
-    """(kind, id) of the input a worker did not find in Redis, from a task's metadata."""
-    result = meta.get("result") if meta.get("status") != "FAILURE" else None
-    if isinstance(result, dict) and result.get("status") == "missing":
-        return str(result["kind"]), str(result["id"])
-    return None

@@ -16,7 +16,15 @@ import uuid
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from .base import BrokerUnavailable, RendererUnavailable
+from .base import (
+    BrokerUnavailable,
+    ExecutorError,
+    RendererUnavailable,
+    RenderFailed,
+    RenderTimeout,
+    SceneRefused,
+    WorkerCrashed,
+)
 from .celery_app import DONE
 
 if TYPE_CHECKING:
@@ -95,3 +103,33 @@ class ResultListener:
             for task_id, raw in zip(pending, records, strict=True):
                 if raw is not None:
                     self.deliver(task_id, json.loads(raw))
+
+
+def task_failure(meta: dict[str, Any], deadline_s: float) -> tuple[str, ExecutorError] | None:
+    """What an ended task's metadata says went wrong, as (outcome label, the error to raise);
+    None when it rendered (status ok)."""
+    if meta.get("status") == "FAILURE":
+        exc_type = (meta.get("result") or {}).get("exc_type", "")
+        if exc_type in ("TimeLimitExceeded", "SoftTimeLimitExceeded"):
+            return "timeout", RenderTimeout(f"the render passed {deadline_s:g} s; worker replaced")
+        return "crashed", WorkerCrashed(f"the task failed in the worker ({exc_type})")
+    result = meta.get("result") or {}
+    status = result.get("status")
+    if status == "ok":
+        return None
+    if status == "poison":
+        deliveries = result["deliveries"]
+        return "crashed", RenderFailed(f"the request killed its worker on {deliveries} deliveries")
+    if status == "refused":  # the worker's importer refused the scene or image
+        return "error", SceneRefused(str(result.get("field")), str(result.get("message")))
+    if status == "unavailable":
+        return "error", RendererUnavailable(str(result.get("message")))
+    return "error", RenderFailed(str(result.get("message")))
+
+
+def missing_input(meta: dict[str, Any]) -> tuple[str, str] | None:
+    """(kind, id) of the input a worker did not find in Redis, from a task's metadata."""
+    result = meta.get("result") if meta.get("status") != "FAILURE" else None
+    if isinstance(result, dict) and result.get("status") == "missing":
+        return str(result["kind"]), str(result["id"])
+    return None
