@@ -22,6 +22,8 @@ from typing import Any
 from renderer.gltf.model import GltfError
 from renderer.limits import RenderLimits
 
+from ..workers.orphans import exit_with_parent
+
 log = logging.getLogger("cubeprobe.scenes")
 
 
@@ -79,7 +81,9 @@ class SceneInspector:
         with self._lock:
             if self._pool is None:
                 self._pool = ProcessPoolExecutor(
-                    max_workers=self.processes, mp_context=multiprocessing.get_context("spawn")
+                    max_workers=self.processes,
+                    mp_context=multiprocessing.get_context("spawn"),
+                    initializer=exit_with_parent,
                 )
             return self._pool
 
