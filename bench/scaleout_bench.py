@@ -105,16 +105,17 @@ def _worker(stack: ExitStack, tmp: Path, broker: str, tree: Path = ROOT) -> None
     stack.callback(stop)
 
 
-def _less_render(log: Path, n: int) -> list[float]:
-    """Seconds each of the last n POST /cubemap took in the server, less the worker's render
-    (its access log's `ms - render_ms`): the path's own cost, without the render, whose time
-    varies most on a loaded machine."""
-    spent = []
+def _logged(log: Path, n: int) -> tuple[list[float], list[float]]:
+    """For each of the last n POST /cubemap in the server's access log: seconds in the
+    server less the worker's render (`ms - render_ms`: the path's own cost, without the
+    render, whose time varies most on a loaded machine), and the render's seconds."""
+    spent, renders = [], []
     for line in log.read_text().splitlines():
         if '"route": "/cubemap"' in line and '"render_ms"' in line:
             entry = json.loads(line)
             spent.append((entry["ms"] - entry["render_ms"]) / 1e3)
-    return spent[-n:]
+            renders.append(entry["render_ms"] / 1e3)
+    return spent[-n:], renders[-n:]
 
 
 def _p50(values: list[float]) -> float:
@@ -187,11 +188,14 @@ def run(quick: bool = False, against: Path | None = None) -> str:
         for t in t_base:
             lines.append(f"miss N=64, remote, --against tree    {_p50(t):8.2f}   "
                          f"{_p50(t) - _p50(t_local):8.2f}")  # fmt: skip
-        spent = [_less_render(tmp / f"{name}.log", n) for name in ("local", "a", "baseline")[
+        access = [_logged(tmp / f"{name}.log", n) for name in ("local", "a", "baseline")[
             : len(misses)]]  # fmt: skip
+        spent = [s for s, _ in access]
         for label, values in zip(("L", "A", "--against"), spent, strict=False):
             lines.append(f"  in the server less render, {label:9s} {_p50(values):8.2f}   "
                          f"{_p50(values) - _p50(spent[0]):8.2f}")  # fmt: skip
+        for label, (_, renders) in zip(("L", "A", "--against"), access, strict=False):
+            lines.append(f"  the render alone, {label:18s} {_p50(renders):8.2f}")
 
         hit = {**base, "exposure": 0.5}
         first = httpx.post(f"{local}/cubemap", json=hit, timeout=60)

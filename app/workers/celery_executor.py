@@ -44,9 +44,10 @@ from .base import (
     SceneRefused,
     WorkerCrashed,
 )
-from .celery_app import QUEUES, TASK, make_celery
+from .celery_app import QUEUES, make_celery
 from .celery_health import ClusterHealth
 from .celery_promotion import Promotions, QueuedJob
+from .celery_publish import task_envelope
 from .celery_results import ResultListener, missing_input, task_failure
 
 if TYPE_CHECKING:
@@ -85,14 +86,6 @@ class CeleryExecutor:
         self._on_render = on_render
         self._on_remote = on_remote
         self.celery = make_celery(broker_url, deadline_s, results=False)
-        # Publishing must fail fast when Redis is gone (kombu would retry connecting forever)
-        self.celery.conf.broker_transport_options = {
-            **self.celery.conf.broker_transport_options,
-            "max_retries": 1,
-            "interval_start": 0,
-            "interval_step": 0.2,
-            "interval_max": 0.2,
-        }
         self.redis: redis.asyncio.Redis = redis.asyncio.Redis.from_url(
             broker_url, socket_connect_timeout=1, socket_timeout=5
         )
@@ -205,7 +198,6 @@ class CeleryExecutor:
         self, req: RenderRequest, priority: Priority, key: str, body: str, staged_body: bool
     ) -> dict[str, Any]:
         """Send one task and wait for its metadata (or the sweep's record of it)."""
-        from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
         queue = QUEUES[int(priority)]
@@ -216,7 +208,7 @@ class CeleryExecutor:
         try:
             try:
                 await self._publish(task_id, body, key, queue, staged_body)
-            except (RedisError, OSError, OperationalError) as exc:
+            except (RedisError, OSError) as exc:
                 raise BrokerUnavailable(f"the broker is unreachable ({exc})") from exc
             if priority == Priority.BATCH:  # an interactive joiner may promote it
                 job = QueuedJob(req, body, key, task_id, fut, staged_body=staged_body)
@@ -238,36 +230,20 @@ class CeleryExecutor:
     async def _publish(
         self, task_id: str, body: str, key: str, queue: str, staged_body: bool = False
     ) -> None:
-        """Send the task (kombu blocks: in a thread); marks the broker down on failure."""
-        from kombu.exceptions import OperationalError
+        """Push the task onto its queue (celery_publish.py); marks the broker down on
+        failure."""
         from redis.exceptions import RedisError
 
-        try:
-            await asyncio.to_thread(self._send, task_id, body, key, queue, staged_body)
-        except (RedisError, OSError, OperationalError) as exc:
-            self.health.down(exc)
-            raise
-        self.health.sent[queue] += 1
-
-    def _send(self, task_id: str, body: str, key: str, queue: str, staged_body: bool) -> None:
         kwargs: dict[str, Any] = {"reply": self.results.channel}
         if staged_body:  # only then: a worker of the version before takes the same task
             kwargs["staged_body"] = True
-        self.celery.send_task(
-            TASK,
-            args=[body, key],
-            kwargs=kwargs,
-            task_id=task_id,
-            queue=queue,  # without it Celery routes every task to its default (interactive)
-            exchange="",  # the default exchange: kombu pushes to the list `queue` directly,
-            routing_key=queue,  # without reading the exchange's bindings from Redis first
-            time_limit=self.deadline_s,
-            retry=False,
-            # Celery would otherwise saferepr the whole request into the message's headers,
-            # for its logs: 0.2 ms a task
-            argsrepr="",
-            kwargsrepr="",
-        )
+        envelope = task_envelope(self.celery, task_id, [body, key], kwargs, queue, self.deadline_s)
+        try:
+            await self.redis.lpush(queue, envelope)
+        except (RedisError, OSError) as exc:
+            self.health.down(exc)
+            raise
+        self.health.sent[queue] += 1
 
     async def _outcome(
         self, req: RenderRequest, key: str, meta: dict[str, Any], started: float

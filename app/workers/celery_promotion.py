@@ -89,7 +89,6 @@ class Promotions:
         return True
 
     async def _copy(self, job: QueuedJob) -> None:
-        from kombu.exceptions import OperationalError
         from redis.exceptions import RedisError
 
         try:
@@ -104,7 +103,7 @@ class Promotions:
             await self._send(copy_id, job.body, job.key, queue, job.staged_body)
             self.promoted += 1
             log.info("batch task %s promoted: interactive copy %s", job.task_id, copy_id)
-        except (RedisError, OSError, OperationalError) as exc:
+        except (RedisError, OSError) as exc:
             job.promoted = False  # the batch task still stands; a later joiner may retry
             log.warning("could not promote batch task %s: %s", job.task_id, exc)
 
