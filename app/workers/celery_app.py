@@ -147,6 +147,7 @@ class _ProcessState:
         except Exception as exc:  # GLUnavailable, a missing driver
             self.state, self.error = "failed", f"{type(exc).__name__}: {exc}"
             log.error("worker process %d has no GL context: %s", self.pid, self.error)
+        self._wake = threading.Event()
         threading.Thread(target=self._beat, name="cubeprobe-heartbeat", daemon=True).start()
 
     def _beat(self) -> None:
@@ -157,7 +158,13 @@ class _ProcessState:
                 self.publish()
             except RedisError:
                 pass  # Redis is down: the key expires, the replicas see no worker
-            time.sleep(HEARTBEAT_S)
+            self._wake.wait(HEARTBEAT_S)
+            self._wake.clear()
+
+    def beat_now(self) -> None:
+        """Publish the heartbeat record now, from the heartbeat's thread (a state change
+        shows at once, without a round trip on the render's path)."""
+        self._wake.set()
 
     def publish(self, pipe: Any = None) -> None:
         """Write this process's heartbeat record (into `pipe` when given)."""
@@ -208,14 +215,19 @@ def render_task(
     key: str,
     reply: str | None = None,
     staged_body: bool = False,
+    promoted: bool = False,
 ) -> dict[str, Any]:
     """Render one request and store it in the shared tier; returns metadata only.
     `staged_body`: `request_json` is a summary, its body is in Redis (app/scaleout/inputs.py).
+    `promoted`: the interactive copy of a batch task (celery_promotion.py).
 
-    Two Redis round trips per task (each one a pipeline): count the delivery, see whether
-    the result is stored already and mark the process busy; store the result, mark the
-    process ready and announce the metadata on `reply` (the replica's channel; without one,
-    on the task's own `cubeprobe:done:<id>`)."""
+    A pipeline before the render counts the delivery and sees whether the result is stored
+    already; a plain interactive task skips it on its first delivery, where neither can be
+    so (only a promoted job has two copies, and kombu marks a message it puts back after a
+    death `redelivered`); on a redelivery the pipeline counts that first delivery too. A
+    pipeline after it stores the result, marks the process ready and announces the metadata
+    on `reply` (the replica's channel; without one, on the task's own `cubeprobe:done:<id>`).
+    """
     state = _state
     if state is None:  # worker_process_init did not run (a solo pool)
         return {"status": "unavailable", "message": "this worker process has no GL context"}
@@ -232,16 +244,23 @@ def render_task(
     from ..store.redis_tier import PREFIX
 
     state.state = "busy"
-    with state.redis.pipeline(transaction=False) as pipe:
-        pipe.incr(DELIVERIES + self.request.id)
-        pipe.expire(DELIVERIES + self.request.id, 3600)
-        pipe.exists(PREFIX + key)
-        state.publish(pipe)
-        if staged_body:
-            pipe.get(input_key(BODY, key))
-        replies = pipe.execute()
-    delivery, stored = int(replies[0]), bool(replies[2])
-    body: bytes | None = replies[4] if staged_body else None
+    state.beat_now()
+    info = self.request.delivery_info or {}
+    counted = staged_body or promoted or info.get("routing_key") == QUEUES[1]
+    delivery, stored = 1, False
+    body: bytes | None = None
+    if counted or info.get("redelivered"):
+        with state.redis.pipeline(transaction=False) as pipe:
+            if not counted:  # its first delivery went uncounted: count it now
+                pipe.set(DELIVERIES + self.request.id, 1, nx=True, ex=3600)
+            pipe.incr(DELIVERIES + self.request.id)
+            pipe.expire(DELIVERIES + self.request.id, 3600)
+            pipe.exists(PREFIX + key)
+            if staged_body:
+                pipe.get(input_key(BODY, key))
+            replies = pipe.execute()[0 if counted else 1 :]
+        delivery, stored = int(replies[0]), bool(replies[2])
+        body = replies[3] if staged_body else None
     done: dict[str, Any] | None = None  # what the task returns; None while it raises
     result: StoredResult | None = None
     try:

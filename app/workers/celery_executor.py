@@ -228,7 +228,13 @@ class CeleryExecutor:
         return self.health.broker_up and self.health.depth(queue) < self.capacity[priority]
 
     async def _publish(
-        self, task_id: str, body: str, key: str, queue: str, staged_body: bool = False
+        self,
+        task_id: str,
+        body: str,
+        key: str,
+        queue: str,
+        staged_body: bool = False,
+        promoted: bool = False,
     ) -> None:
         """Push the task onto its queue (celery_publish.py); marks the broker down on
         failure."""
@@ -237,6 +243,8 @@ class CeleryExecutor:
         kwargs: dict[str, Any] = {"reply": self.results.channel}
         if staged_body:  # only then: a worker of the version before takes the same task
             kwargs["staged_body"] = True
+        if promoted:
+            kwargs["promoted"] = True
         envelope = task_envelope(self.celery, task_id, [body, key], kwargs, queue, self.deadline_s)
         try:
             await self.redis.lpush(queue, envelope)

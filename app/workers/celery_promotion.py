@@ -29,8 +29,8 @@ if TYPE_CHECKING:
 
 log = logging.getLogger("cubeprobe.workers")
 
-# (task id, body, key, queue, staged_body)
-Send = Callable[[str, str, str, str, bool], Awaitable[None]]
+# (task id, body, key, queue, staged_body, promoted)
+Send = Callable[[str, str, str, str, bool, bool], Awaitable[None]]
 
 
 @dataclass
@@ -100,7 +100,7 @@ class Promotions:
             job.copies.append(copy_id)
             self.results.expect(copy_id, job.fut)
             queue = QUEUES[int(Priority.INTERACTIVE)]
-            await self._send(copy_id, job.body, job.key, queue, job.staged_body)
+            await self._send(copy_id, job.body, job.key, queue, job.staged_body, True)
             self.promoted += 1
             log.info("batch task %s promoted: interactive copy %s", job.task_id, copy_id)
         except (RedisError, OSError) as exc:
