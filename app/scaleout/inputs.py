@@ -45,6 +45,7 @@ FIELDS = {SCENE: "scene.gltf", IMAGE: "scene.background.image", BODY: "body"}
 UNKNOWN = {
     SCENE: "no scene with this id: upload it with POST /scenes",
     IMAGE: "no image with this id: upload it with POST /images",
+    BODY: "the request body was lost before a worker read it: send the request again",
 }
 
 
