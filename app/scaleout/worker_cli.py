@@ -57,7 +57,8 @@ def run_worker(args: argparse.Namespace) -> int:
         print("cubeprobe worker: --broker or CUBEPROBE_BROKER_URL is required", file=sys.stderr)
         return 2
     try:
-        from ..workers.celery_app import QUEUES, WorkerConfig, install_worker, make_celery
+        from ..workers.celery_app import QUEUES, make_celery
+        from ..workers.celery_task import WorkerConfig, install_worker
     except ImportError as exc:
         print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
         return 2

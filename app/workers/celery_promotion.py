@@ -4,7 +4,7 @@ A message on the broker's batch list cannot be moved: kombu has no such operatio
 taking it out of the list would race with the workers' BRPOP. So the same job is sent again
 on the interactive queue under a new task id, and both ids resolve the one waiter: whichever
 copy a worker takes first renders and stores the result, and the other, taken later, finds
-it in the shared tier and returns at once without rendering (celery_app.render_task). A job
+it in the shared tier and returns at once without rendering (celery_task.render_task). A job
 a worker has taken already (its delivery counter exists) is left alone: it is rendering.
 """
 
