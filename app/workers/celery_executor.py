@@ -24,7 +24,8 @@ import asyncio
 import time
 import uuid
 from collections import Counter
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from renderer.cache_key import cache_key
@@ -154,8 +155,6 @@ class CeleryExecutor:
     ) -> RenderOutput:
         """Stage the inputs, send the task; the worker stores the result under `key` in the
         shared tier. An input the worker did not find is staged again, the task sent again."""
-        from redis.exceptions import RedisError
-
         started = time.monotonic()
         queue = QUEUES[int(priority)]
         if not self.health.broker_up:  # seen down by the listener or the refresher
@@ -166,22 +165,14 @@ class CeleryExecutor:
         source = summary_body(req)  # a summary: its body is staged, the task carries it
         body = req.model_dump_json()
         try:
-            try:
+            with _staging_errors():
                 await self.inputs.prepare(inputs_of(req), key, source)
-            except InputUnknown as exc:
-                raise SceneRefused(exc.field, exc.message) from None
-            except (RedisError, OSError) as exc:
-                raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
             meta = await self._send_and_wait(req, priority, key, body, source is not None)
             missing = missing_input(meta)
             if missing is not None:
                 self._counts["input_missing"] += 1
-                try:
+                with _staging_errors():
                     await self.inputs.restage(*missing, source)
-                except InputUnknown as exc:
-                    raise SceneRefused(exc.field, exc.message) from None
-                except (RedisError, OSError) as exc:
-                    raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
                 meta = await self._send_and_wait(req, priority, key, body, source is not None)
                 if missing_input(meta) is not None:
                     self._observe(req, started, "error")
@@ -293,3 +284,17 @@ class CeleryExecutor:
         except (RedisError, OSError) as exc:
             self.health.down(exc)
         await self.health.refresh()
+
+
+@contextmanager
+def _staging_errors() -> Iterator[None]:
+    """A staging failure as the Executor error it means: an input this replica's store lost
+    is SceneRefused (422), an unreachable Redis BrokerUnavailable (503)."""
+    from redis.exceptions import RedisError
+
+    try:
+        yield
+    except InputUnknown as exc:
+        raise SceneRefused(exc.field, exc.message) from None
+    except (RedisError, OSError) as exc:
+        raise BrokerUnavailable(f"the shared Redis is unreachable ({exc})") from exc
