@@ -6,13 +6,14 @@ SYSTEM_PACKAGES := $(shell grep -v '^\#' system-packages.txt)
 TEST_SYSTEM_PACKAGES := $(shell grep -v '^\#' test-system-packages.txt 2>/dev/null)
 BENCH_SYSTEM_PACKAGES := $(shell grep -v '^\#' bench-system-packages.txt 2>/dev/null)
 
-.PHONY: help install system-deps test-deps bench-deps test lint bench demo serve openapi clean
+.PHONY: help install system-deps test-deps bench-deps test lint bench docs demo serve openapi clean
 
 help:
 	@echo "make serve   - install and start the service with a demo scene on :8000"
 	@echo "make test    - install everything the suite needs and run it"
 	@echo "make bench   - print the speed tables"
 	@echo "make mutants - apply each deliberate bug to a copy of the tree; its tests must fail"
+	@echo "make docs    - build the manual (docs/) into site/, offline"
 	@echo "make demo    - render the demo scene to demo.png"
 	@echo "make openapi - regenerate openapi/openapi.json from the app"
 
@@ -27,8 +28,8 @@ system-deps:
 	    || { echo "could not install: $$missing (run as root or install them by hand)"; exit 1; }; \
 	fi
 
-# One virtual environment, three sets of Python packages: serving needs only the package
-# itself, the suite adds the `test` extra, the bench the `bench` extra.
+# One virtual environment, four sets of Python packages: serving needs only the package
+# itself, the suite adds the `test` extra, the bench the `bench` extra, the manual `docs`.
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
@@ -39,6 +40,10 @@ $(VENV)/.installed-serve: pyproject.toml | $(BIN)/python
 
 $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install -q -e '.[test]'
+	touch $@
+
+$(VENV)/.installed-docs: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install -q -e '.[docs]'
 	touch $@
 
 $(VENV)/.installed-bench: pyproject.toml | $(BIN)/python
@@ -72,10 +77,15 @@ lint: test-deps
 bench: bench-deps
 	$(BIN)/python -m bench
 
+# The manual (mkdocs.yml, docs/) into site/; MkDocs' built-in theme, nothing fetched. The
+# test extra pulls in the docs extra too, so a tree set up for tests builds it as well.
+docs: $(VENV)/.installed-docs
+	$(BIN)/mkdocs build --strict --site-dir site
+
 demo: install
 	$(BIN)/cubeprobe render --demo -o demo.png
 
-# examples/demo.json is the demo request the README's curl examples send.
+# examples/demo.json is the demo request the curl examples of docs/service.md send.
 serve: install
 	@test -f examples/demo.json || $(BIN)/cubeprobe demo-request > examples/demo.json
 	$(BIN)/cubeprobe serve --host 127.0.0.1 --port 8000
@@ -84,7 +94,7 @@ openapi: install
 	$(BIN)/cubeprobe openapi -o openapi/openapi.json
 
 clean:
-	rm -rf $(VENV) node_modules .pytest_cache test-output
+	rm -rf $(VENV) node_modules .pytest_cache test-output site
 
 # Deliberate bugs (tests/mutants/mutants.toml), each applied alone to a copy of the tree; the
 # tests named for it must fail. Not part of `make test`; .ci/run runs it after the suite.

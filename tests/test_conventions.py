@@ -58,7 +58,7 @@ def test_table(n: int) -> None:
 @pytest.mark.parametrize("seam", ["fov", "none"])
 @pytest.mark.parametrize("n", [2, 3, 5, 8])
 def test_hand_written_table_matches_the_renderer(n: int, seam: str) -> None:
-    """tests/analytic.py's table (from the README) and renderer.conventions, entry by entry."""
+    """tests/analytic.py's table (from docs/outputs.md) and renderer.conventions, entry by entry."""
     ours = texel_directions(n, seam, normalize=False)
     theirs = face_directions(n, seam, normalize=False)  # type: ignore[arg-type]
     for f, name in enumerate(FACE_ORDER):
@@ -78,10 +78,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def readme_glsl() -> tuple[str, str]:
-    """(the lookup function, the sampling line) from README.md's GLSL snippet, verbatim."""
-    text = (ROOT / "README.md").read_text()
+    """(the lookup function, the sampling line) from the manual's GLSL snippet, verbatim."""
+    text = (ROOT / "docs" / "outputs.md").read_text()
     block = re.search(r"```glsl\n(.*?)```", text, re.S)
-    assert block, "README.md has no ```glsl block"
+    assert block, "docs/outputs.md has no ```glsl block"
     lines = block.group(1).splitlines()
     sample = next(line for line in lines if line.startswith("vec4 c = "))
     function = "\n".join(line for line in lines if line != sample)
@@ -89,7 +89,7 @@ def readme_glsl() -> tuple[str, str]:
 
 
 def sample_vs(seam: str) -> str:
-    """Samples u_probe at level 0 along in_dir with the README's code for seam 'fov'."""
+    """Samples u_probe at level 0 along in_dir with the manual's code for seam 'fov'."""
     function, sample = readme_glsl()
     if seam != "fov":
         sample = "vec4 c = textureLod(u_probe, dir, float(lod));"

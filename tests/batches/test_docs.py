@@ -1,4 +1,4 @@
-"""README's Batches section lists every batch setting and error; bad settings stop start-up."""
+"""The manual's Batches page lists every batch setting and error; bad settings stop start-up."""
 
 from __future__ import annotations
 
@@ -9,11 +9,10 @@ from app.batches.settings import BatchSettings
 from app.http.errors import ERROR_TABLE
 from tests.service.conftest import CUBEPROBE, ROOT
 
-README = (ROOT / "README.md").read_text()
-SECTION = README[README.index("\n## Batches\n") :].split("\n## ", 2)[1]
+SECTION = (ROOT / "docs" / "batches.md").read_text()
 
 
-def test_readme_lists_every_batch_setting_and_error() -> None:
+def test_manual_lists_every_batch_setting_and_error() -> None:
     for name in BatchSettings.model_fields:
         assert f"`CUBEPROBE_{name.upper()}`" in SECTION, name
     for rule in ERROR_TABLE:

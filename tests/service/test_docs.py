@@ -1,6 +1,7 @@
 """The documentation stays true: the committed OpenAPI document matches the app (and the live
-server), every schema field is described with an example, README's curl examples work as
-written, its tables list every setting and error, and the Dockerfile shares make's packages."""
+server), every schema field is described with an example, the manual's curl examples work as
+written (docs/service.md), its tables list every setting and error, and the Dockerfile shares
+make's packages."""
 
 from __future__ import annotations
 
@@ -23,7 +24,9 @@ from app.settings import ServiceSettings
 from .conftest import CUBEPROBE, ROOT, LiveServer
 
 SPEC_PATH = ROOT / "openapi" / "openapi.json"
-README = (ROOT / "README.md").read_text()
+SERVICE_DOCS = (ROOT / "docs" / "service.md").read_text()
+# The settings and errors tables: the service's own, then those of batches and scale-out.
+TABLE_PAGES = [ROOT / "docs" / name for name in ("service.md", "batches.md", "scaleout.md")]
 
 
 def _generated() -> dict[str, Any]:
@@ -93,16 +96,16 @@ def test_every_model_and_field_is_described_with_an_example() -> None:
 
 
 def _curl_block() -> str:
-    marker = README.index("<!-- service-curl-examples")
-    match = re.search(r"```sh\n(.*?)```", README[marker:], re.S)
+    marker = SERVICE_DOCS.index("<!-- service-curl-examples")
+    match = re.search(r"```sh\n(.*?)```", SERVICE_DOCS[marker:], re.S)
     assert match, "the curl block after the marker is missing"
     return match.group(1)
 
 
-def test_readme_curl_examples_work_as_written(
+def test_manual_curl_examples_work_as_written(
     start_server: Callable[..., AbstractContextManager[LiveServer]], tmp_path: Path
 ) -> None:
-    assert shutil.which("curl"), "curl is needed to check the README's examples"
+    assert shutil.which("curl"), "curl is needed to check the manual's examples"
     with start_server() as server:  # its own, empty cache: the first POST must be a miss
         _run_curl_block(server, tmp_path)
 
@@ -132,8 +135,8 @@ def _run_curl_block(server: LiveServer, tmp_path: Path) -> None:
     assert "cubeprobe_renders_total" in out
 
 
-def test_readme_tables_list_every_setting_and_error() -> None:
-    section = README[README.index("## Service") :]
+def test_manual_tables_list_every_setting_and_error() -> None:
+    section = "\n".join(page.read_text() for page in TABLE_PAGES)
     for name in ServiceSettings.model_fields:
         assert f"`CUBEPROBE_{name.upper()}`" in section, name
     for rule in ERROR_TABLE:
