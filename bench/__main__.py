@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 
 SECTIONS = [
     ("Renderer: render, readback and encode against GL floors", "bench.render_bench"),
@@ -18,17 +19,32 @@ SECTIONS = [
 ]
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="python -m bench")
     parser.add_argument("--quick", action="store_true", help="fewer sizes and repeats")
     parser.add_argument("--only", help="run the sections whose module name contains this")
-    args = parser.parse_args()
+    parser.add_argument(
+        "--write-docs",
+        action="store_true",
+        help="also write each table into its block of docs/bench.md, with how it was made",
+    )
+    args = parser.parse_args(argv)
+    command = " ".join(["python -m bench", *argv])
     for title, module in SECTIONS:
         if args.only and args.only not in module:
             continue
         mod = importlib.import_module(module)  # a missing section is an error, not a skip
         print(f"\n== {title} ==")
-        print(mod.run(quick=args.quick))
+        if args.write_docs:
+            from bench import report
+
+            load_before = report.load_average()
+            table = mod.run(quick=args.quick)
+            report.write_section(module, command, table, load_before)
+        else:
+            table = mod.run(quick=args.quick)
+        print(table)
 
 
 if __name__ == "__main__":

@@ -3,7 +3,14 @@ sizes, no timing is asserted)."""
 
 from __future__ import annotations
 
-from bench import render_bench
+import os
+import re
+from pathlib import Path
+
+import pytest
+
+from bench import render_bench, report
+from bench.__main__ import SECTIONS
 from renderer.render.face_render import get_renderer
 from renderer.render.geometry import build_geometry
 from renderer.validate import validate_request
@@ -47,3 +54,39 @@ def test_ibl_tables_run() -> None:
     lines = ibl_bench.cost_table((16,), repeat=1)
     assert len(lines) == 2 and len(lines[1].split()) == 10  # with chain/render
     assert any("worst error" in line for line in ibl_bench.error_table(16, repeat=1))
+
+
+def test_every_bench_section_has_its_block_in_the_manual() -> None:
+    page = report.BENCH_PAGE.read_text()
+    for _, module in SECTIONS:
+        begin, end = report.markers(report.section_name(module))
+        assert page.count(begin) == 1 and page.count(end) == 1, module
+        assert page.index(begin) < page.index(end), module
+
+
+def test_write_docs_replaces_only_its_block_and_says_how_it_was_made(tmp_path: Path) -> None:
+    page = tmp_path / "bench.md"
+    ktx_begin, ktx_end = report.markers("engines")
+    other_begin, other_end = report.markers("render")
+    page.write_text(
+        f"# Bench\n\n{other_begin}\nkept\n{other_end}\n\n{ktx_begin}\nold table\n{ktx_end}\ntail\n"
+    )
+    report.write_section(
+        "bench.engines_bench",
+        "python -m bench --only engines --write-docs",
+        "N  dds\n8  0.1\n",
+        "1.00, 2.00, 3.00",
+        page=page,
+    )
+    text = page.read_text()
+    assert "old table" not in text and "kept" in text and text.endswith("tail\n")
+    block = text[text.index(ktx_begin) : text.index(ktx_end)]
+    assert "Command: `python -m bench --only engines --write-docs`" in block
+    assert re.search(r"Date: \d{4}-\d\d-\d\d \d\d:\d\d UTC; commit [0-9a-f]{12}", block)
+    cores = f"{os.cpu_count()} cores"
+    assert report.cpu_model() in block and cores in block
+    assert f"GL_RENDERER {report.gl_renderer()}" in block
+    assert "Load average (1, 5, 15 min): 1.00, 2.00, 3.00 before" in block
+    assert "```text\nN  dds\n8  0.1\n```" in block
+    with pytest.raises(KeyError, match="no block for 'shadow'"):
+        report.write_section("bench.shadow_bench", "x", "t", "0", page=page)

@@ -1,0 +1,108 @@
+"""`python -m bench --write-docs`: each section's table into its marked block of docs/bench.md,
+headed by what made it (the command, date, commit, CPU, GL_RENDERER, load), so a figure in the
+manual always says where it came from."""
+
+from __future__ import annotations
+
+import datetime
+import os
+import platform
+import re
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH_PAGE = ROOT / "docs" / "bench.md"
+
+
+def section_name(module: str) -> str:
+    """'bench.render_bench' -> 'render': the block's name, and what `--only` matches."""
+    return module.removeprefix("bench.").removesuffix("_bench")
+
+
+def markers(name: str) -> tuple[str, str]:
+    return (
+        f"<!-- bench:{name} begin (python -m bench --write-docs rewrites this block) -->",
+        f"<!-- bench:{name} end -->",
+    )
+
+
+@dataclass(frozen=True)
+class Machine:
+    cpu: str
+    cores: int
+    gl_renderer: str
+    commit: str
+
+    def describe(self) -> str:
+        return f"{self.cpu}, {self.cores} cores; GL_RENDERER {self.gl_renderer}"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def git_commit() -> str:
+    def git(*args: str) -> str:
+        run = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True)
+        return run.stdout.strip() if run.returncode == 0 else ""
+
+    commit = git("rev-parse", "--short=12", "HEAD") or "unknown"
+    dirty = git("status", "--porcelain", "--untracked-files=no")
+    return f"{commit} (with uncommitted changes)" if dirty else commit
+
+
+def gl_renderer() -> str:
+    from renderer.render.gl_context import renderer_string
+
+    return renderer_string()
+
+
+def this_machine() -> Machine:
+    return Machine(cpu_model(), os.cpu_count() or 0, gl_renderer(), git_commit())
+
+
+def load_average() -> str:
+    one, five, fifteen = os.getloadavg()
+    return f"{one:.2f}, {five:.2f}, {fifteen:.2f}"
+
+
+def block(command: str, machine: Machine, table: str, load_before: str, load_after: str) -> str:
+    """The generated text between a section's markers: the heading lines, then the table."""
+    date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    return "\n".join(
+        [
+            f"Command: `{command}`  ",
+            f"Date: {date}; commit {machine.commit}  ",
+            f"Machine: {machine.describe()}  ",
+            f"Load average (1, 5, 15 min): {load_before} before, {load_after} after; "
+            "other jobs ran beside the bench when the first figure is near or above the "
+            "core count, so read the ratios within a table, not the milliseconds",
+            "",
+            "```text",
+            table.rstrip("\n"),
+            "```",
+        ]
+    )
+
+
+def replace_block(page: str, name: str, text: str) -> str:
+    begin, end = markers(name)
+    pattern = re.compile(re.escape(begin) + r"\n.*?\n" + re.escape(end), re.S)
+    if not pattern.search(page):
+        raise KeyError(f"docs/bench.md has no block for {name!r}: add its two markers")
+    return pattern.sub(lambda _: f"{begin}\n{text}\n{end}", page, count=1)
+
+
+def write_section(
+    module: str, command: str, table: str, load_before: str, page: Path = BENCH_PAGE
+) -> None:
+    text = block(command, this_machine(), table, load_before, load_average())
+    page.write_text(replace_block(page.read_text(), section_name(module), text))
