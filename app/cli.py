@@ -127,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
         "serve",
         help="start the HTTP service",
         description="Start the service; every setting also reads CUBEPROBE_<NAME> "
-        "(see README, 'Service').",
+        "(see docs/service.md).",
     )
     serve.add_argument("--host", help="listen address (CUBEPROBE_HOST, default 127.0.0.1)")
     serve.add_argument("--port", type=int, help="listen port (CUBEPROBE_PORT, default 8000)")

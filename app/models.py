@@ -133,7 +133,7 @@ class Readiness(_Model):
     dependencies: dict[str, str] | None = Field(
         None,
         description="Only with scale-out settings: `broker` and `shared_cache`, each `up` or "
-        "`down` (README, 'Scale-out').",
+        "`down` (docs/scaleout.md).",
         examples=[{"broker": "up", "shared_cache": "up"}],
     )
     queue: QueueState = Field(

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The fresh-machine check (issue 13): a minimal Debian 12 root filesystem from the Debian
 # mirror, a clone of this repository in it, and then only what the README's quick start
-# says, as a new user would: `make serve` (wait for /readyz, POST the README's /cubemap
+# says, as a new user would: `make serve` (wait for /readyz, POST the manual's first /cubemap
 # request, stop it) and `make test`. Run as root on a Debian host with network access to
 # the package registries:
 #
@@ -127,7 +127,7 @@ stop_serve() {  # SIGTERM to the session make serve leads (make and cubeprobe se
   for _ in $(seq 30); do pgrep -s "$sid" >/dev/null || return 0; sleep 1; done
   kill -KILL -- "-$sid"
 }
-# The README's first curl: the demo probe as a PNG, with its headers.
+# The first curl of docs/service.md: the demo probe as a PNG, with its headers.
 readme_post() {
   in_root 'cd /work/cubeprobe && curl -sS -D - -o probe.png -H "Content-Type: application/json" \
     --data @examples/demo.json http://127.0.0.1:8000/cubemap && head -c 8 probe.png | od -c | head -1'

@@ -18,7 +18,7 @@ def add_worker_parser(sub: Any) -> None:
         description="A Celery worker: --concurrency processes, each with its own GL context, "
         "taking interactive renders before batch ones. Also reads CUBEPROBE_RENDER_DEADLINE_S, "
         "CUBEPROBE_RECYCLE_AFTER, CUBEPROBE_SHARED_CACHE_BYTES, CUBEPROBE_INPUT_TTL_S and the "
-        "worker scene and image cache sizes (README, 'Scale-out').",
+        "worker scene and image cache sizes (docs/scaleout.md).",
     )
     worker.add_argument("--broker", help="redis://host:port/db (CUBEPROBE_BROKER_URL)")
     worker.add_argument(

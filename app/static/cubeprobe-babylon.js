@@ -23,7 +23,7 @@
 //
 // Orientation. Babylon's world is left-handed and it samples cube maps by the OpenGL table
 // in that world; cubeprobe's KTX2 faces follow the OpenGL table in its right-handed world
-// (README: Conventions) and its DDS faces are stored left-handed. So the KTX2 cube goes in
+// (docs/outputs.md: Conventions) and its DDS faces are stored left-handed. So the KTX2 cube goes in
 // mirrored (+X and -X swapped, every face mirrored left to right), which makes it the DDS
 // cube: either way, Babylon's lookup along (x, y, z) shows what the probe saw along
 // (-x, y, z), where Babylon's glTF loader puts that part of a right-handed scene.

@@ -14,7 +14,7 @@
 // works anywhere.
 //
 // Orientation. cubeprobe's KTX2 faces follow the OpenGL cube-map table in its right-handed,
-// +Y-up world (the README's Conventions), which is three.js's world too. three.js negates x
+// +Y-up world (docs/outputs.md, Conventions), which is three.js's world too. three.js negates x
 // when it samples a CubeTexture that is not a render target (cube images are taken to be
 // left-handed, like DDS files, which cubeprobe writes left-handed), so loadProbe hands three
 // the KTX2 cube mirrored (+X and -X swapped, every face mirrored left to right) and the DDS
@@ -252,7 +252,7 @@ function describe(texture, probe, via, seam) {
   return texture;
 }
 
-// --- the lookup correction for seam "fov" (README: Seams), as a material patch
+// --- the lookup correction for seam "fov" (docs/outputs.md: Seams), as a material patch
 
 const LOOKUP_GLSL = /* glsl */ `
 vec3 cubeprobeLookup( vec3 dir, float n ) {

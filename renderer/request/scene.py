@@ -53,7 +53,7 @@ class Scene(Strict):
     bounces: Annotated[Int, Field(ge=0, le=3)] = Field(
         1,
         description="Reflection bounces: 0 lights surfaces by the sky seen from the probe; "
-        "k lights them by the probe of bounce k-1 (README, Sky light and bounces).",
+        "k lights them by the probe of bounce k-1 (docs/lighting.md, Sky light and bounces).",
         examples=[1],
     )
     gltf: Annotated[GltfRef | None, BeforeValidator(gltf_short_form)] = Field(
