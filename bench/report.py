@@ -69,12 +69,30 @@ def this_machine() -> Machine:
     return Machine(cpu_model(), os.cpu_count() or 0, gl_renderer(), git_commit())
 
 
-def load_average() -> str:
-    one, five, fifteen = os.getloadavg()
-    return f"{one:.2f}, {five:.2f}, {fifteen:.2f}"
+Load = tuple[float, float, float]
 
 
-def block(command: str, machine: Machine, table: str, load_before: str, load_after: str) -> str:
+def load_average() -> Load:
+    return os.getloadavg()
+
+
+def load_line(cores: int, before: Load, after: Load) -> str:
+    """The load average around the run, and what it means for the figures."""
+
+    def show(load: Load) -> str:
+        return ", ".join(f"{x:.2f}" for x in load)
+
+    busy = max(before[0], after[0]) >= 0.75 * max(cores, 1)
+    meaning = (
+        "the cores were busy with other work too: compare the ratios within a table, "
+        "not the milliseconds"
+        if busy
+        else "the cores were mostly free"
+    )
+    return f"Load average (1, 5, 15 min): {show(before)} before, {show(after)} after; {meaning}"
+
+
+def block(command: str, machine: Machine, table: str, load_before: Load, load_after: Load) -> str:
     """The generated text between a section's markers: the heading lines, then the table."""
     date = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
     return "\n".join(
@@ -82,9 +100,7 @@ def block(command: str, machine: Machine, table: str, load_before: str, load_aft
             f"Command: `{command}`  ",
             f"Date: {date}; commit {machine.commit}  ",
             f"Machine: {machine.describe()}  ",
-            f"Load average (1, 5, 15 min): {load_before} before, {load_after} after; "
-            "other jobs ran beside the bench when the first figure is near or above the "
-            "core count, so read the ratios within a table, not the milliseconds",
+            load_line(machine.cores, load_before, load_after),
             "",
             "```text",
             table.rstrip("\n"),
@@ -102,7 +118,7 @@ def replace_block(page: str, name: str, text: str) -> str:
 
 
 def write_section(
-    module: str, command: str, table: str, load_before: str, page: Path = BENCH_PAGE
+    module: str, command: str, table: str, load_before: Load, page: Path = BENCH_PAGE
 ) -> None:
     text = block(command, this_machine(), table, load_before, load_average())
     page.write_text(replace_block(page.read_text(), section_name(module), text))

@@ -75,7 +75,7 @@ def test_write_docs_replaces_only_its_block_and_says_how_it_was_made(tmp_path: P
         "bench.engines_bench",
         "python -m bench --only engines --write-docs",
         "N  dds\n8  0.1\n",
-        "1.00, 2.00, 3.00",
+        (1.0, 2.0, 3.0),
         page=page,
     )
     text = page.read_text()
@@ -88,5 +88,8 @@ def test_write_docs_replaces_only_its_block_and_says_how_it_was_made(tmp_path: P
     assert f"GL_RENDERER {report.gl_renderer()}" in block
     assert "Load average (1, 5, 15 min): 1.00, 2.00, 3.00 before" in block
     assert "```text\nN  dds\n8  0.1\n```" in block
+    busy = report.load_line(2, (3.0, 2.0, 1.0), (0.5, 0.5, 0.5))
+    assert busy.endswith("compare the ratios within a table, not the milliseconds")
+    assert report.load_line(2, (0.2, 0.1, 0.1), (1.0, 0.5, 0.5)).endswith("mostly free")
     with pytest.raises(KeyError, match="no block for 'shadow'"):
-        report.write_section("bench.shadow_bench", "x", "t", "0", page=page)
+        report.write_section("bench.shadow_bench", "x", "t", (0.0, 0.0, 0.0), page=page)
