@@ -55,7 +55,8 @@ def git_commit() -> str:
         return run.stdout.strip() if run.returncode == 0 else ""
 
     commit = git("rev-parse", "--short=12", "HEAD") or "unknown"
-    dirty = git("status", "--porcelain", "--untracked-files=no")
+    # The page being written does not make the measured code differ from the commit.
+    dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":!docs/bench.md")
     return f"{commit} (with uncommitted changes)" if dirty else commit
 
 
