@@ -101,7 +101,7 @@ def error_table(n: int, repeat: int) -> list[str]:
 def run(quick: bool = False, sizes: tuple[int, ...] | None = None) -> str:
     sizes = sizes or ((64, 128) if quick else (128, 256, 512))
     repeat = 1 if quick else 3
-    lines = ["ms, best of runs (llvmpipe here: see the README)"]
+    lines = ["ms, best of runs (what each column is: docs/bench.md, Image-based lighting)"]
     lines += cost_table(sizes, repeat)
     lines += [""] + error_table(64 if quick else 256, repeat)
     return "\n".join(lines)

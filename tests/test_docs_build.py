@@ -42,6 +42,10 @@ def test_mkdocs_build_strict_has_no_warning(tmp_path: Path) -> None:
     assert run.returncode == 0, output
     assert "WARNING" not in output, output
     assert (tmp_path / "site" / "index.html").exists()
+    # Offline: no page loads a script or a stylesheet from elsewhere.
+    for page in (tmp_path / "site").glob("*.html"):
+        remote = re.findall(r'<(?:script|link)[^>]*(?:src|href)="(?:https?:)?//', page.read_text())
+        assert not remote, page.name
 
 
 def test_link_and_nav_validation_stay_on() -> None:
