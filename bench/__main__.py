@@ -15,6 +15,7 @@ SECTIONS = [
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
     ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
+    ("Lighting against Mitsuba 3: error and cost per scene and light", "bench.lighting_reference"),
 ]
 
 
@@ -24,7 +25,7 @@ def main() -> None:
     parser.add_argument("--only", help="run the sections whose module name contains this")
     args = parser.parse_args()
     for title, module in SECTIONS:
-        if args.only and args.only not in module:
+        if args.only and args.only.replace("-", "_") not in module:  # lighting-ref
             continue
         mod = importlib.import_module(module)  # a missing section is an error, not a skip
         print(f"\n== {title} ==")

@@ -47,3 +47,16 @@ def test_ibl_tables_run() -> None:
     lines = ibl_bench.cost_table((16,), repeat=1)
     assert len(lines) == 2 and len(lines[1].split()) == 10  # with chain/render
     assert any("worst error" in line for line in ibl_bench.error_table(16, repeat=1))
+
+
+def test_lighting_reference_rows_run_end_to_end() -> None:
+    """`python -m bench --only lighting-ref`: a direct row and the path rows of a scene with
+    a sky (tiny sizes; the figures are the bench's, not asserted here)."""
+    from bench import lighting_reference
+    from tests.reference.scenes import spheres_on_plane
+
+    (row,) = lighting_reference.direct_rows((8,), {"spheres": spheres_on_plane()})
+    assert row.split()[:3] == ["spheres", "direct", "8"]
+    rows, ratios = lighting_reference.path_rows("spheres", spheres_on_plane(), 4, 2)
+    assert [r[21:27].strip() for r in rows] == ["sky", "term", "bounce"]
+    assert ratios.startswith("spheres: ") and "x" in ratios

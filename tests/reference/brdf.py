@@ -36,7 +36,7 @@ def diffuse_weight(f: Vec, f0: Vec, base: Vec, metallic: float) -> Vec:
     return (1.0 - f[0], 1.0 - f[1], 1.0 - f[2])
 
 
-class GltfBSDF(mi.BSDF):  # type: ignore[misc]
+class GltfBSDF(mi.BSDF):
     def __init__(self, props: mi.Properties) -> None:
         mi.BSDF.__init__(self, props)
         c = props.get("base_color", mi.ScalarColor3f(0.8, 0.8, 0.8))
@@ -96,7 +96,7 @@ class GltfBSDF(mi.BSDF):  # type: ignore[misc]
         return float(self.p_spec * p_spec + (1.0 - self.p_spec) * p_diff)
 
     # -- Mitsuba's interface ---------------------------------------------------------------
-    def eval(self, ctx, si, wo, active=True):  # type: ignore[no-untyped-def]
+    def eval(self, ctx, si, wo, active=True):
         sides = self._sides(si.wi, wo)
         if sides is None:
             return mi.Color3f(0.0)
@@ -104,18 +104,18 @@ class GltfBSDF(mi.BSDF):  # type: ignore[misc]
         c = sides[1][2]
         return mi.Color3f(f[0] * c, f[1] * c, f[2] * c)
 
-    def pdf(self, ctx, si, wo, active=True):  # type: ignore[no-untyped-def]
+    def pdf(self, ctx, si, wo, active=True):
         sides = self._sides(si.wi, wo)
         return 0.0 if sides is None else self._pdf(*sides)
 
-    def eval_pdf(self, ctx, si, wo, active=True):  # type: ignore[no-untyped-def]
+    def eval_pdf(self, ctx, si, wo, active=True):
         sides = self._sides(si.wi, wo)
         if sides is None:
             return mi.Color3f(0.0), 0.0
         f, c = self.brdf(*sides), sides[1][2]
         return mi.Color3f(f[0] * c, f[1] * c, f[2] * c), self._pdf(*sides)
 
-    def sample(self, ctx, si, sample1, sample2, active=True):  # type: ignore[no-untyped-def]
+    def sample(self, ctx, si, sample1, sample2, active=True):
         s = -1.0 if si.wi.z < 0 else 1.0
         wi = mi.Vector3f(si.wi.x, si.wi.y, si.wi.z * s)
         bs = mi.BSDFSample3f()
@@ -140,7 +140,7 @@ class GltfBSDF(mi.BSDF):  # type: ignore[misc]
         bs.eta = 1.0
         return bs, mi.Color3f(f[0] * k, f[1] * k, f[2] * k)
 
-    def traverse(self, callback):  # type: ignore[no-untyped-def]
+    def traverse(self, callback):
         pass
 
     def to_string(self) -> str:

@@ -35,6 +35,12 @@ class Scene:
         self.names.append(name)
         self.objects.append(obj)
 
+    def traceable(self) -> Scene:
+        """This scene for the path tracer: its spot lights left out (Mitsuba's `spot` falls
+        off linearly in angle, KHR_lights_punctual's as t^2 in cosine: not the same light)."""
+        lights = [light for light in self.lights if light["type"] != "spot"]
+        return Scene(self.name, self.position, lights, self.objects, self.names, self.background)
+
     def request(self, n: int, *, bounces: int = 0, sky_light: float = 0.0) -> dict:
         return {
             "size": n,
@@ -156,6 +162,17 @@ def closed_room(thin: bool = False) -> Scene:
     room(sc, [-2, 0, -2], [2, 3, 2], thin, {})
     sc.add("glossy box", box([1.0, 0.4, -1.0], [0.8, 0.8, 0.8], GLOSSY, yaw=0.4))
     sc.add("metal sphere", sphere([-1.0, 0.5, 0.9], 0.5, METAL))
+    return sc
+
+
+def closed_room_suns(thin: bool = False) -> Scene:
+    """The closed room with three suns outside and no light inside: every texel is dark."""
+    sc = closed_room(thin)
+    sc.name = "closed room, suns only"
+    sc.lights = [
+        {"type": "directional", "direction": d, "intensity": 6.0}
+        for d in ([0.3, -1.0, 0.45], [0.4, -1.0, 0.3], [-1.0, -0.35, 0.2])
+    ]
     return sc
 
 
@@ -301,6 +318,11 @@ THICK: dict[str, Callable[[], Scene]] = {
     "thin-wall": thin_wall,
     "spheres": spheres_on_plane,
     "cornell": cornell,
+}
+# Dark throughout: for the leak columns (no lit texels to compare).
+DARK: dict[str, Callable[[], Scene]] = {
+    "closed-room-suns": closed_room_suns,
+    "closed-room-suns-planes": lambda: closed_room_suns(thin=True),
 }
 THIN: dict[str, Callable[[], Scene]] = {
     "closed-room-planes": lambda: closed_room(thin=True),
