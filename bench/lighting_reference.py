@@ -31,7 +31,7 @@ N_PATH = 16
 TEXELS = 256
 SPP = 256  # per seed
 HEADER = (
-    f"{'scene':20s} {'path':6s} {'N':>3s} {'mre':>8s} {'edge':>8s} {'texels':>6s} "
+    f"{'scene':23s} {'path':6s} {'N':>3s} {'mre':>8s} {'edge':>8s} {'texels':>6s} "
     f"{'edges':>5s} {'dark max':>8s} {'leaks':>6s} {'noise':>7s} {'ours ms':>8s} "
     f"{'mitsuba s':>9s}"
 )
@@ -39,7 +39,7 @@ HEADER = (
 
 def _row(name: str, kind: str, n: int, e: Errors, nz: float | None, ms: float, s: float) -> str:
     noise_cell = "exact" if nz is None else f"{100 * nz:6.2f}%"
-    return f"{name:20s} {kind:6s} {n:3d} {e.row()} {noise_cell:>7s} {ms:8.1f} {s:9.1f}"
+    return f"{name:23s} {kind:6s} {n:3d} {e.row()} {noise_cell:>7s} {ms:8.1f} {s:9.1f}"
 
 
 def direct_rows(sizes: tuple[int, ...], scenes: dict[str, Scene]) -> list[str]:
@@ -58,8 +58,10 @@ def _texels(ref: Direct, count: int) -> np.ndarray:
     return subset(ref.hit & ~ref.edge, count) | subset(ref.hit & ref.edge, count // 4)
 
 
-def path_rows(name: str, sc: Scene, texels: int, spp: int) -> tuple[list[str], str]:
-    n, sc = N_PATH, sc.traceable()
+def path_rows(
+    name: str, sc: Scene, texels: int, spp: int, n: int = N_PATH
+) -> tuple[list[str], str]:
+    sc = sc.traceable()
     ref = direct(sc.request(n), n)
     tex = _texels(ref, texels)
     ours_direct, _ = service(sc.request(n))
@@ -75,7 +77,7 @@ def path_rows(name: str, sc: Scene, texels: int, spp: int) -> tuple[list[str], s
         term = errors(ours - ours_direct, sky, ref.hit, ref.edge)
         out.append(_row(name, "sky", n, e, noise(a, b, ref.hit & ~ref.edge), ms, t1 + t2))
         out.append(
-            f"{'':20s} {'term':6s} {'':3s} {100 * term.mre:7.2f}% {100 * term.mre_edge:7.2f}%"
+            f"{'':23s} {'term':6s} {'':3s} {100 * term.mre:7.2f}% {100 * term.mre_edge:7.2f}%"
             "   (the sky light alone, ours with it minus without)"
         )
     req = sc.request(n, bounces=1, sky_light=1.0)

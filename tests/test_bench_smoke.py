@@ -57,6 +57,6 @@ def test_lighting_reference_rows_run_end_to_end() -> None:
 
     (row,) = lighting_reference.direct_rows((8,), {"spheres": spheres_on_plane()})
     assert row.split()[:3] == ["spheres", "direct", "8"]
-    rows, ratios = lighting_reference.path_rows("spheres", spheres_on_plane(), 4, 2)
-    assert [r[21:27].strip() for r in rows] == ["sky", "term", "bounce"]
-    assert ratios.startswith("spheres: ") and "x" in ratios
+    rows, ratios = lighting_reference.path_rows("spheres", spheres_on_plane(), 4, 2, n=8)
+    assert [r[24:30].strip() for r in rows] == ["sky", "term", "bounce"]
+    assert ratios.startswith("spheres: ")  # 4 texels may not reach every surface

@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import mitsuba as mi
@@ -64,7 +65,7 @@ def _light_sample(light: dict, p: np.ndarray) -> tuple[np.ndarray, float, np.nda
 
 def direct(req: dict, n: int) -> Direct:
     """The noise-free direct-light reference of a request's scene at face size n."""
-    t0 = _now()
+    t0 = time.perf_counter()
     scene = load(req, lights=False, sky=False)
     sc = req["scene"]
     lights = sc.get("lights", [])
@@ -105,7 +106,7 @@ def direct(req: dict, n: int) -> Direct:
         rgb[f, j, i] = exposure * (lo + np.asarray(mat["emissive"], float))
     hit = obj >= 0
     shadowed = hit & ~vis.any(-1)
-    return Direct(rgb, hit, obj, edges(obj, normal, vis), shadowed, _now() - t0)
+    return Direct(rgb, hit, obj, edges(obj, normal, vis), shadowed, time.perf_counter() - t0)
 
 
 def edges(obj: np.ndarray, normal: np.ndarray, vis: np.ndarray) -> np.ndarray:
@@ -141,7 +142,7 @@ def path(
     roulette), and its seconds. max_depth 2 is direct light, 3 adds one indirect bounce.
     Only the texels in `texels` (a (6, n, n) mask; all by default) are traced, the rest NaN:
     the suite spends its samples on a subset, where the noise per texel is what counts."""
-    t0 = _now()
+    t0 = time.perf_counter()
     scene = load(req, lights=lights)
     integ = mi.load_dict({"type": "path", "max_depth": max_depth, "rr_depth": 1 << 20})
     sampler = mi.load_dict({"type": "independent", "sample_count": spp})
@@ -160,10 +161,4 @@ def path(
             acc += value
             sampler.advance()
         out[f, j, i] = np.array(acc) / spp
-    return exposure * out, _now() - t0
-
-
-def _now() -> float:
-    import time
-
-    return time.perf_counter()
+    return exposure * out, time.perf_counter() - t0
