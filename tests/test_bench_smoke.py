@@ -93,3 +93,16 @@ def test_write_docs_replaces_only_its_block_and_says_how_it_was_made(tmp_path: P
     assert report.load_line(2, (0.2, 0.1, 0.1), (1.0, 0.5, 0.5)).endswith("mostly free")
     with pytest.raises(KeyError, match="no block for 'shadow'"):
         report.write_section("bench.shadow_bench", "x", "t", (0.0, 0.0, 0.0), page=page)
+
+
+def test_lighting_reference_rows_run_end_to_end() -> None:
+    """`python -m bench --only lighting-ref`: a direct row and the path rows of a scene with
+    a sky (tiny sizes; the figures are the bench's, not asserted here)."""
+    from bench import lighting_reference
+    from tests.reference.scenes import spheres_on_plane
+
+    (row,) = lighting_reference.direct_rows((8,), {"spheres": spheres_on_plane()})
+    assert row.split()[:3] == ["spheres", "direct", "8"]
+    rows, ratios = lighting_reference.path_rows("spheres", spheres_on_plane(), 4, 2, n=8)
+    assert [r[24:30].strip() for r in rows] == ["sky", "term", "bounce"]
+    assert ratios.startswith("spheres: ")  # 4 texels may not reach every surface
