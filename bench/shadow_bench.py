@@ -1,10 +1,12 @@
 """Issue 10 speed tables: what shadows cost. The bench scene (renderer.demo) with 1, 4 and
 16 lights of one kind, rendered with and without shadows in turns on the same context; the
-ratio is shadowed / unshadowed time of the whole probe render (faces drawn, read back).
+ratio is shadowed / unshadowed time of the whole probe render (faces drawn, read back),
+the maps drawn for each render (the renderer's kept maps emptied first).
 And what sky light and each bounce cost (`sky_rows`): the bench scene with its own lights
 and `sky_light` 1 at `bounces` 0..3 against the same probe with `sky_light` 0, cold (the
 renderer's environment cache emptied before each render, so the chain is built: what a
-first request pays) and warm (the chain cached: the environment term alone).
+first request pays; the kept shadow maps emptied too) and warm (the chain cached: the
+environment term alone).
 
 Goal on llvmpipe: one shadowed directional light at most 1.5x the unshadowed probe at
 N = 256."""
@@ -45,6 +47,10 @@ def rows(
     sizes: tuple[int, ...], counts: tuple[int, ...], kinds: tuple[str, ...], repeat: int
 ) -> Iterator[tuple[str, int, int, float, float]]:
     renderer = get_renderer()
+
+    def drawn(req: Any) -> None:
+        renderer.shadow_maps.clear()  # the maps are drawn, not the kept ones reused
+        renderer.render(req)
     for kind in kinds:
         for n in sizes:
             for count in counts:
@@ -53,7 +59,7 @@ def rows(
                 goal = (kind, n, count) == ("directional", 256, 1)
                 best = interleaved_best(
                     {
-                        "on": timed(partial(renderer.render, on)),
+                        "on": timed(partial(drawn, on)),
                         "off": timed(partial(renderer.render, off)),
                     },
                     3 * repeat if goal else repeat,
@@ -73,6 +79,7 @@ def sky_rows(n: int, repeat: int) -> Iterator[tuple[str, float, float, float]]:
 
     def cold(req: Any) -> None:
         cache.clear()  # every environment of the chain is built again
+        renderer.shadow_maps.clear()  # with its bounce probes' shadow maps
         renderer.render(req)
 
     off = timed(partial(renderer.render, _sky_request(n, 0.0, 1)))

@@ -27,6 +27,7 @@ class EnvironmentTexture:
     size: int  # equirect height or face edge
     # Equirect: the mean of the top and bottom rows, the value at each pole.
     poles: tuple[tuple[float, ...], tuple[float, ...]] = ((0.0,) * 3, (0.0,) * 3)
+    black: bool = False  # every texel 0: the sky lights nothing (renderer/skylight/skip.py)
 
     @property
     def kind(self) -> str:
@@ -38,19 +39,20 @@ class EnvironmentTexture:
 
 def _upload(ctx: moderngl.Context, env: Environment) -> EnvironmentTexture:
     data = np.ascontiguousarray(env.pixels, dtype=np.float32)
+    black = not np.any(data)
     if env.layout == "equirect":
         h, w = data.shape[:2]
         tex = ctx.texture((w, h), 3, data.tobytes(), dtype="f4")  # row 0 (the top) at v = 0
         tex.repeat_x, tex.repeat_y = True, False  # longitude wraps; latitude clamps at poles
         tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
         poles = (_mean(data[0]), _mean(data[-1]))
-        return EnvironmentTexture(tex, env.layout, h, poles)
+        return EnvironmentTexture(tex, env.layout, h, poles, black)
     n = data.shape[1]
     cube = ctx.texture_cube((n, n), 3, dtype="f4")
     for f in range(6):  # our faces are GL's faces, top row first (README Conventions)
         cube.write(f, data[f].tobytes())
     cube.filter = (moderngl.LINEAR, moderngl.LINEAR)
-    return EnvironmentTexture(cube, env.layout, n)
+    return EnvironmentTexture(cube, env.layout, n, black=black)
 
 
 def _mean(row: np.ndarray) -> tuple[float, ...]:

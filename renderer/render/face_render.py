@@ -19,7 +19,7 @@ from .. import skylight
 from ..request import RenderRequest
 from ..skylight import EnvironmentCache
 from . import lights as light_uniforms
-from . import shaders, shadow_pass
+from . import shaders, shadow_cache, shadow_pass
 from .environment import SkyImageCache
 from .face_passes import FacePasses, finish_level
 from .geometry import SceneGeometry, build_geometry
@@ -29,6 +29,7 @@ from .gltf_scene import GpuScene, SceneCache
 from .passes import Pass, face_groups, plan_passes, texel_bytes
 from .scene_draw import Drawables
 from .seams import average_edges
+from .shadow_cache import ShadowMaps
 
 MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
 DEFAULT_SCENE_CACHE_BYTES = 1 << 30  # uploaded glTF scenes kept between renders
@@ -59,6 +60,7 @@ class CubeRenderer(FacePasses):
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
+        self.shadow_maps = ShadowMaps(self.shadow_targets)  # atlases by scene and lights
         self.environments = EnvironmentCache(self.ctx)  # sky light and bounces
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
@@ -75,6 +77,7 @@ class CubeRenderer(FacePasses):
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
+        self.shadow_maps.clear()
         self.shadow_targets.clear()
         self.environments.clear()
         self.post_vao.release()
@@ -101,7 +104,10 @@ class CubeRenderer(FacePasses):
         # Nested renders must not trim: the scene cache would release `gltf` under this one.
         self._depth += 1
         try:
-            env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
+            # No chain where it would change no pixel (skylight/skip.py).
+            env = None
+            if not sky_mask and skylight.chain_changes_pixels(req, geometry, gltf, self.sky_images):
+                env = skylight.environment(self, req, geometry, gltf)
             eight_bit = req.pixel == "rgba8"
             self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
             self._mark = time.perf_counter()
@@ -114,7 +120,16 @@ class CubeRenderer(FacePasses):
                 )
                 if sky_mask:
                     lights = []
-                plan = shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
+                # Unlit surfaces read no shadow; a kept atlas is this scene's (shadow_cache).
+                plan, atlas, map_key = None, None, ""
+                if any(x.shadows for x in lights) and skylight.reads_light(geometry, gltf):
+                    map_key = shadow_cache.map_key(req, geometry, lights)
+                    atlas = self.shadow_maps.find(map_key)
+                    plan = (
+                        atlas.plan
+                        if atlas is not None
+                        else shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
+                    )
                 scene_prog = self._scene_program(req, lights, plan is not None, env, sky_mask)
                 scene = Drawables(
                     self._upload(geometry, scene_prog, scope),
@@ -127,10 +142,12 @@ class CubeRenderer(FacePasses):
                     for prog in self._lit_programs(scene_prog, scene):
                         self.environments.write_uniforms(prog, env, req.scene.sky_light)
                 if plan is not None:
-                    depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
-                    atlas = shadow_pass.draw_atlas(
-                        self.ctx, depth_prog, self.shadow_targets, plan, geometry, gltf, scope
-                    )
+                    if atlas is None:
+                        depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+                        atlas = shadow_pass.draw_atlas(
+                            self.ctx, depth_prog, self.shadow_maps, plan, geometry, gltf, scope
+                        )
+                        self.shadow_maps.keep(map_key, atlas)
                     atlas.write_uniforms(scene_prog)
                     if scene.gltf is not None:
                         for vao in scene.gltf.vaos.values():
@@ -150,6 +167,7 @@ class CubeRenderer(FacePasses):
             self._depth -= 1
             if self._depth == 0:
                 self.targets.trim()
+                self.shadow_maps.trim()
                 self.shadow_targets.trim()
                 self.gltf_programs.trim()
                 self.scenes.trim()

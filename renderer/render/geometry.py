@@ -23,6 +23,8 @@ class SceneGeometry:
     vertices: np.ndarray  # (V, 14) float32
     indices: np.ndarray  # (T*3,) uint32
     one_sided: int = 0  # leading indices whose triangles may be drawn with back faces culled
+    # Which scene objects those are: what of the geometry depends on the eye, bar the order.
+    one_sided_objects: frozenset[int] = frozenset()
 
     @property
     def triangle_count(self) -> int:
@@ -191,5 +193,8 @@ def build_geometry(
         return SceneGeometry(np.zeros((0, FLOATS_PER_VERTEX), np.float32), np.zeros(0, np.uint32))
     one_sided_indices = sum(meshes[i][2].size for i in one_sided)
     return SceneGeometry(
-        np.concatenate(verts), np.concatenate(idx).astype(np.uint32), one_sided_indices
+        np.concatenate(verts),
+        np.concatenate(idx).astype(np.uint32),
+        one_sided_indices,
+        frozenset(one_sided),
     )

@@ -54,6 +54,11 @@ class GLCache:
             self._evict_oldest()
         return value
 
+    def pop(self, key: Any) -> tuple[Any, ...] | None:
+        """Take an entry out without releasing it (the caller owns it then)."""
+        self.sizes.pop(key, None)
+        return self.items.pop(key, None)
+
     def trim(self) -> None:
         """Between renders: back within the byte bound, however recent the entries."""
         while self.items and self.nbytes > self.max_bytes:

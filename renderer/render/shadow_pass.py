@@ -1,5 +1,6 @@
 """The shadow atlas of one render: which tiles the lights need (shadows.plan) for the
-request's objects and the glTF scene, and the depth draw of both into a reused target."""
+request's objects and the glTF scene, and the depth draw of both into a target of its own
+(kept by shadow_cache.ShadowMaps for the next probe of the scene)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import numpy as np
 from ..request import RenderRequest
 from . import shadow_gltf, shadows
 from .geometry import SceneGeometry
-from .gl_cache import GLCache, Scope
+from .gl_cache import Scope
 from .gltf_scene import GpuScene
+from .shadow_cache import ShadowMaps
 from .shadow_casters import CasterGroups, group
 
 
@@ -54,7 +56,7 @@ def plan(
 def draw_atlas(
     ctx: moderngl.Context,
     prog: moderngl.Program,
-    targets: GLCache,
+    maps: ShadowMaps,
     p: shadows.ShadowPlan,
     geometry: SceneGeometry,
     gltf: GpuScene | None,
@@ -86,9 +88,14 @@ def draw_atlas(
     if gltf is not None and p.gltf_groups is not None:
         items = shadow_gltf.GltfCasters(ctx, prog, gltf, p.gltf_groups, scope)
         draws.append(lambda vp, tile: items.draw(vp, tile.skip))
-    w, h = p.size
-    target = targets.get(p.size, lambda: shadows.make_target(ctx, p.size), nbytes=4 * w * h)
-    return shadows.ShadowAtlas(ctx, p, draws, target)
+    # A target of its own (pooled, else new): the atlas outlives this render in `maps`.
+    target = maps.target(p.size, lambda: shadows.make_target(ctx, p.size))
+    try:
+        return shadows.ShadowAtlas(ctx, p, draws, target)
+    except Exception:
+        for obj in reversed(target):
+            obj.release()
+        raise
 
 
 def _request_casters(

@@ -3,6 +3,8 @@
 - `environment(renderer, req, geometry, gltf)`: the request's environment (GGX-prefiltered
   cube, SH9 irradiance), from the renderer's LRU or built bottom-up (chain.py), or None
   when the scene has no surfaces or `sky_light` is 0.
+- `chain_changes_pixels(req, geometry, gltf, sky_images)`: False where the environment
+  would add nothing to any pixel (skip.py), so the renderer builds no chain.
 - `ENV_GLSL`: the shader side (uniforms and `env_light`), shared by both scene programs.
 """
 
@@ -11,6 +13,7 @@ from __future__ import annotations
 from .chain import ENV_SIZE, bounce_request, environment, environment_key
 from .environment import Environment, EnvironmentCache
 from .glsl import ENV_GLSL
+from .skip import chain_changes_pixels, reads_light
 
 __all__ = [
     "ENV_GLSL",
@@ -18,6 +21,8 @@ __all__ = [
     "Environment",
     "EnvironmentCache",
     "bounce_request",
+    "chain_changes_pixels",
     "environment",
     "environment_key",
+    "reads_light",
 ]

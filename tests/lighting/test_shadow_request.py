@@ -10,6 +10,7 @@ from renderer.cache_key import cache_key
 from renderer.limits import RenderLimits
 from renderer.pipeline import render_request
 from renderer.render import shadows
+from renderer.render.face_render import get_renderer
 from renderer.validate import error_lines, validate_request
 
 LIGHTS = [
@@ -56,6 +57,7 @@ def test_one_atlas_per_probe(monkeypatch: pytest.MonkeyPatch, samples: int) -> N
         real(self, ctx, p, draws, target)
 
     monkeypatch.setattr(shadows.ShadowAtlas, "__init__", counting)
+    get_renderer().shadow_maps.clear()  # a kept atlas of this scene would be reused
     body = {
         "size": 32,
         "format": "ktx2",
