@@ -34,6 +34,7 @@ class Accessors:
         self._views: dict[int, bytes] = {}
         self._cache: dict[tuple[int, bool], np.ndarray] = {}
         self._n_accessors = len(array(self.doc, "accessors", ""))
+        self.decoded: dict[int, Any] = {}  # images decoded ahead (images.prefetch)
 
     def header(self, ref: Any, path: str) -> tuple[int, Obj, int, str]:
         """(index, accessor json, count, type) without reading any data."""

@@ -1,9 +1,12 @@
-"""Images: PNG, JPEG and WebP via Pillow, size-checked from the header before decoding."""
+"""Images: PNG, JPEG and WebP via Pillow, size-checked from the header before decoding;
+a file's images decoded in threads where they fit the limits together (prefetch)."""
 
 from __future__ import annotations
 
 import io
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from PIL import Image
@@ -30,6 +33,49 @@ def image_bytes(acc: Accessors, index: int) -> tuple[bytes, str]:
     return data, where
 
 
+def _open(data: bytes) -> Image.Image:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        return Image.open(io.BytesIO(data), formats=list(FORMATS.values()))
+
+
+def _decoded(im: Image.Image) -> np.ndarray:
+    im.load()
+    return _rgba8(im)
+
+
+def prefetch(acc: Accessors, indices: list[int], max_pixels: int, budget: int) -> None:
+    """Decode the images `indices` in threads (Pillow's decoders release the GIL), kept in
+    `acc.decoded` for decode_image, which still makes every check in its order and raises
+    a failed decode's error only when the image is used. Only when all of them fit
+    `max_pixels` each and `budget` together (from their headers), as they must to be used:
+    else none, and decode_image decodes each as it comes."""
+    todo: dict[int, Image.Image] = {}
+    total = 0
+    for i in indices:
+        try:
+            im = _open(image_bytes(acc, i)[0])
+        except Exception:  # decode_image raises it in its own words, if the image is used
+            continue
+        w, h = im.size
+        total += w * h
+        if w * h > max_pixels or total > budget:
+            return
+        todo[i] = im
+    if len(todo) < 2:
+        return
+
+    def one(im: Image.Image) -> np.ndarray | Exception:
+        try:
+            return _decoded(im)
+        except Exception as exc:  # kept for decode_image to report
+            return exc
+
+    with ThreadPoolExecutor(max_workers=min(len(todo), os.cpu_count() or 1)) as pool:
+        for i, result in zip(todo, pool.map(one, todo.values()), strict=True):
+            acc.decoded[i] = result
+
+
 def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np.ndarray:
     """(H, W, 4) uint8 RGBA, top row first. The format is sniffed from the bytes (files often
     mislabel mimeType) but must be one glTF allows. `budget`: texels left for this file's
@@ -38,7 +84,7 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-            im = Image.open(io.BytesIO(data), formats=list(FORMATS.values()))
+            im = _open(data)
             w, h = im.size  # from the header: nothing is decoded yet
             if w * h > max_pixels:
                 raise GltfError(where, _too_big(w, h, max_pixels))
@@ -50,8 +96,10 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
                 )
             if w < 1 or h < 1:
                 raise GltfError(where, "has no texels")
-            im.load()
-            rgba = _rgba8(im)
+            done = acc.decoded.pop(index, None)
+            if isinstance(done, Exception):
+                raise done
+            rgba = done if done is not None else _decoded(im)
     except Image.DecompressionBombError as exc:
         # Pillow's own guard (above 2 x Image.MAX_IMAGE_PIXELS) fires while opening, before
         # ours can see the size: also a refusal before any decoding.

@@ -8,9 +8,9 @@ from typing import TypeVar
 import numpy as np
 
 from ..limits import RenderLimits, default_limits
-from . import extensions, instancing, lights
+from . import extensions, images, instancing, lights
 from .accessors import Accessors
-from .bake import bake, prepare
+from .bake import bake, column_bounds, prepare
 from .container import Container, open_container
 from .jsonpath import Obj, array, as_index, numbers, obj
 from .materials import Materials
@@ -44,6 +44,8 @@ class Reader:
         self.n_materials = len(array(self.doc, "materials", ""))
         self.n_meshes = len(array(self.doc, "meshes", ""))
         self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}
+        self._prefetched = False
+        self.every_image = False  # inspect_gltf decodes every image, used or not
 
     def warn(self, text: str) -> None:
         if text not in self.warnings:
@@ -82,6 +84,12 @@ class Reader:
         s = scene_index(self.doc, scene)
         placed = place(self.doc, s)
         self.count(placed, s)
+        if not self._prefetched:  # once the limits passed: the images, decoded in threads
+            self._prefetched = True
+            n = len(array(self.doc, "images", ""))
+            indices = list(range(n)) if self.every_image else _texture_images(self.doc, n)
+            lim = self.limits
+            images.prefetch(self.acc, indices, lim.max_texture_pixels, self.materials.budget)
         items: list[DrawItem] = []
         found_lights: list[LightData] = []
         used: set[int] = set()
@@ -178,11 +186,28 @@ class Reader:
         return w
 
 
+def _texture_images(doc: Obj, n: int) -> list[int]:
+    """The images textures name (`source`, EXT_texture_webp's): those materials can use.
+    Anything malformed is left to the readers, which report it."""
+    found: set[int] = set()
+    textures = doc.get("textures")
+    for tex in textures if isinstance(textures, list) else []:
+        if not isinstance(tex, dict):
+            continue
+        ext = tex.get("extensions")
+        webp = ext.get("EXT_texture_webp") if isinstance(ext, dict) else None
+        for src in (tex.get("source"), webp.get("source") if isinstance(webp, dict) else None):
+            if type(src) is int and 0 <= src < n:
+                found.add(src)
+    return sorted(found)
+
+
 def _bounds(items: list[DrawItem]) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     if not items:
         return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
-    lo = np.min([it.positions.min(axis=0) for it in items], axis=0)
-    hi = np.max([it.positions.max(axis=0) for it in items], axis=0)
+    boxes = [column_bounds(it.positions) for it in items]
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
     return (float(lo[0]), float(lo[1]), float(lo[2])), (float(hi[0]), float(hi[1]), float(hi[2]))
 
 
@@ -218,6 +243,7 @@ def inspect_gltf(data: bytes, *, limits: RenderLimits | None = None) -> SceneInf
 def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     reader = Reader(open_container(data), limits)
     doc = reader.doc
+    reader.every_image = True
     n_scenes = len(array(doc, "scenes", ""))
     default = scene_index(doc, None)
     main = reader.scene(default)

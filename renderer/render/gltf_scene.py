@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import moderngl
 import numpy as np
 
+from ..gltf.bake import column_bounds
 from ..gltf.model import DrawItem, ImportedScene, MaterialData
 from .gl_samplers import GLSampler
 from .gltf_shaders import FLOATS_PER_VERTEX, Variant, material_textures, variant
@@ -125,7 +126,7 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
             verts.append(block)
             idx.append(it.indices.astype(np.uint32) + np.uint32(base))
             parts.append((first, len(it.indices)))
-            corners.append(_box_corners(block[:, :3].min(axis=0), block[:, :3].max(axis=0)))
+            corners.append(_box_corners(*column_bounds(it.positions)))
             base += len(it.positions)
             first += len(it.indices)
         box = np.asarray(corners, dtype=np.float64)
