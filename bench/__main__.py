@@ -13,7 +13,9 @@ SECTIONS = [
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
+    ("glTF upload: validate and import against trimesh's load", "bench.upload_bench"),
     ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
+    ("Skip and share: the defaults against the plain probe", "bench.share_bench"),
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
 ]
 
