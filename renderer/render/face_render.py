@@ -11,6 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import moderngl
 import numpy as np
@@ -70,6 +71,7 @@ class CubeRenderer(FacePasses):
         self.last_timings: dict[str, float] = {}
         self._mark = 0.0
         self._depth = 0  # renders in progress (a sky-light chain renders inside its probe)
+        self._last_geometry: tuple[Any, list[Any], SceneGeometry] | None = None
 
     def release(self) -> None:
         self.scenes.clear()
@@ -97,9 +99,7 @@ class CubeRenderer(FacePasses):
         `sky_mask`: every surface black, no lights (bounce 0 of renderer/skylight)."""
         if req.scene.gltf is not None and gltf is None:  # never silently without the file
             raise ValueError("scene.gltf names a scene: pass it (renderer.pipeline loads it)")
-        geometry = (
-            geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
-        )
+        geometry = geometry if geometry is not None else self._geometry(req)
         # First, as renders of their own: the environment chain its surfaces are lit by.
         # Nested renders must not trim: the scene cache would release `gltf` under this one.
         self._depth += 1
@@ -172,6 +172,16 @@ class CubeRenderer(FacePasses):
                 self.gltf_programs.trim()
                 self.scenes.trim()
                 self.sky_images.trim()
+
+    def _geometry(self, req: RenderRequest) -> SceneGeometry:
+        """build_geometry, kept for the next render of the same objects, position and near:
+        a probe's bounce probes share its objects list (model_copy) and its position."""
+        key = (id(req.scene.objects), tuple(req.position), req.near)
+        if self._last_geometry is not None and self._last_geometry[0] == key:
+            return self._last_geometry[2]
+        geometry = build_geometry(req.scene, req.position, req.near)
+        self._last_geometry = (key, req.scene.objects, geometry)  # holds the list: id stays
+        return geometry
 
     def _render_pass(
         self, req: RenderRequest, p: Pass, scene: Drawables, srgb_out: bool

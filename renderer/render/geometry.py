@@ -156,7 +156,9 @@ def _nearness(pts: np.ndarray, eye: np.ndarray) -> tuple[bool, float]:
     last, so that early depth testing shades fewer fragments that are then drawn over."""
     if len(pts) == 0:
         return False, 0.0
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    cols = pts.T  # per strided column: far faster in numpy than along axis 0 (exact)
+    lo = np.array([cols[k].min() for k in range(3)])
+    hi = np.array([cols[k].max() for k in range(3)])
     centre = 0.5 * (lo + hi)
     radius = float(np.linalg.norm(pts - centre, axis=1).max())
     dist = float(np.linalg.norm(centre - eye))
