@@ -11,6 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import moderngl
 import numpy as np
@@ -19,7 +20,7 @@ from .. import skylight
 from ..request import RenderRequest
 from ..skylight import EnvironmentCache
 from . import lights as light_uniforms
-from . import shaders, shadow_pass
+from . import shaders, shadow_cache, shadow_pass
 from .environment import SkyImageCache
 from .face_passes import FacePasses, finish_level
 from .geometry import SceneGeometry, build_geometry
@@ -29,6 +30,7 @@ from .gltf_scene import GpuScene, SceneCache
 from .passes import Pass, face_groups, plan_passes, texel_bytes
 from .scene_draw import Drawables
 from .seams import average_edges
+from .shadow_cache import ShadowMaps
 
 MAX_CACHED_TARGET_BYTES = 512 << 20  # render targets kept for reuse between renders
 DEFAULT_SCENE_CACHE_BYTES = 1 << 30  # uploaded glTF scenes kept between renders
@@ -59,6 +61,7 @@ class CubeRenderer(FacePasses):
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
+        self.shadow_maps = ShadowMaps(self.shadow_targets)  # atlases by scene and lights
         self.environments = EnvironmentCache(self.ctx)  # sky light and bounces
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
@@ -68,6 +71,7 @@ class CubeRenderer(FacePasses):
         self.last_timings: dict[str, float] = {}
         self._mark = 0.0
         self._depth = 0  # renders in progress (a sky-light chain renders inside its probe)
+        self._last_geometry: tuple[Any, list[Any], SceneGeometry] | None = None
 
     def release(self) -> None:
         self.scenes.clear()
@@ -75,6 +79,7 @@ class CubeRenderer(FacePasses):
         self.gltf_programs.clear()
         self.programs.clear()
         self.targets.clear()
+        self.shadow_maps.clear()
         self.shadow_targets.clear()
         self.environments.clear()
         self.post_vao.release()
@@ -94,14 +99,15 @@ class CubeRenderer(FacePasses):
         `sky_mask`: every surface black, no lights (bounce 0 of renderer/skylight)."""
         if req.scene.gltf is not None and gltf is None:  # never silently without the file
             raise ValueError("scene.gltf names a scene: pass it (renderer.pipeline loads it)")
-        geometry = (
-            geometry if geometry is not None else build_geometry(req.scene, req.position, req.near)
-        )
+        geometry = geometry if geometry is not None else self._geometry(req)
         # First, as renders of their own: the environment chain its surfaces are lit by.
         # Nested renders must not trim: the scene cache would release `gltf` under this one.
         self._depth += 1
         try:
-            env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
+            # No chain where it would change no pixel (skylight/skip.py).
+            env = None
+            if not sky_mask and skylight.chain_changes_pixels(req, geometry, gltf, self.sky_images):
+                env = skylight.environment(self, req, geometry, gltf)
             eight_bit = req.pixel == "rgba8"
             self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
             self._mark = time.perf_counter()
@@ -114,7 +120,16 @@ class CubeRenderer(FacePasses):
                 )
                 if sky_mask:
                     lights = []
-                plan = shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
+                # Unlit surfaces read no shadow; a kept atlas is this scene's (shadow_cache).
+                plan, atlas, map_key = None, None, ""
+                if any(x.shadows for x in lights) and skylight.reads_light(geometry, gltf):
+                    map_key = shadow_cache.map_key(req, geometry, lights)
+                    atlas = self.shadow_maps.find(map_key)
+                    plan = (
+                        atlas.plan
+                        if atlas is not None
+                        else shadow_pass.plan(req, geometry, gltf, lights, self.max_dim)
+                    )
                 scene_prog = self._scene_program(req, lights, plan is not None, env, sky_mask)
                 scene = Drawables(
                     self._upload(geometry, scene_prog, scope),
@@ -127,10 +142,12 @@ class CubeRenderer(FacePasses):
                     for prog in self._lit_programs(scene_prog, scene):
                         self.environments.write_uniforms(prog, env, req.scene.sky_light)
                 if plan is not None:
-                    depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
-                    atlas = shadow_pass.draw_atlas(
-                        self.ctx, depth_prog, self.shadow_targets, plan, geometry, gltf, scope
-                    )
+                    if atlas is None:
+                        depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
+                        atlas = shadow_pass.draw_atlas(
+                            self.ctx, depth_prog, self.shadow_maps, plan, geometry, gltf, scope
+                        )
+                        self.shadow_maps.keep(map_key, atlas)
                     atlas.write_uniforms(scene_prog)
                     if scene.gltf is not None:
                         for vao in scene.gltf.vaos.values():
@@ -150,10 +167,21 @@ class CubeRenderer(FacePasses):
             self._depth -= 1
             if self._depth == 0:
                 self.targets.trim()
+                self.shadow_maps.trim()
                 self.shadow_targets.trim()
                 self.gltf_programs.trim()
                 self.scenes.trim()
                 self.sky_images.trim()
+
+    def _geometry(self, req: RenderRequest) -> SceneGeometry:
+        """build_geometry, kept for the next render of the same objects, position and near:
+        a probe's bounce probes share its objects list (model_copy) and its position."""
+        key = (id(req.scene.objects), tuple(req.position), req.near)
+        if self._last_geometry is not None and self._last_geometry[0] == key:
+            return self._last_geometry[2]
+        geometry = build_geometry(req.scene, req.position, req.near)
+        self._last_geometry = (key, req.scene.objects, geometry)  # holds the list: id stays
+        return geometry
 
     def _render_pass(
         self, req: RenderRequest, p: Pass, scene: Drawables, srgb_out: bool

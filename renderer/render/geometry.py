@@ -23,6 +23,8 @@ class SceneGeometry:
     vertices: np.ndarray  # (V, 14) float32
     indices: np.ndarray  # (T*3,) uint32
     one_sided: int = 0  # leading indices whose triangles may be drawn with back faces culled
+    # Which scene objects those are: what of the geometry depends on the eye, bar the order.
+    one_sided_objects: frozenset[int] = frozenset()
 
     @property
     def triangle_count(self) -> int:
@@ -154,7 +156,9 @@ def _nearness(pts: np.ndarray, eye: np.ndarray) -> tuple[bool, float]:
     last, so that early depth testing shades fewer fragments that are then drawn over."""
     if len(pts) == 0:
         return False, 0.0
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    cols = pts.T  # per strided column: far faster in numpy than along axis 0 (exact)
+    lo = np.array([cols[k].min() for k in range(3)])
+    hi = np.array([cols[k].max() for k in range(3)])
     centre = 0.5 * (lo + hi)
     radius = float(np.linalg.norm(pts - centre, axis=1).max())
     dist = float(np.linalg.norm(centre - eye))
@@ -191,5 +195,8 @@ def build_geometry(
         return SceneGeometry(np.zeros((0, FLOATS_PER_VERTEX), np.float32), np.zeros(0, np.uint32))
     one_sided_indices = sum(meshes[i][2].size for i in one_sided)
     return SceneGeometry(
-        np.concatenate(verts), np.concatenate(idx).astype(np.uint32), one_sided_indices
+        np.concatenate(verts),
+        np.concatenate(idx).astype(np.uint32),
+        one_sided_indices,
+        frozenset(one_sided),
     )
