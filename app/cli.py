@@ -22,6 +22,7 @@ EXIT_INVALID = 2
 def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    from .http.errors import wire_answer
     from .http.server_protocol import protocol_class
     from .logs import configure_logging
     from .main import create_app
@@ -54,7 +55,9 @@ def _serve(args: argparse.Namespace) -> int:
         timeout_graceful_shutdown=10,
         # Slow or hostile clients: uvicorn's own limits, plus a head deadline and size bound
         # (server_protocol.py); the body deadline is in request_body.py.
-        http=protocol_class(settings.header_timeout_s, settings.max_header_bytes),
+        http=protocol_class(
+            settings.header_timeout_s, settings.max_header_bytes, wire_answer
+        ),
         timeout_keep_alive=settings.keep_alive_s,
         limit_concurrency=settings.max_connections,
         h11_max_incomplete_event_size=settings.max_header_bytes,

@@ -23,7 +23,7 @@ from renderer.limits import RenderLimits
 from renderer.request import ImageBackground, RenderRequest, parse_json
 from renderer.validate import validate_request
 
-from .workers.orphans import exit_with_parent
+from .workers.orphans import helper_process_init
 
 # A child holds a parsed body's objects until it returns; replacing children now and then
 # hands their memory back to the system (CPython keeps freed arenas).
@@ -83,7 +83,7 @@ class ValidationPool:
                 max_workers=self.processes,
                 mp_context=multiprocessing.get_context("spawn"),
                 max_tasks_per_child=_TASKS_PER_CHILD,
-                initializer=exit_with_parent,
+                initializer=helper_process_init,
             )
         return self._pool
 

@@ -8,7 +8,9 @@ class hierarchy, most specific first.
 
 from __future__ import annotations
 
+import json
 import logging
+import re
 import time
 from dataclasses import dataclass
 from http import HTTPStatus
@@ -50,10 +52,13 @@ from .request_body import (
     ServerBusy,
     UnsupportedMediaType,
 )
+from .server_protocol import HeadersTooLarge, MalformedRequest
 
 log = logging.getLogger("cubeprobe.errors")
 
 PROBLEM_TYPE = "application/problem+json"
+# A Python object's default repr (`<_io.BytesIO object at 0x7f...>`) inside a library's message.
+_ADDRESS = re.compile(r"<([^<>]*?) at 0x[0-9a-fA-F]+>")
 MAX_FIELD_ERRORS = 50
 
 
@@ -74,6 +79,8 @@ class ErrorRule:
 # fmt: off
 ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(MalformedJSON, 400, "malformed-json", "Malformed JSON"),
+    # Framing llhttp refuses (server_protocol.py answers it before any route is reached).
+    ErrorRule(MalformedRequest, 400, "malformed-request", "Malformed HTTP request"),
     # The client left mid-upload; nobody reads this answer, but it is not a server error.
     ErrorRule(ClientDisconnect, 400, "incomplete-body", "Incomplete request body",
               "the client disconnected before the body was complete"),
@@ -96,6 +103,7 @@ ERROR_TABLE: tuple[ErrorRule, ...] = (
     ErrorRule(UnsupportedSceneType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(UnsupportedImageType, 415, "unsupported-media-type", "Unsupported media type"),
     ErrorRule(RangeNotSatisfiable, 416, "range-not-satisfiable", "Range not satisfiable"),
+    ErrorRule(HeadersTooLarge, 431, "headers-too-large", "Request header fields too large"),
     ErrorRule(ValidationError, 422, "invalid-request", "Invalid request"),
     ErrorRule(RequestValidationError, 422, "invalid-parameter", "Invalid parameter"),
     ErrorRule(OutputTooLarge, 422, "output-too-large", "Output too large"),
@@ -213,6 +221,12 @@ def _field_errors(exc: BaseException) -> list[dict[str, str]]:
     ][:MAX_FIELD_ERRORS]
 
 
+def public_text(text: str) -> str:
+    """`text` without Python object addresses: they say nothing to a client and tell an
+    attacker about the server's memory layout."""
+    return _ADDRESS.sub(r"<\1>", text)
+
+
 def problem(
     request: Request,
     status: int,
@@ -226,11 +240,11 @@ def problem(
         "type": f"urn:cubeprobe:problem:{slug}",
         "title": title,
         "status": status,
-        "detail": detail,
+        "detail": public_text(detail),
         "instance": request.url.path,
     }
     if errors:
-        body["errors"] = errors
+        body["errors"] = [{**e, "message": public_text(e["message"])} for e in errors]
     return JSONResponse(
         body,
         status_code=status,
@@ -277,6 +291,26 @@ async def handle(request: Request, exc: Exception) -> Response:
             exc_info=rule.exc is Exception,
         )
     return problem(request, rule.status, rule.slug, rule.title, detail, headers, errors or None)
+
+
+def wire_answer(exc: Exception) -> bytes:
+    """The whole HTTP/1.1 answer for a request refused by the protocol, before any route (so
+    no `instance`); the connection is closed after it."""
+    rule = rule_for(exc)
+    body = json.dumps(
+        {
+            "type": f"urn:cubeprobe:problem:{rule.slug}",
+            "title": rule.title,
+            "status": rule.status,
+            "detail": rule.public or str(exc),
+        }
+    ).encode()
+    head = (
+        f"HTTP/1.1 {rule.status} {HTTPStatus(rule.status).phrase}\r\n"
+        f"content-type: {PROBLEM_TYPE}\r\ncache-control: no-store\r\nconnection: close\r\n"
+        f"content-length: {len(body)}\r\n\r\n"
+    )
+    return head.encode("ascii") + body
 
 
 def install_error_handlers(app: FastAPI) -> None:

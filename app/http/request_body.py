@@ -34,6 +34,18 @@ class BodyTooLarge(Exception):
         super().__init__(f"the request body exceeds the limit of {limit} bytes")
 
 
+def refused_unread(exc: Exception) -> Exception:
+    """`exc` answered from the header, its body unread: the connection cannot be reused
+    (server_protocol.py lingers so the client still reads the answer)."""
+    exc.headers = {"Connection": "close"}  # type: ignore[attr-defined]
+    return exc
+
+
+def declared_length(request: Request) -> int | None:
+    declared = request.headers.get("content-length")
+    return int(declared) if declared is not None and declared.isdigit() else None
+
+
 class BodyTimeout(Exception):
     def __init__(self, seconds: float) -> None:
         super().__init__(f"the request body did not arrive within {seconds:g} s")
@@ -108,11 +120,10 @@ class BodyReader:
 
     async def _read(self, request: Request) -> tuple[bytes, int]:
         limit = self.max_body_bytes
-        declared = request.headers.get("content-length")
-        expected = int(declared) if declared is not None and declared.isdigit() else None
+        expected = declared_length(request)
         if expected is not None and expected > limit:
-            await _drain(request, 0)
-            raise BodyTooLarge(limit)
+            # Refused from the header, at once: no waiting for a body that may never come.
+            raise refused_unread(BodyTooLarge(limit))
         held = 0
         try:
             if expected is not None:  # reserve it all at once: refuse before reading

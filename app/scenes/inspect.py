@@ -22,7 +22,7 @@ from typing import Any
 from renderer.gltf.model import GltfError
 from renderer.limits import RenderLimits
 
-from ..workers.orphans import exit_with_parent
+from ..workers.orphans import helper_process_init
 
 log = logging.getLogger("cubeprobe.scenes")
 
@@ -83,7 +83,7 @@ class SceneInspector:
                 self._pool = ProcessPoolExecutor(
                     max_workers=self.processes,
                     mp_context=multiprocessing.get_context("spawn"),
-                    initializer=exit_with_parent,
+                    initializer=helper_process_init,
                 )
             return self._pool
 

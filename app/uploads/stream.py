@@ -16,7 +16,7 @@ from typing import Any
 
 from starlette.requests import Request
 
-from ..http.request_body import drain
+from ..http.request_body import declared_length, drain, refused_unread
 from ..scenes.store import SceneStore
 
 _WRITE_CHUNK = 1 << 20  # bytes gathered before one write, done off the event loop
@@ -62,10 +62,9 @@ async def receive(
     answer). `check_head(media, first bytes, size)` raises when the magic bytes are not
     those of the media type; `tmp` is removed then too."""
     media = media_type(request.headers.get("content-type"), accepted, unsupported)
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit:
-        await drain(request, 0)
-        raise too_large(limit)
+    declared = declared_length(request)
+    if declared is not None and declared > limit:
+        raise refused_unread(too_large(limit))  # from the header: no wait for the body
     digest = hashlib.sha256()
     size = 0
     head = b""

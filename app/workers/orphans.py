@@ -13,6 +13,8 @@ import os
 import threading
 import time
 
+from ..child_logs import capture_stderr
+
 _POLL_S = 1.0
 
 
@@ -27,3 +29,9 @@ def exit_with_parent() -> None:
         os._exit(0)
 
     threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
+
+
+def helper_process_init() -> None:
+    """ProcessPoolExecutor initializer of the validators and upload inspectors."""
+    exit_with_parent()
+    capture_stderr("validator")

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
 
+from ..child_logs import capture_stderr
+
 
 @dataclass(frozen=True)
 class WorkerOptions:
@@ -53,6 +55,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
     # workers stop: it sends None, or its death closes the pipe. SIGKILL still works.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    capture_stderr("render-worker")  # Mesa, libpng, numpy print to fd 2 themselves
     try:
         from renderer.gltf.model import GltfError
         from renderer.pipeline import SceneNotFound, render_request, warm_scene

@@ -53,8 +53,11 @@ def bake(g: Geometry, world: np.ndarray, material: int, node: int) -> DrawItem |
     nothing (it covers no area)."""
     assert g.normals is not None, "prepare() first"
     m3 = world[:3, :3]
-    det = float(np.linalg.det(m3))
-    if not np.isfinite(det) or abs(det) < 1e-30:
+    with np.errstate(over="ignore", invalid="ignore"):
+        det = float(np.linalg.det(m3))
+    if not np.isfinite(det):  # finite entries whose product overflows
+        raise GltfError(f"nodes[{node}]", "world matrix overflows (node transforms)")
+    if abs(det) < 1e-30:
         return None
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked just below
         pos = (g.positions.astype(np.float64) @ m3.T + world[:3, 3]).astype(np.float32)

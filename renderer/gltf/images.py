@@ -6,7 +6,7 @@ import io
 import warnings
 
 import numpy as np
-from PIL import Image
+from PIL import Image, UnidentifiedImageError
 
 from .accessors import Accessors
 from .jsonpath import item, string
@@ -58,6 +58,8 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
         raise GltfError(where, f"{exc}; the limit is {max_pixels} (MAX_TEXTURE_PIXELS)") from None
     except GltfError:
         raise
+    except UnidentifiedImageError:  # its message holds the repr of our BytesIO (an address)
+        raise GltfError(where, "is not a PNG, JPEG or WebP image (no known signature)") from None
     except Exception as exc:  # Pillow raises many types for corrupt or unsupported data
         raise GltfError(where, f"is not a decodable PNG, JPEG or WebP image ({exc})") from None
     return np.ascontiguousarray(rgba)

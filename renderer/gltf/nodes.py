@@ -114,7 +114,13 @@ def place(doc: Obj, scene: int) -> list[Placed]:
         if n in seen:
             raise GltfError(f"{where}.nodes", f"nodes[{n}] is listed twice")
         seen.add(n)
-        world = up @ local_matrix(obj(doc["nodes"][n], f"nodes[{n}]"), f"nodes[{n}]")
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            world = up @ local_matrix(obj(doc["nodes"][n], f"nodes[{n}]"), f"nodes[{n}]")
+        if not np.isfinite(world).all():
+            # Deep chains overflow to inf and then NaN (inf x 0), which would draw nothing.
+            raise GltfError(
+                f"nodes[{n}]", "its world matrix is not finite (the node transforms overflow)"
+            )
         out.append(Placed(n, world))
         stack.extend((c, world) for c in reversed(children(doc, n)))
     return out

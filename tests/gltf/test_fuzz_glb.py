@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import struct
 from typing import Any
 
@@ -67,6 +68,22 @@ def only_gltf_errors(data: bytes) -> None:
             call()
         except GltfError as exc:
             assert exc.path and exc.message
+            assert not ADDRESS.search(exc.message), exc.message  # a library's repr of a buffer
+
+
+ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+SIGNATURES = [b"", b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff", b"RIFF\0\0\0\0WEBPVP8 ", b"GIF89a"]
+
+
+@FUZZ
+@given(st.sampled_from(SIGNATURES), st.binary(max_size=64))
+def test_image_bytes(signature: bytes, tail: bytes) -> None:
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    tex = b.add_texture(b.add_image(signature + tail), b.add_sampler())
+    mat = b.add_material(base_color_texture=b.tex(tex))
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)]))
+    only_gltf_errors(b.glb())
 
 
 def test_the_base_file_is_valid() -> None:

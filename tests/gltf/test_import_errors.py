@@ -527,6 +527,37 @@ def test_positions_that_overflow_in_world_space() -> None:
     assert refused(b).path == "nodes[0]"
 
 
+def scaled_chain(depth: int, scale: float) -> GltfBuilder:
+    """`depth` nodes, each scaling by `scale` and drawing a quad: nodes[0] is the deepest."""
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    mesh = b.add_mesh([b.primitive(pos, idx, uv0=uv)])
+    child: int | None = None
+    for d in range(depth):
+        child = b.add_node(
+            mesh=mesh,
+            children=None if child is None else [child],
+            scale=(scale, scale, scale),
+            root=d == depth - 1,
+        )
+    return b
+
+
+@pytest.mark.parametrize("depth", [300, 1100])
+def test_chains_whose_transforms_overflow_are_refused_naming_a_node(depth: int) -> None:
+    # 10**308 is a double, 10**309 is not: the node 309 levels down has an infinite world
+    # matrix, and deeper ones NaN (inf x 0). Float32 positions overflow at 10**39 already.
+    assert np.isfinite(float("1e308")) and float("1e309") == np.inf
+    err = refused(scaled_chain(depth, 10.0))
+    assert err.path.startswith("nodes[") and "overflow" in err.message
+    first_infinite = depth - 309  # nodes[i] sits depth - i levels down
+    if first_infinite >= 0:
+        assert err.path == f"nodes[{first_infinite}]"
+        assert "not finite" in err.message
+    with pytest.raises(GltfError):
+        inspect_gltf(scaled_chain(depth, 10.0).glb())
+
+
 def test_draco_data_must_agree_with_its_accessors() -> None:
     glb = draco_grid_glb()
     n = struct.unpack_from("<I", glb, 12)[0]
@@ -600,3 +631,4 @@ def test_gpu_instancing_rules() -> None:
     assert refused(b).path == f"{path}.ROTATION"
     b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"] = []
     assert refused(b).path == path
+

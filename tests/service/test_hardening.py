@@ -3,7 +3,9 @@ POST routes that disagreed. Over the ASGI transport, one app for the module."""
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import sqlite3
 from collections.abc import Iterator
 from pathlib import Path
@@ -268,3 +270,44 @@ def test_405_lists_every_method_of_the_path(asgi: AsgiClient) -> None:
 def test_booleans_are_json_booleans(asgi: AsgiClient) -> None:
     problem = _problem(asgi.post("/cubemap", json={"format": "ktx2", "mipmaps": 1}), 422)
     assert problem["errors"][0]["field"] == "mipmaps"
+
+
+# Issue 23: no Python object addresses in problem details -----------------------------------
+
+ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+
+def _garbage_image_glb() -> bytes:
+    from tests.gltf.builder import GltfBuilder, quad_arrays
+
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    tex = b.add_texture(b.add_image(b"\x89PNG\r\n\x1a\n" + b"\0" * 64), b.add_sampler())
+    mat = b.add_material(base_color_texture=b.tex(tex))
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)]))
+    return b.glb()
+
+
+def test_an_undecodable_texture_is_named_without_an_address(asgi: AsgiClient) -> None:
+    r = asgi.post(
+        "/scenes", content=_garbage_image_glb(), headers={"Content-Type": "model/gltf-binary"}
+    )
+    body = _problem(r, 422)
+    assert body["errors"][0]["field"] == "images[0]", body
+    assert not ADDRESS.search(r.text), r.text
+
+
+def test_an_object_repr_in_any_message_loses_its_address(
+    app_client: tuple[Any, AsgiClient],
+) -> None:
+    from renderer.gltf.model import GltfError
+
+    app, asgi = app_client
+
+    async def fails() -> None:  # a library message holding a repr, as Pillow's did
+        raise GltfError("images[3]", f"cannot identify image file {io.BytesIO()}")
+
+    app.add_api_route("/test-only/raises-a-repr", fails, methods=["GET"])
+    r = asgi.get("/test-only/raises-a-repr")
+    body = _problem(r, 422)
+    assert "<_io.BytesIO object>" in body["detail"] and not ADDRESS.search(r.text), r.text

@@ -378,3 +378,52 @@ def test_linear_hdr_cross_round_trip_keeps_values_above_one(http: AsgiClient) ->
     bg = {"type": "image", "image": info["id"]}
     back = levels_from_ktx2(render(http, n, bg, format="ktx2", pixel="rgba16f"))[0]
     assert np.allclose(back[..., :3].astype(np.float32), faces, rtol=2e-3, atol=1e-4)
+
+
+# --- issue 23: what child processes print stays JSON -------------------------------------------
+
+
+def _png_with_a_bad_crc(h: int) -> bytes:
+    """A valid 2h x h sRGB PNG plus a tEXt chunk whose CRC is wrong: libpng accepts the file
+    and prints `libpng warning: tEXt: CRC error` to file descriptor 2 itself."""
+    ok, buf = cv2.imencode(".png", np.full((h, 2 * h, 3), 128, np.uint8))
+    assert ok
+    data = buf.tobytes()
+    bad = png_chunk(b"tEXt", b"k\0v")[:-4] + b"\0\0\0\1"
+    return data[:33] + bad + data[33:]  # after the signature and IHDR
+
+
+def test_every_line_the_service_prints_is_json_under_hostile_images(server: Any) -> None:
+    import json
+
+    import httpx
+
+    start = len(server.log())
+    truncated_exr = exr_file(np.ones((8, 16, 3), np.float32))[:-10]  # OpenEXR prints too
+    with httpx.Client(base_url=server.url, timeout=120) as http:
+        png = http.post(
+            "/images", content=_png_with_a_bad_crc(8), headers={"Content-Type": TYPES["png"]}
+        )
+        assert png.status_code in (200, 201), png.text
+        exr = http.post("/images", content=truncated_exr, headers={"Content-Type": TYPES["exr"]})
+        assert exr.status_code == 422, exr.text
+        background = {"type": "image", "image": png.json()["id"]}
+        probe = http.post("/cubemap", json={"size": 8, "scene": {"background": background}})
+        assert probe.status_code == 200, probe.text  # the render worker decodes it too
+    # The log is written by other processes: wait for the workers' lines, bounded.
+    deadline = time.monotonic() + 30
+    while server.log()[start:].count("libpng warning") < 2 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    lines = server.log()[start:].splitlines()
+    stray = []
+    records = []
+    for line in lines:
+        try:
+            records.append(json.loads(line))
+        except ValueError:
+            stray.append(line)
+    assert not stray, "plain text in the server log:\n" + "\n".join(stray[:20])
+    child = [r for r in records if r.get("logger") == "cubeprobe.child"]
+    roles = {r["role"] for r in child if "libpng warning" in r["msg"]}
+    assert roles == {"validator", "render-worker"}, child
+    assert any("EXR" in r["msg"] or "exr" in r["msg"] for r in child), child

@@ -222,3 +222,82 @@ def test_an_oversized_head_gets_431_and_is_closed(live: LiveServer) -> None:
     assert head.startswith(b"HTTP/1.1 431"), answer[:200]
     assert json.loads(body)["type"] == "urn:cubeprobe:problem:headers-too-large"
     assert max(_healthz_ms(live, 3)) < 500
+
+
+def _exchange(live: LiveServer, raw: bytes) -> tuple[bytes, dict[str, Any], float]:
+    """Send `raw`, read until the server closes: (status line and headers, body, seconds)."""
+    sock = _connect(live)
+    try:
+        started = time.monotonic()
+        sock.sendall(raw)
+        answer = _read_response(sock, 20)  # ends at the server's close, not the timeout
+        elapsed = time.monotonic() - started
+    finally:
+        sock.close()
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert body, answer[:300]
+    return head.lower(), json.loads(body), elapsed
+
+
+DECLARED = 600 * MiB
+ROUTES = [  # route, media type, the type of its 413
+    ("/cubemap", "application/json", "body-too-large"),
+    ("/batches", "application/json", "body-too-large"),
+    ("/scenes", "model/gltf-binary", "scene-too-large"),
+    ("/images", "image/png", "image-too-large"),
+]
+
+
+@pytest.mark.parametrize(("route", "media", "slug"), ROUTES)
+def test_a_declared_length_past_the_limit_is_refused_from_the_header(
+    live: LiveServer, route: str, media: str, slug: str
+) -> None:
+    head, body, _ = _exchange(
+        live,
+        f"POST {route} HTTP/1.1\r\nHost: x\r\nContent-Type: {media}\r\n"
+        f"Content-Length: {DECLARED}\r\n\r\n".encode(),  # and no body at all
+    )
+    # 413 at once, not the 408 of the body deadline: nothing of the body was sent.
+    assert head.startswith(b"http/1.1 413"), (head, body)
+    assert b"application/problem+json" in head and b"connection: close" in head
+    assert body["type"] == f"urn:cubeprobe:problem:{slug}"
+
+
+def test_a_refused_body_is_read_and_dropped_after_the_answer(live: LiveServer) -> None:
+    """The lingering close: after a 413 sent from the header the server shuts its side and
+    goes on reading what the client still sends, so a client busy sending its body is not
+    reset (a reset can destroy the answer before the client has read it)."""
+    sock = _connect(live)
+    try:
+        sock.sendall(_head(5 * MiB))
+        answer = _read_response(sock, 10)  # the answer, then the server's EOF
+        assert answer.startswith(b"HTTP/1.1 413"), answer[:300]
+        for _ in range(32):  # 2 MiB of the refused body, sent after the EOF: not reset
+            sock.sendall(b" " * (64 << 10))
+    finally:
+        sock.close()
+    head, _, body = answer.partition(b"\r\n\r\n")
+    assert b"connection: close" in head.lower()
+    assert json.loads(body)["type"] == "urn:cubeprobe:problem:body-too-large"
+
+
+FRAMING = {
+    "bad chunk size": b"Transfer-Encoding: chunked\r\n\r\nzz\r\n{}\r\n0\r\n\r\n",
+    "negative length": b"Content-Length: -5\r\n\r\n{}",
+    "length and chunked": (
+        b"Content-Length: 2\r\nTransfer-Encoding: chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n"
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(FRAMING))
+def test_malformed_framing_gets_problem_json_and_a_close(live: LiveServer, case: str) -> None:
+    head, body, _ = _exchange(
+        live,
+        b"POST /cubemap HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n" + FRAMING[case],
+    )
+    assert head.startswith(b"http/1.1 400"), (head, body)
+    assert b"content-type: application/problem+json" in head and b"connection: close" in head
+    assert body["type"] == "urn:cubeprobe:problem:malformed-request"
+    assert body["status"] == 400 and "framing" in body["detail"]
+    assert max(_healthz_ms(live, 3)) < 500
