@@ -21,7 +21,13 @@ services:
   redis:
     image: redis:7-bookworm
     # The shared tier keeps its own byte budget; Redis itself must never evict the queues.
-    command: ["redis-server", "--save", "", "--appendonly", "no", "--maxmemory-policy", "noeviction"]
+    # The append-only file (fsync'd every second, no RDB snapshots) keeps queued tasks,
+    # delivery counts and the tier's bookkeeping across a restart; Redis rewrites it when it
+    # doubles, so it stays about the size of the data. It lives in the image's working
+    # directory /data (Redis's default `dir`), a named volume.
+    command: ["redis-server", "--save", "", "--appendonly", "yes", "--appendfsync", "everysec",
+              "--maxmemory-policy", "noeviction"]
+    volumes: ["redis-data:/data"]
     healthcheck:
       test: ["CMD", "redis-cli", "ping"]
       interval: 2s
@@ -50,5 +56,6 @@ services:
     # device_ids: ["0"], capabilities: [gpu, graphics]}]}}}` and one service per GPU.
 
 volumes:
+  redis-data:
   api-a-data:
   api-b-data:

@@ -134,32 +134,79 @@ def test_image_build_arg_is_the_scale_extra(compose: dict[str, Any]) -> None:
         assert build_args["CUBEPROBE_EXTRAS"].strip("[]") in extras
 
 
-def test_redis_command_starts_redis_server(compose: dict[str, Any], tmp_path: Path) -> None:
-    """The redis service's flags, given to Debian's redis-server (the tests' Redis)."""
+def _flags(cmd: list[str]) -> dict[str, str]:
+    """redis-server's `--name value` pairs (every flag of the file takes one value)."""
+    assert all(word.startswith("--") for word in cmd[1::2]), cmd
+    names, values = cmd[1::2], cmd[2::2]
+    assert len(names) == len(values), cmd
+    return {n.removeprefix("--"): v for n, v in zip(names, values, strict=True)}
+
+
+def test_redis_persists_the_queues_in_an_append_only_file_on_a_volume(
+    compose: dict[str, Any],
+) -> None:
+    redis = compose["services"]["redis"]
+    flags = _flags(redis["command"])
+    # AOF, fsync'd every second: a restart loses at most a second of queued tasks; no RDB
+    # snapshots (their fork copies the whole tier's memory).
+    assert flags["appendonly"] == "yes" and flags["appendfsync"] == "everysec"
+    assert flags["save"] == ""
+    (volume,) = redis["volumes"]
+    source, target = volume.split(":")
+    # The official image's working directory, Redis's default `dir`: the AOF outlives the
+    # container.
+    assert "dir" not in flags and source in compose["volumes"] and target == "/data"
+
+
+def _start_redis(server: str, cmd: list[str], port: int, data: Path) -> subprocess.Popen[bytes]:
+    # Later flags win: the port, the address and the directory are this test's.
+    return subprocess.Popen(
+        [server, *cmd[1:], "--port", str(port), "--bind", "127.0.0.1", "--dir", str(data)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+    )
+
+
+def _wait_answer(redis: Any, proc: subprocess.Popen[bytes], port: int) -> Any:
+    client = redis.Redis(port=port, socket_connect_timeout=1)
+    for _ in range(400):
+        if proc.poll() is not None:
+            pytest.fail(f"redis-server refused the flags: {proc.stdout.read()!r}")  # type: ignore[union-attr]
+        try:
+            client.ping()
+            return client
+        except (redis.exceptions.ConnectionError, redis.exceptions.BusyLoadingError):
+            time.sleep(0.05)
+    pytest.fail("redis-server did not answer")
+
+
+def test_redis_command_starts_redis_server_and_keeps_the_queue_across_kill_9(
+    compose: dict[str, Any], tmp_path: Path
+) -> None:
+    """The redis service's flags, given to Debian's redis-server (the tests' Redis): killed
+    with SIGKILL and restarted on the same directory, it still holds what was queued."""
     cmd = compose["services"]["redis"]["command"]
     assert cmd[0] == "redis-server" and "noeviction" in cmd  # Redis must not drop queued tasks
     server = shutil.which("redis-server")
     if server is None:
-        pytest.skip("redis-server is not installed (test-system-packages.txt)")
-    redis = pytest.importorskip("redis")
+        pytest.fail("redis-server is not installed: make test-deps (test-system-packages.txt)")
+    import redis
+
     port = free_port()
-    proc = subprocess.Popen(
-        [server, *cmd[1:], "--port", str(port), "--bind", "127.0.0.1", "--dir", str(tmp_path)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-    )
+    proc = _start_redis(server, cmd, port, tmp_path)
     try:
-        client = redis.Redis(port=port, socket_connect_timeout=1)
-        for _ in range(200):
-            if proc.poll() is not None:
-                pytest.fail(f"redis-server refused the flags: {proc.stdout.read()!r}")  # type: ignore[union-attr]
-            try:
-                assert client.config_get("maxmemory-policy") == {"maxmemory-policy": "noeviction"}
-                break
-            except redis.exceptions.ConnectionError:
-                time.sleep(0.05)
-        else:
-            pytest.fail("redis-server did not answer")
+        client = _wait_answer(redis, proc, port)
+        assert client.config_get("maxmemory-policy") == {"maxmemory-policy": "noeviction"}
+        assert client.config_get("appendonly") == {"appendonly": "yes"}
+        tasks = [f"task-{i}".encode() for i in range(100)]
+        client.lpush("interactive", *tasks)  # a Celery queue is a Redis list
+        # Redis writes the AOF before it answers (the fsync is what everysec defers): once
+        # acknowledged, the tasks are in the file, and a killed process loses none of them.
+        proc.kill()  # kill -9: no shutdown, no final save
+        proc.wait(timeout=10)
+        proc = _start_redis(server, cmd, port, tmp_path)
+        client = _wait_answer(redis, proc, port)
+        assert client.lrange("interactive", 0, -1) == list(reversed(tasks))
     finally:
         proc.kill()
         proc.wait(timeout=10)
