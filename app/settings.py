@@ -144,7 +144,11 @@ class ServiceSettings(RenderLimits):
         300.0, gt=0, description="Longest the validation of one upload may take (422 beyond)."
     )
     scene_validate_processes: int = Field(
-        1, ge=1, le=64, description="Processes that validate uploads (each holds one file)."
+        2,
+        ge=1,
+        le=64,
+        description="Processes that validate uploads (each holds one file); two, so that one "
+        "slow file does not hold up every other upload.",
     )
     api_keys: Annotated[list[SecretStr], NoDecode] = Field(
         default_factory=list,

@@ -10,6 +10,7 @@ SECTIONS = [
     ("Service: cache hits, misses and concurrency over HTTP", "bench.service_bench"),
     ("Batches: throughput and interactive latency under a batch", "bench.batch_bench"),
     ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
+    ("Costly scenes: upload, N=16 probe, memory", "bench.costly_scenes_bench"),
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),

@@ -25,8 +25,18 @@ class RenderLimits(BaseSettings):
         8192 * 8192, ge=1, description="Most texels in one glTF image (width x height)."
     )
     max_total_texture_pixels: int = Field(
-        4 * 8192 * 8192, ge=1, description="Most texels in all images of one glTF file."
+        8192 * 8192,
+        ge=1,
+        description="Most texels in all images of one glTF file (4 bytes each once decoded; "
+        "a worker holds about 20 bytes a texel while it imports them).",
     )
+    max_draw_items: int = Field(
+        10_000,
+        ge=1,
+        description="Most draw items in one glTF scene: each primitive once for every "
+        "instance of its mesh (nodes and EXT_mesh_gpu_instancing copies).",
+    )
+    max_nodes: int = Field(100_000, ge=1, description="Most nodes in one glTF file.")
     max_image_pixels: int = Field(
         8192 * 4096,
         ge=4,

@@ -98,9 +98,12 @@ class SceneInspector:
         self.start()  # the next upload finds a validator ready
 
     def start(self) -> None:
-        """Start a validator process in the background (spawning and importing numpy and
-        the reader takes seconds); the first upload would otherwise wait for it."""
-        self._executor().submit(self.warm)
+        """Start the validator processes in the background (spawning and importing numpy
+        and the reader takes seconds); an upload would otherwise wait for one. The pool
+        spawns a process for each task that finds none idle: one warm-up task each."""
+        pool = self._executor()
+        for _ in range(self.processes):
+            pool.submit(self.warm)
 
     async def inspect(self, path: Path) -> dict[str, Any]:
         async with self._turns:

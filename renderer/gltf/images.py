@@ -65,6 +65,28 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     return np.ascontiguousarray(rgba)
 
 
+def check_total_texels(acc: Accessors, count: int, budget: int) -> None:
+    """All the file's images together within `budget` texels, from their headers, before
+    the first one is decoded (decoding them in turn would pay for all but the last). An
+    image whose header cannot be read is left to decode_image, which names it if it is used."""
+    total = 0
+    for index in range(count):
+        try:
+            data, where = image_bytes(acc, index)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                w, h = Image.open(io.BytesIO(data), formats=list(FORMATS.values())).size
+        except Exception:  # unreadable: refused by decode_image when a material uses it
+            continue
+        total += w * h
+        if total > budget:
+            raise GltfError(
+                where,
+                f"{w}x{h} texels pass the file's texture budget of {budget} "
+                "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
+            )
+
+
 def _too_big(w: int, h: int, max_pixels: int) -> str:
     return f"{w}x{h} texels exceed the limit of {max_pixels} (MAX_TEXTURE_PIXELS)"
 

@@ -12,10 +12,11 @@ from . import extensions, instancing, lights
 from .accessors import Accessors
 from .bake import bake, prepare
 from .container import Container, open_container
+from .images import check_total_texels
 from .jsonpath import Obj, array, as_index, numbers, obj
 from .materials import Materials
 from .model import DrawItem, GltfError, ImportedScene, LightData, MaterialData, SceneInfo
-from .nodes import Placed, place, scene_index
+from .nodes import Placed, place, reached, scene_index
 from .primitives import TRIANGLES, Geometry, load, mode_of, triangle_count
 
 T = TypeVar("T")
@@ -38,11 +39,18 @@ class Reader:
         self.warnings = container.warnings
         self.warnings.extend(extensions.check(self.doc))
         self.acc = Accessors(container, max_elements=3 * limits.max_triangles + 3)
+        # Decoding is what costs memory: the sum of the headers is checked before any.
+        check_total_texels(
+            self.acc, len(array(self.doc, "images", "")), limits.max_total_texture_pixels
+        )
         self.materials = Materials(
             self.acc, limits.max_texture_pixels, limits.max_total_texture_pixels, self.warnings
         )
         self.n_materials = len(array(self.doc, "materials", ""))
         self.n_meshes = len(array(self.doc, "meshes", ""))
+        n_nodes = len(array(self.doc, "nodes", ""))
+        if n_nodes > limits.max_nodes:  # before the hierarchy is walked
+            raise GltfError("nodes", f"{n_nodes} nodes: more than {limits.max_nodes} (MAX_NODES)")
         self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}
 
     def warn(self, text: str) -> None:
@@ -55,19 +63,28 @@ class Reader:
         m = as_index(node["mesh"], self.n_meshes, f"nodes[{n}].mesh", "meshes")
         return m, obj(self.doc["meshes"][m], f"meshes[{m}]")
 
-    def count(self, placed: list[Placed], s: int) -> int:
-        """Triangles the scene draws, from accessor counts only, checked against the limit."""
+    def count(self, order: list[int], s: int) -> int:
+        """Triangles the scene draws, from accessor counts only, checked against the limit;
+        and its draw items (each costs the importer and the renderer, however small)."""
         total = 0
-        for p in placed:
-            found = self._mesh(obj(self.doc["nodes"][p.node], f"nodes[{p.node}]"), p.node)
+        items = 0
+        for n in order:
+            node = obj(self.doc["nodes"][n], f"nodes[{n}]")
+            found = self._mesh(node, n)
             if found is None:
                 continue
             m, mesh = found
             prims = array(mesh, "primitives", f"meshes[{m}]")
             if not prims:
                 raise GltfError(f"meshes[{m}].primitives", "must not be empty")
-            node = obj(self.doc["nodes"][p.node], f"nodes[{p.node}]")
-            copies = instancing.instance_count(self.acc, node, p.node)
+            copies = instancing.instance_count(self.acc, node, n)
+            items += copies * len(prims)
+            if items > self.limits.max_draw_items:
+                raise GltfError(
+                    f"scenes[{s}]",
+                    f"more than {self.limits.max_draw_items} draw items, primitives times "
+                    f"the instances of their mesh (MAX_DRAW_ITEMS), at nodes[{n}]",
+                )
             for k, prim in enumerate(prims):
                 where = f"meshes[{m}].primitives[{k}]"
                 total += copies * triangle_count(self.acc, obj(prim, where), where)
@@ -80,8 +97,9 @@ class Reader:
 
     def scene(self, scene: int | None) -> ImportedScene:
         s = scene_index(self.doc, scene)
-        placed = place(self.doc, s)
-        self.count(placed, s)
+        order, parent = reached(self.doc, s)
+        self.count(order, s)  # what it costs, before any matrix or vertex is made
+        placed = place(self.doc, order, parent)
         items: list[DrawItem] = []
         found_lights: list[LightData] = []
         used: set[int] = set()

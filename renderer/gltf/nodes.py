@@ -95,8 +95,9 @@ def scene_index(doc: Obj, scene: int | None) -> int:
     return scene
 
 
-def place(doc: Obj, scene: int) -> list[Placed]:
-    """Every node the scene reaches, parents before children, with its world matrix."""
+def reached(doc: Obj, scene: int) -> tuple[list[int], list[int | None]]:
+    """Every node the scene reaches, parents before children, and every node's parent: the
+    walk alone, so what the scene will cost can be counted before any matrix is built."""
     parent = check_hierarchy(doc)
     where = f"scenes[{scene}]"
     sc = item(doc, "scenes", scene, "scene")
@@ -106,21 +107,33 @@ def place(doc: Obj, scene: int) -> list[Placed]:
         if parent[n] is not None:
             raise GltfError(f"{where}.nodes[{k}]", f"nodes[{n}] is not a root node")
         roots.append(n)
-    out: list[Placed] = []
-    stack = [(n, np.eye(4)) for n in reversed(roots)]
+    order: list[int] = []
+    stack = list(reversed(roots))
     seen: set[int] = set()
     while stack:
-        n, up = stack.pop()
+        n = stack.pop()
         if n in seen:
             raise GltfError(f"{where}.nodes", f"nodes[{n}] is listed twice")
         seen.add(n)
+        order.append(n)
+        stack.extend(reversed(children(doc, n)))
+    return order, parent
+
+
+def place(doc: Obj, order: list[int], parent: list[int | None]) -> list[Placed]:
+    """The world matrix of every node in `order` (parents first, as `reached` gives it)."""
+    out: list[Placed] = []
+    worlds: dict[int, np.ndarray] = {}
+    for n in order:
+        up = parent[n]
+        local = local_matrix(obj(doc["nodes"][n], f"nodes[{n}]"), f"nodes[{n}]")
         with np.errstate(over="ignore", invalid="ignore"):  # checked just below
-            world = up @ local_matrix(obj(doc["nodes"][n], f"nodes[{n}]"), f"nodes[{n}]")
+            world = local if up is None else worlds[up] @ local
         if not np.isfinite(world).all():
             # Deep chains overflow to inf and then NaN (inf x 0), which would draw nothing.
             raise GltfError(
                 f"nodes[{n}]", "its world matrix is not finite (the node transforms overflow)"
             )
+        worlds[n] = world
         out.append(Placed(n, world))
-        stack.extend((c, world) for c in reversed(children(doc, n)))
     return out

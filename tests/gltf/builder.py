@@ -449,3 +449,19 @@ def draco_grid_glb() -> bytes:
     }
     b.add_node(mesh=b.add_mesh([prim]))
     return b.glb()
+
+
+def costly_files() -> dict[str, bytes]:
+    """Issue 23's files (as small as the attack run's): 150,000 primitives of a quad, a
+    100,000-deep node chain with a mesh on every node."""
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv)]))
+    doc, body = b._finish(), bytes(b.bin)
+    doc["buffers"] = [{"byteLength": len(body)}]
+    many = json.loads(json.dumps(doc))
+    many["meshes"][0]["primitives"] *= 150_000
+    chain = json.loads(json.dumps(doc))
+    chain["nodes"] = [{"mesh": 0, "children": [i + 1]} for i in range(99_999)] + [{"mesh": 0}]
+    chain["scenes"] = [{"nodes": [0]}]
+    return {"many": glb_from_json(many, body), "chain": glb_from_json(chain, body)}

@@ -11,7 +11,13 @@ import pytest
 
 from renderer.gltf import GltfError, import_gltf, inspect_gltf
 from renderer.limits import RenderLimits
-from tests.gltf.builder import GltfBuilder, draco_grid_glb, glb_from_json, quad_arrays
+from tests.gltf.builder import (
+    GltfBuilder,
+    costly_files,
+    draco_grid_glb,
+    glb_from_json,
+    quad_arrays,
+)
 
 
 def quad(texture: bool = False) -> GltfBuilder:
@@ -632,3 +638,49 @@ def test_gpu_instancing_rules() -> None:
     b.doc["nodes"][0]["extensions"]["EXT_mesh_gpu_instancing"]["attributes"] = []
     assert refused(b).path == path
 
+
+# -- issue 23: what costs is bounded before it is paid -------------------------------------
+def test_draw_items_count_primitives_times_instances_before_anything_is_read() -> None:
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    mesh = b.add_mesh([b.primitive(pos, idx, uv0=uv) for _ in range(3)])
+    b.add_node(mesh=mesh, root=True)
+    b.add_node(mesh=mesh, root=True)  # 2 nodes x 3 primitives
+    assert len(import_gltf(b.glb(), limits=RenderLimits(max_draw_items=6)).items) == 6
+    err = refused(b, limits=RenderLimits(max_draw_items=5))
+    assert err.path == "scenes[0]" and "(MAX_DRAW_ITEMS), at nodes[1]" in err.message
+    b.add_instancing(1, translation=np.zeros((4, 3)))  # now 3 + 4 x 3
+    assert refused(b, limits=RenderLimits(max_draw_items=14)).path == "scenes[0]"
+    assert len(import_gltf(b.glb(), limits=RenderLimits(max_draw_items=15)).items) == 15
+
+
+def test_nodes_are_bounded_before_the_hierarchy_is_walked() -> None:
+    b = quad()
+    for _ in range(3):
+        b.add_node()
+    assert import_gltf(b.glb(), limits=RenderLimits(max_nodes=4)).triangle_count == 2
+    err = refused(b, limits=RenderLimits(max_nodes=3))
+    assert err.path == "nodes" and err.message == "4 nodes: more than 3 (MAX_NODES)"
+
+
+def test_the_default_limits_refuse_the_costly_files_of_the_attack_run() -> None:
+    """With the default limits each is refused from counts and headers alone."""
+    for data in costly_files().values():
+        err = refused(data)
+        assert err.path == "scenes[0]" and "MAX_DRAW_ITEMS" in err.message
+
+
+def test_the_texture_budget_is_checked_from_all_headers_before_decoding() -> None:
+    """Three images whose headers say 8192 x 4096 (none could be decoded): the budget
+    (8192 x 8192 texels by default) is passed at images[2], found before any decoding."""
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays()
+    slots = ("base_color_texture", "emissive_texture", "occlusion_texture")
+    textures = {
+        slot: b.tex(b.add_texture(b.add_image(png_header_only(8192, 4096)))) for slot in slots
+    }
+    mat = b.add_material(**textures)
+    b.add_node(mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)]))
+    err = refused(b)
+    assert err.path == "images[2]" and "MAX_TOTAL_TEXTURE_PIXELS" in err.message
+    assert "texture budget of 67108864" in err.message

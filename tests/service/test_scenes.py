@@ -17,7 +17,7 @@ import pytest
 from PIL import Image
 
 from renderer.scenefile import load_scene_file
-from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.gltf.builder import GltfBuilder, costly_files, quad_arrays
 from tests.gltf.samples import SAMPLES
 from tests.service.conftest import AsgiClient, asgi_app
 
@@ -375,3 +375,11 @@ def test_the_same_new_file_uploaded_twice_at_once_is_stored_once(http: AsgiClien
     assert sorted(a.status_code for a in answers) == [200, 201]
     assert answers[0].json() == answers[1].json()
     assert http.get(f"/scenes/{answers[0].json()['id']}/file").content == data
+
+
+def test_costly_files_are_refused_at_upload_naming_the_limit(http: AsgiClient) -> None:
+    """Issue 23: small files that would cost a worker a minute, refused with the default
+    limits before anything of them is built (the importer's tests check the counting)."""
+    for name, data in costly_files().items():
+        body = assert_problem(upload(http, data), 422, "invalid-scene", "scenes[0]")
+        assert "MAX_DRAW_ITEMS" in body["detail"], (name, body)
