@@ -38,6 +38,7 @@ class RedisServer:
     port: int
     dir: Path
     proc: subprocess.Popen[bytes] | None = None
+    aof: bool = False  # the documented set-up's append-only file (compose.yaml's flags)
 
     @property
     def url(self) -> str:
@@ -50,7 +51,8 @@ class RedisServer:
         log = open(self.dir / f"redis-{self.port}.log", "ab")
         self.proc = subprocess.Popen(
             [REDIS_SERVER, "--port", str(self.port), "--bind", "127.0.0.1", "--save", "",
-             "--appendonly", "no", "--dir", str(self.dir), "--protected-mode", "no"],
+             "--appendonly", "yes" if self.aof else "no", "--appendfsync", "everysec",
+             "--dir", str(self.dir), "--protected-mode", "no"],
             stdout=log, stderr=subprocess.STDOUT,
         )  # fmt: skip
         deadline = time.monotonic() + 20
@@ -58,8 +60,8 @@ class RedisServer:
             try:
                 if self.client().ping():
                     return
-            except redis.exceptions.ConnectionError:
-                pass
+            except (redis.exceptions.ConnectionError, redis.exceptions.BusyLoadingError):
+                pass  # BusyLoadingError: still reading its append-only file
             if time.monotonic() > deadline:
                 pytest.fail("redis-server did not start")
             time.sleep(0.05)
@@ -72,10 +74,10 @@ class RedisServer:
 
 
 @contextmanager
-def run_redis(tmp: Path) -> Iterator[RedisServer]:
+def run_redis(tmp: Path, aof: bool = False) -> Iterator[RedisServer]:
     if not Path(REDIS_SERVER).exists():
         pytest.skip("redis-server is not installed (test-system-packages.txt)")
-    server = RedisServer(free_port(), tmp)
+    server = RedisServer(free_port(), tmp, aof=aof)
     server.start()
     try:
         yield server

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import threading
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 import httpx
@@ -71,6 +72,38 @@ def test_redis_down_gives_only_503_with_retry_after_then_full_service(tmp_path: 
     down = [(s, ra) for p, s, ra in seen if p == "down"]
     assert down and all(s == 503 and ra == "1" for s, ra in down), down
     assert any(p == "up" and s == 200 for p, s, _ in seen)
+
+
+def test_redis_killed_with_tasks_queued_loses_none_with_its_append_only_file(
+    tmp_path: Path,
+) -> None:
+    """No worker yet: the batch's tasks wait in Redis. Redis is killed with SIGKILL and
+    restarted on its AOF; a worker then started renders every item, each once."""
+    from tests.batches.conftest import all_items, grid_batch, submit, wait_for
+
+    with ExitStack() as stack:
+        r = stack.enter_context(run_redis(tmp_path, aof=True))
+        first = run_worker(r, tmp_path, concurrency=1)
+        first.__enter__()  # the replica is ready only once it has seen a worker ...
+        api = stack.enter_context(run_server(tmp_path, broker_url=r.url, workers=0))
+        http = stack.enter_context(api.client())
+        first.__exit__(None, None, None)  # ... which then leaves: tasks now wait in Redis
+        batch = submit(http, grid_batch((2, 1, 2), size=8))
+        client = r.client()
+        deadline = time.monotonic() + 30
+        while client.llen("batch") < 1:  # the replica has published (a window of) its tasks
+            assert time.monotonic() < deadline, "no batch task reached Redis"
+            time.sleep(0.05)
+        queued = client.lrange("batch", 0, -1)
+        r.stop()  # kill -9
+        r.start()  # the same directory: it reads its append-only file
+        after = r.client().lrange("batch", 0, -1)
+        assert set(queued) <= set(after) and len(after) >= len(queued), (queued, after)
+        with run_worker(r, tmp_path, concurrency=1):
+            final = wait_for(http, batch["id"], timeout=120)
+        assert final["status"] == "done", final
+        items = all_items(http, batch["id"])
+        assert len(items) == 4 and all(i["status"] == "done" for i in items), items
 
 
 def _result(n: int) -> StoredResult:
