@@ -189,7 +189,66 @@ def _cell(result: dict[str, Any]) -> str:
     return text + f", tree peak {result['peak_mib']:.0f} MiB"
 
 
+def _small(i: int) -> bytes:
+    """A different tiny scene each time (i + 2 triangles): never stored already."""
+    data, views, acc = _triangles(i + 2)
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}], "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "accessors": acc, "bufferViews": views,
+    }  # fmt: skip
+    return _glb(doc, data)
+
+
+def _timed_upload(url: str, data: bytes, took: list[float]) -> None:
+    t = time.perf_counter()
+    httpx.post(
+        f"{url}/scenes", content=data, headers={"Content-Type": "model/gltf-binary"}, timeout=600
+    )
+    took.append(time.perf_counter() - t)
+
+
+def validators(repeats: int = 2) -> str:
+    """CUBEPROBE_SCENE_VALIDATE_PROCESSES 1 and 2, interleaved: three small uploads sent
+    while a 10,000-primitive one validates; the idle tree's memory."""
+    glb = {"Content-Type": "model/gltf-binary"}
+    slow = many_primitives(10_000)
+    rows = [
+        "| processes | small uploads beside a slow one (s) | the slow one (s) | idle tree |",
+        "|---|---|---|---|",
+    ]
+    for rep in range(repeats):
+        for procs in ("1", "2"):
+            with tempfile.TemporaryDirectory(prefix="cubeprobe-validators-") as tmp:
+                proc, url = _server(tmp, {"CUBEPROBE_SCENE_VALIDATE_PROCESSES": procs})
+                try:
+                    time.sleep(3.0)  # every validator started and warm
+                    idle = sum(_kib(p, "VmRSS") for p in _tree(proc.pid)) / 1024
+                    took: list[float] = []
+
+                    thread = threading.Thread(target=_timed_upload, args=(url, slow, took))
+                    thread.start()
+                    time.sleep(0.5)  # the slow one is being validated
+                    small = []
+                    for i in range(3):
+                        t = time.perf_counter()
+                        r = httpx.post(
+                            f"{url}/scenes", content=_small(10 * rep + i), headers=glb, timeout=120
+                        )
+                        assert r.status_code == 201, r.text
+                        small.append(f"{time.perf_counter() - t:.2f}")
+                    thread.join()
+                finally:
+                    stop_server(proc)
+            rows.append(f"| {procs} | {', '.join(small)} | {took[0]:.1f} | {idle:.0f} MiB |")
+    return "\n".join(rows)
+
+
 def run(quick: bool = False) -> str:
+    return costs() + "\n\n" + validators(1 if quick else 2)
+
+
+def costs() -> str:
     rows = [
         "| file | GLB bytes | limits lifted (before) | default limits (after) |",
         "|---|---|---|---|",
