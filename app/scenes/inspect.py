@@ -22,7 +22,7 @@ from typing import Any
 from renderer.gltf.model import GltfError
 from renderer.limits import RenderLimits
 
-from ..workers.orphans import exit_with_parent
+from ..workers.orphans import helper_process_init
 
 log = logging.getLogger("cubeprobe.scenes")
 
@@ -83,7 +83,7 @@ class SceneInspector:
                 self._pool = ProcessPoolExecutor(
                     max_workers=self.processes,
                     mp_context=multiprocessing.get_context("spawn"),
-                    initializer=exit_with_parent,
+                    initializer=helper_process_init,
                 )
             return self._pool
 
@@ -98,9 +98,12 @@ class SceneInspector:
         self.start()  # the next upload finds a validator ready
 
     def start(self) -> None:
-        """Start a validator process in the background (spawning and importing numpy and
-        the reader takes seconds); the first upload would otherwise wait for it."""
-        self._executor().submit(self.warm)
+        """Start the validator processes in the background (spawning and importing numpy
+        and the reader takes seconds); an upload would otherwise wait for one. The pool
+        spawns a process for each task that finds none idle: one warm-up task each."""
+        pool = self._executor()
+        for _ in range(self.processes):
+            pool.submit(self.warm)
 
     async def inspect(self, path: Path) -> dict[str, Any]:
         async with self._turns:

@@ -9,7 +9,7 @@ import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from PIL import Image
+from PIL import Image, UnidentifiedImageError
 
 from .accessors import Accessors
 from .jsonpath import item, string
@@ -106,9 +106,33 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
         raise GltfError(where, f"{exc}; the limit is {max_pixels} (MAX_TEXTURE_PIXELS)") from None
     except GltfError:
         raise
+    except UnidentifiedImageError:  # its message holds the repr of our BytesIO (an address)
+        raise GltfError(where, "is not a PNG, JPEG or WebP image (no known signature)") from None
     except Exception as exc:  # Pillow raises many types for corrupt or unsupported data
         raise GltfError(where, f"is not a decodable PNG, JPEG or WebP image ({exc})") from None
     return np.ascontiguousarray(rgba)
+
+
+def check_total_texels(acc: Accessors, count: int, budget: int) -> None:
+    """All the file's images together within `budget` texels, from their headers, before
+    the first one is decoded (decoding them in turn would pay for all but the last). An
+    image whose header cannot be read is left to decode_image, which names it if it is used."""
+    total = 0
+    for index in range(count):
+        try:
+            data, where = image_bytes(acc, index)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+                w, h = Image.open(io.BytesIO(data), formats=list(FORMATS.values())).size
+        except Exception:  # unreadable: refused by decode_image when a material uses it
+            continue
+        total += w * h
+        if total > budget:
+            raise GltfError(
+                where,
+                f"{w}x{h} texels pass the file's texture budget of {budget} "
+                "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
+            )
 
 
 def _too_big(w: int, h: int, max_pixels: int) -> str:
