@@ -16,7 +16,7 @@ SUPPORTED = frozenset(
         "KHR_materials_emissive_strength",
         "KHR_lights_punctual",
         "EXT_texture_webp",
-        "KHR_texture_basisu",  # only with a PNG/JPEG fallback source (checked per texture)
+        "KHR_texture_basisu",  # KTX2 decoded (ktx2.py); a fallback source is used if it fails
         "EXT_mesh_gpu_instancing",
     }
 )

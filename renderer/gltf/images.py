@@ -1,4 +1,5 @@
-"""Images: PNG, JPEG and WebP via Pillow, size-checked from the header before decoding."""
+"""Images: PNG, JPEG and WebP via Pillow, KTX2 (KHR_texture_basisu) via `ktx2`; each is
+size-checked from its header before decoding."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import warnings
 import numpy as np
 from PIL import Image
 
+from . import ktx2
 from .accessors import Accessors
 from .jsonpath import item, string
 from .model import GltfError
@@ -35,21 +37,16 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     mislabel mimeType) but must be one glTF allows. `budget`: texels left for this file's
     images together (MAX_TOTAL_TEXTURE_PIXELS), also checked before decoding."""
     data, where = image_bytes(acc, index)
+    if ktx2.is_ktx2(data) or acc.doc["images"][index].get("mimeType") == "image/ktx2":
+        head = ktx2.read_header(data, where)
+        _check_size(head.width, head.height, where, max_pixels, budget)
+        return ktx2.transcode(data, head, where)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             im = Image.open(io.BytesIO(data), formats=list(FORMATS.values()))
             w, h = im.size  # from the header: nothing is decoded yet
-            if w * h > max_pixels:
-                raise GltfError(where, _too_big(w, h, max_pixels))
-            if w * h > budget:
-                raise GltfError(
-                    where,
-                    f"{w}x{h} texels pass what is left of the file's texture budget "
-                    "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
-                )
-            if w < 1 or h < 1:
-                raise GltfError(where, "has no texels")
+            _check_size(w, h, where, max_pixels, budget)
             im.load()
             rgba = _rgba8(im)
     except Image.DecompressionBombError as exc:
@@ -61,6 +58,19 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     except Exception as exc:  # Pillow raises many types for corrupt or unsupported data
         raise GltfError(where, f"is not a decodable PNG, JPEG or WebP image ({exc})") from None
     return np.ascontiguousarray(rgba)
+
+
+def _check_size(w: int, h: int, where: str, max_pixels: int, budget: int) -> None:
+    if w * h > max_pixels:
+        raise GltfError(where, _too_big(w, h, max_pixels))
+    if w * h > budget:
+        raise GltfError(
+            where,
+            f"{w}x{h} texels pass what is left of the file's texture budget "
+            "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
+        )
+    if w < 1 or h < 1:
+        raise GltfError(where, "has no texels")
 
 
 def _too_big(w: int, h: int, max_pixels: int) -> str:

@@ -228,7 +228,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     for i in range(reader.n_materials):
         reader.materials.material(i)
     for i in range(len(array(doc, "images", ""))):
-        reader.materials.image(i)
+        reader.materials.check_image(i)
     return SceneInfo(
         triangles=main.triangle_count,
         nodes=len(array(doc, "nodes", "")),

@@ -76,6 +76,7 @@ class Materials:
         self.warnings = warnings
         self.images: list[np.ndarray] = []
         self._image_slot: dict[int, int] = {}
+        self.replaced: set[int] = set()  # KTX2 images whose textures use their fallback
         self._materials: dict[int, MaterialData] = {}
 
     def material(self, index: int) -> MaterialData:
@@ -203,16 +204,53 @@ class Materials:
             where_src = f"{where}.extensions.EXT_texture_webp.source"
         else:
             where_src = f"{where}.source"
+        if basisu is not None:
+            image = self._basisu(basisu, n_images, where, fallback=source is not None)
+            if image is not None:
+                return image, self._sampler(tex, where)
         if source is None:
-            if basisu is not None:
-                raise GltfError(
-                    f"{where}.extensions.KHR_texture_basisu",
-                    "KHR_texture_basisu (KTX2 / Basis Universal) textures are not supported "
-                    "and this texture has no PNG or JPEG fallback source",
-                )
             raise GltfError(where, "has no source image")
         image = self.image(as_index(source, n_images, where_src, "images"))
         return image, self._sampler(tex, where)
+
+    def _basisu(self, ext: Obj, n_images: int, where: str, fallback: bool) -> int | None:
+        """The KTX2 image is preferred (it is what the file asks for); one that cannot be
+        used falls back to the texture's own source with a warning, never a refusal."""
+        ep = f"{where}.extensions.KHR_texture_basisu"
+        if "source" not in ext:
+            if fallback:
+                return None
+            raise GltfError(ep, "has no source and the texture no fallback source")
+        index = as_index(ext["source"], n_images, f"{ep}.source", "images")
+        try:
+            return self.image(index)
+        except GltfError as exc:
+            if not fallback:
+                raise
+            self.fallen_back(index, f"{ep}: {exc}; the texture's fallback source is used")
+            return None
+
+    def fallen_back(self, index: int, warning: str) -> None:
+        if index not in self.replaced:
+            self.replaced.add(index)
+            self.warnings.append(warning)
+
+    def check_image(self, index: int) -> None:
+        """inspect's pass over images[]: a KTX2 image that every texture using it can
+        replace by a fallback is a warning, not a refusal."""
+        try:
+            self.image(index)
+        except GltfError as exc:
+            users = [
+                t
+                for t in array(self.doc, "textures", "")
+                if isinstance(t, dict)
+                and isinstance(b := (t.get("extensions") or {}).get("KHR_texture_basisu"), dict)
+                and b.get("source") == index
+            ]
+            if not users or any("source" not in t for t in users):
+                raise
+            self.fallen_back(index, f"{exc}; its textures' fallback sources are used")
 
     def _sampler(self, tex: Obj, where: str) -> Sampler:
         if "sampler" not in tex:

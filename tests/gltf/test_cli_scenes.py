@@ -109,12 +109,19 @@ def test_cli_paths_and_the_server_with_the_id_give_the_same_bytes(tmp_path: Path
             ).read_bytes()
         assert _posts(live, "201") == 1  # the batch's scene was stored already
         # A file the server refuses: its 422 names the culprit, and the CLI exits 2.
-        lamp = SHARED / "StainedGlassLamp-KTX-BasisU" / "StainedGlassLamp.gltf"
         refused = cubeprobe(
-            "render", str(lamp), "-o", "lamp.png", "--server", live.url, cwd=tmp_path
+            "render", _refused_file(tmp_path), "-o", "no.png", "--server", live.url, cwd=tmp_path
         )
         assert refused.returncode == 2, refused.stderr
-        assert "KHR_texture_basisu" in refused.stderr and not (tmp_path / "lamp.png").exists()
+        assert "EXT_future_thing" in refused.stderr and not (tmp_path / "no.png").exists()
+
+
+def _refused_file(folder: Path) -> str:
+    """A .gltf the importer refuses: it requires an extension nobody supports."""
+    ext = ["EXT_future_thing"]
+    doc = {"asset": {"version": "2.0"}, "extensionsUsed": ext, "extensionsRequired": ext}
+    (folder / "refused.gltf").write_text(json.dumps(doc))
+    return str(folder / "refused.gltf")
 
 
 def test_a_gltf_missing_a_file_beside_it_is_an_invalid_scene(tmp_path: Path) -> None:
@@ -130,6 +137,7 @@ def test_an_id_without_a_server_or_a_refused_file_exits_2(tmp_path: Path) -> Non
     (tmp_path / "by-id.json").write_text(json.dumps({"scene": {"gltf": "ef" * 32}}))
     run = cubeprobe("render", "by-id.json", "-o", "x.png", cwd=tmp_path)
     assert run.returncode == 2 and "scene.gltf" in run.stderr
-    lamp = SHARED / "StainedGlassLamp-KTX-BasisU" / "StainedGlassLamp.gltf"
-    refused = cubeprobe("render", str(lamp), "-o", "x.png", "--size", "4", cwd=tmp_path)
-    assert refused.returncode == 2 and "KHR_texture_basisu" in refused.stderr
+    refused = cubeprobe(
+        "render", _refused_file(tmp_path), "-o", "x.png", "--size", "4", cwd=tmp_path
+    )
+    assert refused.returncode == 2 and "EXT_future_thing" in refused.stderr

@@ -370,11 +370,12 @@ def test_texture_without_source() -> None:
 def test_basisu_without_fallback_names_the_extension() -> None:
     b = quad(texture=True)
     b.use_extension("KHR_texture_basisu", required=True)
-    b.doc["textures"][0] = {"extensions": {"KHR_texture_basisu": {"source": 0}}}
+    b.doc["textures"][0] = {"extensions": {"KHR_texture_basisu": {}}}  # no KTX2 source
     err = refused(b)
     assert err.path == "textures[0].extensions.KHR_texture_basisu"
-    assert "KHR_texture_basisu" in err.message
-    # With a PNG fallback in `source`, the fallback is used.
+    assert "fallback" in err.message
+    # With a PNG fallback in `source`, the fallback is used (KTX2 decoding:
+    # test_import_basisu.py).
     b.doc["textures"][0]["source"] = 0
     assert len(import_gltf(b.glb()).images) == 1
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import math
+import struct
 
 import numpy as np
 import pytest
@@ -93,12 +95,23 @@ def test_box_meshopt_decodes_to_the_unit_cube() -> None:
     assert scene.materials[item.material].base_color[:3] == pytest.approx((0.8, 0, 0))
 
 
-def test_stained_glass_lamp_basisu_without_fallback_is_refused() -> None:
-    with pytest.raises(GltfError) as err:
-        load("StainedGlassLamp-KTX-BasisU")
-    assert err.value.path.endswith(".extensions.KHR_texture_basisu")
-    assert err.value.path.startswith("textures[")
-    assert "KHR_texture_basisu" in err.value.message
+def test_stained_glass_lamp_ktx2_textures_are_decoded() -> None:
+    """KTX2 only (ETC1S and UASTC + zstd, KHR_texture_basisu required): every image decodes
+    at the size its own KTX2 header gives (read here), with content, not a constant."""
+    scene = load("StainedGlassLamp-KTX-BasisU")
+    assert scene.triangle_count == 35_132
+    data, folder = sample("StainedGlassLamp-KTX-BasisU")
+    doc = json.loads(data)
+    sizes = {
+        struct.unpack_from("<II", (folder / im["uri"]).read_bytes(), 20) for im in doc["images"]
+    }
+    assert len(scene.images) >= 15
+    for img in scene.images:
+        assert (img.shape[1], img.shape[0]) in sizes and img.dtype == np.uint8
+        assert img[..., :3].std() > 1.0
+    assert not [w for w in scene.warnings if "basisu" in w.lower()]
+    for ext in ("clearcoat", "transmission", "volume", "ior", "variants"):
+        assert any(f"KHR_materials_{ext}" in w for w in scene.warnings), ext
 
 
 def test_fox_warns_about_its_skin() -> None:

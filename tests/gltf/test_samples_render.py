@@ -106,12 +106,47 @@ def test_every_sample_renders_something(name: str) -> None:
     assert covered > 0.005, f"{name} covers {covered:.1%} of the -Z face"
 
 
-def test_basisu_only_textures_are_refused() -> None:
+def _outside_depth(name: str) -> float:
     from renderer.gltf import import_gltf
 
-    with pytest.raises(GltfError) as err:
-        import_gltf(load_scene_file(_file("StainedGlassLamp-KTX-BasisU")).data)
-    assert "KHR_texture_basisu" in str(err.value)
+    return float(import_gltf(load_scene_file(_file(name)).data).bounds_max[2])
+
+
+def _untextured(data: bytes) -> bytes:
+    """The same glTF (self-contained JSON) with every texture reference of its materials
+    dropped: what the lamp would look like if its KTX2 images were not used."""
+    doc = json.loads(data)
+    for m in doc["materials"]:
+        for holder in (m, m.get("pbrMetallicRoughness", {})):
+            for key in [k for k in holder if k.endswith("Texture")]:
+                del holder[key]
+    return json.dumps(doc).encode()
+
+
+def test_basisu_only_lamp_renders_its_ktx2_textures() -> None:
+    """StainedGlassLamp-KTX-BasisU (KTX2 images only) renders, and its texels show the
+    textures: many more distinct colours than, and unlike, the same lamp without them."""
+    name = "StainedGlassLamp-KTX-BasisU"
+    x, y, z = _outside(name)
+    eye = (x, y, z - 0.5 * (z - _outside_depth(name)))  # halfway in: the lamp is slender
+    data = load_scene_file(_file(name)).data
+    faces = {}
+    for label, scene_data in (("ktx2", data), ("plain", _untextured(data))):
+        scenes = MemoryScenes()
+        body = {
+            "size": 48,
+            "position": list(eye),
+            "layout": "faces",
+            "scene": {**AMBIENT, "gltf": {"id": scenes.add(scene_data), "lights": False}},
+        }
+        out = levels_from_output("png", "faces", render(body, scenes).data)[0][..., :3]
+        faces[label] = out[5].astype(int)  # -Z: the face looking at the lamp
+    covered = faces["ktx2"].max(axis=-1) > 0
+    assert covered.mean() > 0.05, f"the lamp covers {covered.mean():.1%} of the -Z face"
+    distinct = {k: len(np.unique(v[covered] // 8, axis=0)) for k, v in faces.items()}
+    assert distinct["ktx2"] > 40 and distinct["ktx2"] > 2 * distinct["plain"], distinct
+    differ = np.abs(faces["ktx2"] - faces["plain"]).max(axis=-1)[covered] > 24
+    assert differ.mean() > 0.3, f"only {differ.mean():.1%} of the lamp's texels differ"
 
 
 def test_lights_punctual_lamp_is_lit_by_its_own_lights() -> None:
