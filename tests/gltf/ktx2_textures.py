@@ -12,7 +12,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from tests.gltf.builder import NEAREST, REPEAT, GltfBuilder, quad_arrays
+
 ROOT = Path(__file__).resolve().parents[2]
+SIZE = (3.0, 3.0)  # basisu_quad's width and height: most of the -Z face at z = -2
 # name: (encoder flags, KTX2 supercompressionScheme it must produce)
 VARIANTS = {
     "etc1s": ([], 1),  # ETC1S is always BasisLZ in KTX2
@@ -70,3 +73,28 @@ def quadrants(h: int = 48, w: int = 64) -> np.ndarray:
 @functools.cache
 def quadrant_ktx2(variant: str) -> bytes:
     return encode(quadrants(), variant)
+
+
+def basisu_quad(
+    ktx2: bytes | None, fallback: np.ndarray | None = None, mime: str = "image/ktx2"
+) -> GltfBuilder:
+    """An emissive unit quad at z = -2 whose texture is the KTX2 image (images[0]), with an
+    optional PNG fallback `source` (images[1])."""
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays(*SIZE)
+    b.use_extension("KHR_texture_basisu", required=fallback is None)
+    ext: dict = {}
+    if ktx2 is not None:
+        ext["source"] = b.add_image(ktx2, mime)
+    tex: dict = {
+        "sampler": b.add_sampler(mag=NEAREST, min=NEAREST, wrap_s=REPEAT, wrap_t=REPEAT),
+        "extensions": {"KHR_texture_basisu": ext},
+    }
+    if fallback is not None:
+        tex["source"] = b.add_image(fallback)
+    t = b._add("textures", tex)
+    mat = b.add_material(base_color=(0, 0, 0, 1), emissive=(1, 1, 1), emissive_texture=b.tex(t))
+    b.add_node(
+        mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)]), translation=(0.0, 0.0, -2.0)
+    )
+    return b

@@ -1,5 +1,5 @@
-"""Fuzzing the compressed streams (meshopt and Draco decoders see hostile bytes): only
-GltfError or a valid scene may come out, and the process survives."""
+"""Fuzzing the compressed streams (meshopt, Draco and Basis Universal decoders see hostile
+bytes): only GltfError or a valid scene may come out, and the process survives."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 from renderer.gltf import GltfError, import_gltf
 from renderer.limits import RenderLimits
 from tests.gltf.builder import draco_grid_glb, glb_from_json
+from tests.gltf.ktx2_textures import VARIANTS, basisu_quad, quadrant_ktx2
 from tests.gltf.samples import sample
 
 LIMITS = RenderLimits(max_triangles=10_000)
@@ -77,6 +78,17 @@ def test_meshopt_fields(field: str, view: int, value: int | str) -> None:
 @given(NOISE, st.none() | st.integers(0, len(DRACO_BODY)))
 def test_draco_streams(edits: list[tuple[int, int]], cut: int | None) -> None:
     survives(DRACO_DOC, _noisy(DRACO_BODY, edits, cut))
+
+
+@FUZZ
+@given(st.sampled_from(list(VARIANTS)), NOISE, st.none() | st.integers(1, 4000))
+def test_ktx2_images(variant: str, edits: list[tuple[int, int]], cut: int | None) -> None:
+    """A hostile KTX2 (header, DFD, key/value data, BasisLZ or zstd payload): the only
+    refusal is one naming the image; nothing else in the file is touched."""
+    try:
+        import_gltf(basisu_quad(_noisy(quadrant_ktx2(variant), edits, cut)).glb())
+    except GltfError as exc:
+        assert exc.path == "images[0]", exc
 
 
 def test_filters_with_a_stride_the_decoder_cannot_take_are_refused() -> None:

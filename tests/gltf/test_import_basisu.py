@@ -12,40 +12,14 @@ import pytest
 from renderer.gltf import GltfError, import_gltf, inspect_gltf
 from renderer.limits import RenderLimits
 from tests.gltf import raycast as rc
-from tests.gltf.builder import NEAREST, REPEAT, GltfBuilder, quad_arrays
-from tests.gltf.ktx2_textures import VARIANTS, encode, quadrant_ktx2, quadrants
+from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.gltf.ktx2_textures import SIZE, VARIANTS, basisu_quad, encode, quadrant_ktx2, quadrants
 from tests.gltf.render_probe import render_levels
 from tests.gltf.samples import SAMPLES
 
 # Codec error against the source image, per channel: (mean abs, max abs). ETC1S is lossy
 # (measured 1.5 / 0.9 / 2.3 mean, 6 max on this image); UASTC came back exact.
-SIZE = (3.0, 3.0)  # the quad's width and height: most of the -Z face at z = -2
 BOUNDS = {"etc1s": (4.0, 16), "uastc": (1.0, 4), "uastc-zstd": (1.0, 4)}
-
-
-def basisu_quad(
-    ktx2: bytes | None, fallback: np.ndarray | None = None, mime: str = "image/ktx2"
-) -> GltfBuilder:
-    """An emissive unit quad at z = -2 whose texture is the KTX2 image (images[0]), with an
-    optional PNG fallback `source` (images[1])."""
-    b = GltfBuilder()
-    pos, uv, idx = quad_arrays(*SIZE)
-    b.use_extension("KHR_texture_basisu", required=fallback is None)
-    ext: dict = {}
-    if ktx2 is not None:
-        ext["source"] = b.add_image(ktx2, mime)
-    tex: dict = {
-        "sampler": b.add_sampler(mag=NEAREST, min=NEAREST, wrap_s=REPEAT, wrap_t=REPEAT),
-        "extensions": {"KHR_texture_basisu": ext},
-    }
-    if fallback is not None:
-        tex["source"] = b.add_image(fallback)
-    t = b._add("textures", tex)
-    mat = b.add_material(base_color=(0, 0, 0, 1), emissive=(1, 1, 1), emissive_texture=b.tex(t))
-    b.add_node(
-        mesh=b.add_mesh([b.primitive(pos, idx, uv0=uv, material=mat)]), translation=(0.0, 0.0, -2.0)
-    )
-    return b
 
 
 def _error(got: np.ndarray, want: np.ndarray) -> tuple[np.ndarray, int]:

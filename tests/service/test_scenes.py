@@ -18,6 +18,7 @@ from PIL import Image
 
 from renderer.scenefile import load_scene_file
 from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.gltf.ktx2_textures import basisu_quad, quadrant_ktx2
 from tests.gltf.samples import SAMPLES
 from tests.service.conftest import AsgiClient, asgi_app
 
@@ -148,12 +149,34 @@ def test_a_gltf_naming_files_beside_it_is_refused_naming_the_uri(http: AsgiClien
     assert "external" in body["detail"]
 
 
-def test_basisu_textures_without_a_fallback_are_refused_naming_the_extension(
-    http: AsgiClient,
-) -> None:
+def test_a_basisu_only_sample_uploads_with_its_ktx2_textures(http: AsgiClient) -> None:
     found = load_scene_file(SHARED / "StainedGlassLamp-KTX-BasisU" / "StainedGlassLamp.gltf")
-    body = assert_problem(upload(http, found.data, GLTF), 422, "invalid-scene")
-    assert "KHR_texture_basisu" in body["errors"][0]["field"] + body["detail"]
+    response = upload(http, found.data, GLTF)
+    assert response.status_code in (200, 201), response.text
+    info = response.json()
+    assert info["triangles"] == 35_132 and "KHR_texture_basisu" in info["extensions_used"]
+    assert not [w for w in info["warnings"] if "basisu" in w.lower()], info["warnings"]
+
+
+def test_hostile_ktx2_textures_are_a_422_naming_the_image(http: AsgiClient) -> None:
+    good = quadrant_ktx2("etc1s")
+    rng = random.Random(21)
+    bodies = [good[:n] for n in (1, 12, 60, 79, 80, 120, len(good) - 1)]
+    for _ in range(20):
+        flipped = bytearray(good)
+        for _ in range(rng.randint(1, 6)):
+            flipped[rng.randrange(len(flipped))] = rng.randrange(256)
+        bodies.append(bytes(flipped))
+    refused = 0
+    for ktx2 in bodies:
+        response = upload(http, basisu_quad(ktx2).glb())
+        assert response.status_code < 500, (ktx2[:32], response.text)
+        if response.status_code >= 400:
+            body = assert_problem(response, 422, "invalid-scene")
+            assert body["errors"][0]["field"] == "images[0]", body
+            refused += 1
+    assert refused >= 7  # every truncation, at least
+    assert http.get("/healthz").status_code == 200
 
 
 def _bad_files() -> list[tuple[str, bytes, str]]:
