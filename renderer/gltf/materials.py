@@ -227,10 +227,10 @@ class Materials:
         except GltfError as exc:
             if not fallback:
                 raise
-            self.fallen_back(index, f"{ep}: {exc}; the texture's fallback source is used")
+            self._fallen_back(index, f"{ep}: {exc}; the texture's fallback source is used")
             return None
 
-    def fallen_back(self, index: int, warning: str) -> None:
+    def _fallen_back(self, index: int, warning: str) -> None:
         if index not in self.replaced:
             self.replaced.add(index)
             self.warnings.append(warning)
@@ -241,16 +241,10 @@ class Materials:
         try:
             self.image(index)
         except GltfError as exc:
-            users = [
-                t
-                for t in array(self.doc, "textures", "")
-                if isinstance(t, dict)
-                and isinstance(b := (t.get("extensions") or {}).get("KHR_texture_basisu"), dict)
-                and b.get("source") == index
-            ]
+            users = [t for t in array(self.doc, "textures", "") if _basisu_source(t) == index]
             if not users or any("source" not in t for t in users):
                 raise
-            self.fallen_back(index, f"{exc}; its textures' fallback sources are used")
+            self._fallen_back(index, f"{exc}; its textures' fallback sources are used")
 
     def _sampler(self, tex: Obj, where: str) -> Sampler:
         if "sampler" not in tex:
@@ -272,3 +266,9 @@ class Materials:
                 raise GltfError(f"{sp}.{key}", f"{v} is not one of {allowed}")
             values[key] = v
         return Sampler(values["magFilter"], values["minFilter"], values["wrapS"], values["wrapT"])
+
+
+def _basisu_source(texture: Any) -> Any:
+    ext = texture.get("extensions") if isinstance(texture, dict) else None
+    basisu = ext.get("KHR_texture_basisu") if isinstance(ext, dict) else None
+    return basisu.get("source") if isinstance(basisu, dict) else None
