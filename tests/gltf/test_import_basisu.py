@@ -119,6 +119,8 @@ def test_ktx2_sizes_are_checked_from_the_header_before_transcoding() -> None:
     err = _refused(basisu_quad(data), limits=RenderLimits(max_texture_pixels=64 * 48 - 1))
     assert err.path == "images[0]" and "MAX_TEXTURE_PIXELS" in err.message
     assert import_gltf(basisu_quad(data).glb(), limits=RenderLimits(max_texture_pixels=64 * 48))
+    err = _refused(basisu_quad(data), limits=RenderLimits(max_total_texture_pixels=64 * 48 - 1))
+    assert err.path == "images[0]" and "MAX_TOTAL_TEXTURE_PIXELS" in err.message
     # A header claiming 100000 x 100000 texels is refused before the transcoder reads it.
     bomb = data[:20] + struct.pack("<II", 100_000, 100_000) + data[28:]
     err = _refused(basisu_quad(bomb))
