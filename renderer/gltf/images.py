@@ -1,5 +1,6 @@
-"""Images: PNG, JPEG and WebP via Pillow, size-checked from the header before decoding;
-a file's images decoded in threads where they fit the limits together (prefetch)."""
+"""Images: PNG, JPEG and WebP via Pillow, KTX2 (KHR_texture_basisu) via `ktx2`; each is
+size-checked from its header before decoding; a file's Pillow images decoded in threads
+where they fit the limits together (prefetch)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from . import ktx2
 from .accessors import Accessors
 from .jsonpath import item, string
 from .model import GltfError
@@ -81,21 +83,16 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     mislabel mimeType) but must be one glTF allows. `budget`: texels left for this file's
     images together (MAX_TOTAL_TEXTURE_PIXELS), also checked before decoding."""
     data, where = image_bytes(acc, index)
+    if _is_ktx2(acc, index, data):
+        head = ktx2.read_header(data, where)
+        _check_size(head.width, head.height, where, max_pixels, budget)
+        return ktx2.transcode(data, head, where)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             im = _open(data)
             w, h = im.size  # from the header: nothing is decoded yet
-            if w * h > max_pixels:
-                raise GltfError(where, _too_big(w, h, max_pixels))
-            if w * h > budget:
-                raise GltfError(
-                    where,
-                    f"{w}x{h} texels pass what is left of the file's texture budget "
-                    "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
-                )
-            if w < 1 or h < 1:
-                raise GltfError(where, "has no texels")
+            _check_size(w, h, where, max_pixels, budget)
             done = acc.decoded.pop(index, None)
             if isinstance(done, Exception):
                 raise done
@@ -113,26 +110,48 @@ def decode_image(acc: Accessors, index: int, max_pixels: int, budget: int) -> np
     return np.ascontiguousarray(rgba)
 
 
-def check_total_texels(acc: Accessors, count: int, budget: int) -> None:
+def check_total_texels(acc: Accessors, count: int, budget: int, max_pixels: int) -> None:
     """All the file's images together within `budget` texels, from their headers, before
     the first one is decoded (decoding them in turn would pay for all but the last). An
-    image whose header cannot be read is left to decode_image, which names it if it is used."""
+    image whose header cannot be read is left to decode_image, which names it if it is used;
+    one that alone passes `max_pixels` is named for that limit, the more precise one."""
     total = 0
     for index in range(count):
         try:
             data, where = image_bytes(acc, index)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", Image.DecompressionBombWarning)
-                w, h = Image.open(io.BytesIO(data), formats=list(FORMATS.values())).size
+            if _is_ktx2(acc, index, data):
+                head = ktx2.read_header(data, where)
+                w, h = head.width, head.height
+            else:
+                w, h = _open(data).size
         except Exception:  # unreadable: refused by decode_image when a material uses it
             continue
         total += w * h
         if total > budget:
+            if w * h > max_pixels:
+                raise GltfError(where, _too_big(w, h, max_pixels))
             raise GltfError(
                 where,
                 f"{w}x{h} texels pass the file's texture budget of {budget} "
                 "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
             )
+
+
+def _is_ktx2(acc: Accessors, index: int, data: bytes) -> bool:
+    return ktx2.is_ktx2(data) or acc.doc["images"][index].get("mimeType") == "image/ktx2"
+
+
+def _check_size(w: int, h: int, where: str, max_pixels: int, budget: int) -> None:
+    if w * h > max_pixels:
+        raise GltfError(where, _too_big(w, h, max_pixels))
+    if w * h > budget:
+        raise GltfError(
+            where,
+            f"{w}x{h} texels pass what is left of the file's texture budget "
+            "(MAX_TOTAL_TEXTURE_PIXELS, all images together)",
+        )
+    if w < 1 or h < 1:
+        raise GltfError(where, "has no texels")
 
 
 def _too_big(w: int, h: int, max_pixels: int) -> str:

@@ -41,7 +41,10 @@ class Reader:
         self.acc = Accessors(container, max_elements=3 * limits.max_triangles + 3)
         # Decoding is what costs memory: the sum of the headers is checked before any.
         check_total_texels(
-            self.acc, len(array(self.doc, "images", "")), limits.max_total_texture_pixels
+            self.acc,
+            len(array(self.doc, "images", "")),
+            limits.max_total_texture_pixels,
+            limits.max_texture_pixels,
         )
         self.materials = Materials(
             self.acc, limits.max_texture_pixels, limits.max_total_texture_pixels, self.warnings
@@ -272,7 +275,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     for i in range(reader.n_materials):
         reader.materials.material(i)
     for i in range(len(array(doc, "images", ""))):
-        reader.materials.image(i)
+        reader.materials.check_image(i)
     return SceneInfo(
         triangles=main.triangle_count,
         nodes=len(array(doc, "nodes", "")),
