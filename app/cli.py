@@ -25,8 +25,11 @@ def _serve(args: argparse.Namespace) -> int:
     from .http.server_protocol import protocol_class
     from .logs import configure_logging
     from .main import create_app
+    from .setting_names import refuse_unknown
     from .settings import ServiceSettings, setting_errors
 
+    if refuse_unknown("serve"):
+        return EXIT_INVALID
     overrides: dict[str, Any] = {
         name: value
         for name in ("host", "port", "workers", "data_dir", "log_level")

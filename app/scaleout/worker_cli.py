@@ -40,8 +40,11 @@ def add_worker_parser(sub: Any) -> None:
 
 
 def run_worker(args: argparse.Namespace) -> int:
+    from ..setting_names import refuse_unknown
     from ..settings import ServiceSettings, default_workers, setting_errors
 
+    if refuse_unknown("worker"):
+        return 2
     overrides: dict[str, Any] = {"workers": 1}
     if args.broker:
         overrides["broker_url"] = args.broker

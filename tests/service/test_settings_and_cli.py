@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import time
 from pathlib import Path
@@ -46,6 +47,39 @@ def test_bad_settings_stop_serve_with_a_clear_message(name: str, value: str, say
     assert run.returncode == 2
     assert "invalid setting" in run.stderr and says in run.stderr, run.stderr
     assert "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize("command", [["serve"], ["worker", "--broker", "redis://127.0.0.1:1/0"]])
+def test_a_misspelt_setting_stops_start_up_naming_the_closest(command: list[str]) -> None:
+    run = subprocess.run(
+        [CUBEPROBE, *command],
+        # the names are checked before the values: the bad port is never reached (and were
+        # the check gone, start-up would stop on it at once, not serve until the timeout)
+        env=_clean_env(CUBEPROBE_WORKRES="2", CUBEPROBE_MAX_SIZE="64", CUBEPROBE_PORT="eighty"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == 2
+    lines = [line for line in run.stderr.splitlines() if "CUBEPROBE_" in line]
+    want = "unknown setting CUBEPROBE_WORKRES (closest: CUBEPROBE_WORKERS)"
+    assert len(lines) == 1 and lines[0].endswith(want), run.stderr  # MAX_SIZE is known, PORT unread
+    assert "Traceback" not in run.stderr
+
+
+def test_every_setting_and_directly_read_variable_is_known() -> None:
+    from app.batches.settings import BatchSettings
+    from app.setting_names import known_names, unknown_settings
+
+    names = {*ServiceSettings.model_fields, *BatchSettings.model_fields}
+    assert {f"CUBEPROBE_{n.upper()}" for n in names} <= known_names()
+    # every CUBEPROBE_ variable the code reads with os.environ is listed
+    read = set()
+    for path in [*(ROOT / "app").rglob("*.py"), *(ROOT / "renderer").rglob("*.py")]:
+        text = path.read_text()
+        read |= set(re.findall(r"environ(?:\.get\(|\[)\"(CUBEPROBE_[A-Z0-9_]+)\"", text))
+    assert read and read <= known_names()
+    assert unknown_settings({"cubeprobe_max_size": "64", "OTHER_WORKRES": "1"}) == []
 
 
 def test_settings_extend_the_render_limits(monkeypatch: pytest.MonkeyPatch) -> None:
