@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -42,11 +41,6 @@ def _serve(args: argparse.Namespace) -> int:
             print(f"cubeprobe serve: invalid setting {line}", file=sys.stderr)
         return EXIT_INVALID
     configure_logging(settings.log_level)
-    if settings.test_render_delay_s:
-        logging.getLogger("cubeprobe").warning(
-            "CUBEPROBE_TEST_RENDER_DELAY_S=%s: every render is slowed down (testing only)",
-            settings.test_render_delay_s,
-        )
     uvicorn.run(
         create_app(settings),
         host=settings.host,

@@ -115,8 +115,6 @@ def create_app(
             start_timeout_s=settings.worker_start_timeout_s,
             start_method=settings.worker_start_method,
             options=WorkerOptions(
-                test_render_delay_s=settings.test_render_delay_s,
-                test_render_delay_min_size=settings.test_render_delay_min_size,
                 scene_source=scene_service.source(),
                 scene_cache_bytes=settings.worker_scene_cache_bytes,
                 image_source=image_service.source(),

@@ -14,7 +14,6 @@ PREFIX = "CUBEPROBE_"
 READ_DIRECTLY = (
     "CUBEPROBE_GL_BACKEND",  # renderer/render/gl_context.py: egl, or moderngl's default
     "CUBEPROBE_API_KEY",  # app/client.py: the key `cubeprobe render --server` sends
-    "CUBEPROBE_TEST_KILL_ON_EXPOSURE",  # app/scaleout/worker_cli.py (tests)
 )
 # Read by the test suite and the image build (README), which a developer's shell may export.
 TOOLING = ("CUBEPROBE_CHROMIUM", "CUBEPROBE_GLTF_SAMPLES", "CUBEPROBE_EXTRAS")

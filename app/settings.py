@@ -160,18 +160,6 @@ class ServiceSettings(RenderLimits):
     log_level: Literal["debug", "info", "warning", "error"] = Field(
         "info", description="Least severe log level written."
     )
-    test_render_delay_s: float = Field(
-        0.0,
-        ge=0,
-        le=600,
-        description="Testing only: workers sleep this long before each render.",
-    )
-    test_render_delay_min_size: int = Field(
-        0,
-        ge=0,
-        le=1 << 16,
-        description="Testing only: the delay applies to renders of at least this size.",
-    )
 
     # Scale-out (README "Scale-out"); all unset: the embedded default, nothing imported.
     broker_url: str | None = Field(

@@ -67,15 +67,12 @@ def run_worker(args: argparse.Namespace) -> int:
         return 2
     if args.egl_device is not None:  # glcontext reads it when each process creates its context
         os.environ["GLCONTEXT_DEVICE_INDEX"] = str(args.egl_device)
-    kill_on = os.environ.get("CUBEPROBE_TEST_KILL_ON_EXPOSURE")
     config = WorkerConfig(
         shared_url=settings.shared_cache_url or settings.broker_url,
         shared_bytes=settings.shared_cache_bytes,
         input_ttl_s=settings.input_ttl_s,
         scene_cache_bytes=settings.worker_scene_cache_bytes,
         image_cache_bytes=settings.worker_image_cache_bytes,
-        test_render_delay_s=settings.test_render_delay_s,
-        test_kill_on_exposure=float(kill_on) if kill_on else None,
     )
     app = make_celery(settings.broker_url, settings.render_deadline_s, settings.recycle_after)
     install_worker(app, config)

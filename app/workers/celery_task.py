@@ -27,7 +27,6 @@ import os
 import signal
 import socket
 import threading
-import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -57,8 +56,6 @@ class WorkerConfig:
     input_ttl_s: float = 1800.0  # refreshed on each read of a staged scene or image
     scene_cache_bytes: int = 1024 << 20  # the renderer's LRU of imported scenes, per process
     image_cache_bytes: int = 1024 << 20  # the renderer's LRU of decoded images, per process
-    test_render_delay_s: float = 0.0
-    test_kill_on_exposure: float | None = None  # tests: a request with it kills its process
 
 
 class _ProcessState:
@@ -234,10 +231,6 @@ def render_task(
                 done = {"status": "missing", "kind": BODY, "id": key}
                 return done
             req = req.summary(body).full()  # the big body is parsed here, not on the replica
-        if state.config.test_render_delay_s:
-            time.sleep(state.config.test_render_delay_s)
-        if state.config.test_kill_on_exposure == req.exposure:
-            os.kill(os.getpid(), signal.SIGKILL)
         state.scenes.missing = state.images.missing = None
         try:
             out = render_request(req, state.scenes, state.images, key=key)

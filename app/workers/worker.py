@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from typing import Any
@@ -21,11 +20,6 @@ from typing import Any
 
 @dataclass(frozen=True)
 class WorkerOptions:
-    test_render_delay_s: float = 0.0
-    # tests: only renders of at least this face size are delayed, so one slow render can be
-    # paired with quick ones on the same server (0: every render)
-    test_render_delay_min_size: int = 0
-    test_broken_after: int = 0  # tests: every render after this many fails (0: never)
     scene_source: Any = None  # a picklable renderer.pipeline.SceneSource (the scene store)
     scene_cache_bytes: int = 0  # the renderer's LRU of imported scenes, per worker
     image_source: Any = None  # a picklable renderer.pipeline.ImageSource (the image store)
@@ -70,7 +64,6 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
         conn.send(("failed", f"{type(exc).__name__}: {exc}"))
         return
     conn.send(("ready", renderer, os.getpid()))
-    served = 0
     while True:
         try:
             req = conn.recv()
@@ -89,12 +82,7 @@ def worker_main(conn: Connection, options: WorkerOptions) -> None:
             except Exception as exc:
                 conn.send(("error", f"{type(exc).__name__}: {exc}"))
             continue
-        if options.test_render_delay_s and req.size >= options.test_render_delay_min_size:
-            time.sleep(options.test_render_delay_s)
         try:
-            served += 1
-            if options.test_broken_after and served > options.test_broken_after:
-                raise RuntimeError("this worker is broken (test_broken_after)")
             # A summary (a big body) is parsed here; the scene store serves scene.gltf.
             result = render_request(req.full(), options.scene_source, options.image_source)
         except ImageNotFound as exc:

@@ -20,7 +20,7 @@ import pytest
 from tests.service.conftest import LiveServer, run_server
 
 WAIT_S = 90.0
-SLOW_RENDER_S = 0.1  # the slow server's per-render delay (CUBEPROBE_TEST_RENDER_DELAY_S)
+SLOW_RENDER_S = 0.1  # the slow server's per-render delay (CPTEST_RENDER_DELAY_S, tests/hooks)
 
 
 def scene() -> dict[str, Any]:

@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from tests.hooks import hook_env, split_hooks
 from tests.service.conftest import CUBEPROBE, LiveServer, free_port, run_server
 
 redis = pytest.importorskip("redis")
@@ -104,9 +105,11 @@ def run_worker(
     r: RedisServer, tmp: Path, concurrency: int = 1, expect: int | None = None, **settings: Any
 ) -> Iterator[Worker]:
     """`cubeprobe worker`; waits until `expect` (all) processes of the cluster are ready."""
+    settings, hooks = split_hooks(settings)  # test_<name>: a test hook (tests/hooks)
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
     for name, value in settings.items():
         env[f"CUBEPROBE_{name.upper()}"] = str(value)
+    env = hook_env(env, hooks)
     log_path = tmp / f"worker-{time.monotonic_ns()}.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(

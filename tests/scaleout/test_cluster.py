@@ -67,7 +67,7 @@ def test_kill_9_mid_render_is_answered_by_redelivery(cluster: Cluster) -> None:
     thread = threading.Thread(target=lambda: answer.append(post(cluster.a.url, body)))
     started = time.monotonic()
     thread.start()
-    os.kill(_busy_pid(cluster), signal.SIGKILL)  # during its CUBEPROBE_TEST_RENDER_DELAY_S
+    os.kill(_busy_pid(cluster), signal.SIGKILL)  # during its CPTEST_RENDER_DELAY_S
     thread.join(timeout=60)
     assert answer and answer[0].status_code == 200, answer and answer[0].text
     assert answer[0].headers["x-cache"] == "miss"

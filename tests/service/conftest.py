@@ -25,6 +25,7 @@ from prometheus_client.parser import text_string_to_metric_families
 
 from app.main import create_app
 from app.settings import ServiceSettings
+from tests.hooks import hook_env, hooks_in_environ, split_hooks
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -103,8 +104,10 @@ def _stop(proc: subprocess.Popen[bytes]) -> None:
 
 @contextmanager
 def run_server(tmp: Path, **settings: Any) -> Iterator[LiveServer]:
-    """`cubeprobe serve` with CUBEPROBE_<NAME>=value for each setting; waits for /readyz."""
+    """`cubeprobe serve` with CUBEPROBE_<NAME>=value for each setting; waits for /readyz.
+    `test_<name>` arguments are test hooks (tests/hooks), not settings."""
     port = free_port()
+    settings, hooks = split_hooks(settings)
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
     values: dict[str, Any] = {"workers": 1, "data_dir": tmp / "data", "log_level": "info"}
     values.update(settings)
@@ -115,6 +118,7 @@ def run_server(tmp: Path, **settings: Any) -> Iterator[LiveServer]:
     # The server runs this checkout (a worktree's), not wherever the venv's editable install
     # points; the mutants runner's PYTHONPATH (a mutated copy) is this ROOT already.
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    env = hook_env(env, hooks)
     log_path = tmp / f"server-{port}.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
@@ -177,10 +181,11 @@ class AsgiClient:
 
 @contextmanager
 def asgi_app(tmp: Path, **settings: Any) -> Iterator[tuple[Any, AsgiClient]]:
+    settings, hooks = split_hooks(settings)
     values: dict[str, Any] = {"workers": 1, "data_dir": tmp / "data"}
     values.update(settings)
     app = create_app(ServiceSettings(**values))
-    with anyio.from_thread.start_blocking_portal() as portal:
+    with hooks_in_environ(hooks), anyio.from_thread.start_blocking_portal() as portal:
         with portal.wrap_async_context_manager(app.router.lifespan_context(app)):
             transport = httpx.ASGITransport(app=app)
             client = httpx.AsyncClient(transport=transport, base_url="http://testserver")

@@ -1,5 +1,5 @@
 """What it must show, 3 and 6: single flight and backpressure, on a server whose renders are
-slow (CUBEPROBE_TEST_RENDER_DELAY_S, a settings-only switch no request can reach)."""
+slow (CPTEST_RENDER_DELAY_S, a test-only plug-in no request can reach: tests/hooks)."""
 
 from __future__ import annotations
 

@@ -19,6 +19,7 @@ from app.workers.warmup import PENDING, Warmups
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
 from tests.gltf.builder import GltfBuilder, quad_arrays
+from tests.hooks import hooks_in_environ
 from tests.service.conftest import AsgiClient, asgi_app, metric_value
 
 GLB = {"Content-Type": "model/gltf-binary"}
@@ -94,13 +95,8 @@ def test_a_failing_warm_up_never_fails_the_upload(tmp_path: Path) -> None:
         assert probe.status_code == 200, probe.text
 
 
-def _pool(tmp: Path, cache_bytes: int, workers: int = 1, slow_s: float = 0.0) -> ProcessPool:
-    options = WorkerOptions(
-        scene_source=StoreSceneSource(tmp),
-        scene_cache_bytes=cache_bytes,
-        test_render_delay_s=slow_s,
-        test_render_delay_min_size=16,  # the 8² probes stay quick
-    )
+def _pool(tmp: Path, cache_bytes: int, workers: int = 1) -> ProcessPool:
+    options = WorkerOptions(scene_source=StoreSceneSource(tmp), scene_cache_bytes=cache_bytes)
     return ProcessPool(
         workers=workers,
         queue_size=8,
@@ -180,7 +176,7 @@ def test_a_render_that_waits_goes_before_a_warm_up(tmp_path: Path) -> None:
     """The warm-up of S is queued while the only worker renders, and a render of S right
     after it: the render goes first (it imports S: a cold miss), the warm-up then finds S."""
     scene = _store(tmp_path, _scene(5))
-    pool = _pool(tmp_path, 256 << 20, slow_s=1.0)
+    pool = _pool(tmp_path, 256 << 20)
 
     async def go() -> None:
         await _started(pool, 1)
@@ -200,7 +196,9 @@ def test_a_render_that_waits_goes_before_a_warm_up(tmp_path: Path) -> None:
         finally:
             await pool.stop()
 
-    asyncio.run(go())
+    # renders of 16² and more are slow, the 8² probes stay quick
+    with hooks_in_environ({"CPTEST_RENDER_DELAY_S": "1", "CPTEST_RENDER_DELAY_MIN_SIZE": "16"}):
+        asyncio.run(go())
 
 
 def test_pending_warm_ups_are_bounded_and_the_oldest_goes() -> None:

@@ -94,7 +94,6 @@ def test_settings_extend_the_render_limits(monkeypatch: pytest.MonkeyPatch) -> N
     assert defaults.max_body_bytes == 32 << 20 and defaults.max_output_bytes == 512 << 20
     assert defaults.render_deadline_s == 60 and defaults.data_dir == Path("data")
     assert defaults.workers == len(os.sched_getaffinity(0))
-    assert defaults.test_render_delay_s == 0  # off unless a test turns it on
 
 
 def test_demo_request_command_matches_examples_file() -> None:

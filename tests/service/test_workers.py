@@ -14,6 +14,7 @@ from app.workers.job_queue import Job, JobQueue
 from app.workers.slot import FAILURES_BEFORE_REPLACING
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
+from tests.hooks import hooks_in_environ
 
 
 def _job(priority: Priority, size: int = 2) -> Job:
@@ -71,7 +72,7 @@ def test_each_queue_has_its_own_bound() -> None:
 
 
 def test_pool_serves_interactive_before_waiting_batch_work() -> None:
-    pool = _one_worker_pool(WorkerOptions(test_render_delay_s=0.3))
+    pool = _one_worker_pool()
     done: list[str] = []
 
     async def go() -> None:
@@ -97,7 +98,8 @@ def test_pool_serves_interactive_before_waiting_batch_work() -> None:
         finally:
             await pool.stop()
 
-    asyncio.run(go())
+    with hooks_in_environ({"CPTEST_RENDER_DELAY_S": "0.3"}):  # its workers sleep first
+        asyncio.run(go())
     assert done == ["first", "interactive", "batch"]
     stats = pool.stats()
     assert stats["render_ok"] == 4 and stats["render_error"] == 1
@@ -207,7 +209,7 @@ def test_promote_moves_a_waiting_batch_job_to_the_end_of_the_interactive_queue()
 
 
 def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
-    pool = _one_worker_pool(WorkerOptions(test_broken_after=1))  # a GL context gone bad
+    pool = _one_worker_pool()
 
     async def go() -> None:
         await pool.start()
@@ -222,7 +224,8 @@ def test_a_worker_whose_renders_keep_failing_is_replaced() -> None:
         finally:
             await pool.stop()
 
-    asyncio.run(go())
+    with hooks_in_environ({"CPTEST_BROKEN_AFTER": "1"}):  # a GL context gone bad
+        asyncio.run(go())
     stats = pool.stats()
     assert stats["restart_failing"] == 1 and stats.get("restart_crashed", 0) == 0
 
