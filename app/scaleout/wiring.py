@@ -51,7 +51,7 @@ def remote_executor(
 ) -> Executor:
     """The CeleryExecutor; `readers` (kind -> the store's read) stage uploaded inputs."""
     from ..metrics import Metrics
-    from ..workers.celery_executor import CeleryExecutor
+    from .executor import CeleryExecutor
 
     assert settings.broker_url is not None and isinstance(metrics, Metrics)
     metrics.enable_remote()
@@ -73,7 +73,7 @@ def remote_executor(
 def stage_uploads(executor: Executor, scenes: SceneService, images: ImageService) -> None:
     """After each upload, the replica puts the file into Redis for the remote workers (the
     remote form of the local pool's scene warm-up, which still runs for a local fallback)."""
-    from ..workers.celery_executor import CeleryExecutor
+    from .executor import CeleryExecutor
 
     assert isinstance(executor, CeleryExecutor)
     local = scenes.on_upload

@@ -60,8 +60,9 @@ def run_worker(args: argparse.Namespace) -> int:
         print("cubeprobe worker: --broker or CUBEPROBE_BROKER_URL is required", file=sys.stderr)
         return 2
     try:
-        from ..workers.celery_app import QUEUES, make_celery
-        from ..workers.celery_task import WorkerConfig, install_worker
+        from .celery_app import QUEUES, make_celery
+        from .process import WorkerConfig
+        from .task import install_worker
     except ImportError as exc:
         print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
         return 2

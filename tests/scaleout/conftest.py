@@ -85,7 +85,7 @@ def run_redis(tmp: Path) -> Iterator[RedisServer]:
 
 
 def worker_processes(r: RedisServer) -> list[dict[str, Any]]:
-    """The pool processes' heartbeat records (app/workers/celery_task.py's heartbeat)."""
+    """The pool processes' heartbeat records (app/scaleout/process.py's heartbeat)."""
     client = r.client()
     names = list(client.scan_iter(match="cubeprobe:worker:*"))
     return [json.loads(v) for v in client.mget(names) if v] if names else []

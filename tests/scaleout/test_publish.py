@@ -1,4 +1,4 @@
-"""The replica pushes render tasks itself (app/workers/celery_publish.py): the envelope it
+"""The replica pushes render tasks itself (app/scaleout/publish.py): the envelope it
 writes is the one Celery's own send_task writes through kombu, field by field. Every other
 test in this folder has real Celery workers consume it."""
 
@@ -9,8 +9,8 @@ import json
 from pathlib import Path
 from typing import Any
 
-from app.workers.celery_app import TASK, make_celery
-from app.workers.celery_publish import task_envelope
+from app.scaleout.celery_app import TASK, make_celery
+from app.scaleout.publish import task_envelope
 
 from .conftest import run_redis
 

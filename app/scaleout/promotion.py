@@ -4,7 +4,7 @@ A message on the broker's batch list cannot be moved: kombu has no such operatio
 taking it out of the list would race with the workers' BRPOP. So the same job is sent again
 on the interactive queue under a new task id, and both ids resolve the one waiter: whichever
 copy a worker takes first renders and stores the result, and the other, taken later, finds
-it in the shared tier and returns at once without rendering (celery_task.render_task). A job
+it in the shared tier and returns at once without rendering (task.render_task). A job
 a worker has taken already (its delivery counter exists) is left alone: it is rendering.
 """
 
@@ -19,13 +19,13 @@ from typing import TYPE_CHECKING, Any
 
 from renderer.request import RenderRequest
 
-from .base import Priority
+from ..workers.base import Priority
 from .celery_app import DELIVERIES, QUEUES
 
 if TYPE_CHECKING:
     import redis.asyncio
 
-    from .celery_results import ResultListener
+    from .results import ResultListener
 
 log = logging.getLogger("cubeprobe.workers")
 

@@ -1,20 +1,20 @@
 """CeleryExecutor: the Executor that sends renders to `cubeprobe worker`s through Redis.
 
 A render is a Celery task on the `interactive` or `batch` queue (see celery_app.py); the
-replica hears of its end through celery_results.py, which also maps failures onto the
+replica hears of its end through results.py, which also maps failures onto the
 Executor errors (task_failure): Celery's time limit -> RenderTimeout (504), a request that
 killed its worker twice -> RenderFailed (500). Redis unreachable -> BrokerUnavailable (503 +
 Retry-After), or the local pool when the replica has one (`fallback`). An interactive caller
-joining a queued batch render promotes it (celery_promotion.py).
+joining a queued batch render promotes it (promotion.py).
 
-Inputs the task does not carry are staged in the shared Redis first (app/scaleout/inputs.py):
+Inputs the task does not carry are staged in the shared Redis first (inputs.py):
 an uploaded scene or image the request names, and the body of a summary (a request over
 INLINE_BYTES: the task carries the summary, the worker expands it). A worker that does not
 find one answers `missing`: it is staged again and the task sent once more. A scene or image
 the worker refuses, or that this replica's store no longer has, is SceneRefused (422).
 
 `status()` never does I/O: a background task refreshes a snapshot every second
-(celery_health.py: queue lengths, the worker processes' heartbeat keys, whether the broker
+(health.py: queue lengths, the worker processes' heartbeat keys, whether the broker
 answers) and sweeps the result records.
 """
 
@@ -32,8 +32,7 @@ from renderer.cache_key import cache_key
 from renderer.pipeline import summary_body
 from renderer.request import RenderRequest
 
-from ..scaleout.inputs import FIELDS, InputStager, InputUnknown, inputs_of
-from .base import (
+from ..workers.base import (
     BrokerUnavailable,
     Executor,
     ExecutorStatus,
@@ -46,10 +45,11 @@ from .base import (
     WorkerCrashed,
 )
 from .celery_app import QUEUES, make_celery
-from .celery_health import ClusterHealth
-from .celery_promotion import Promotions, QueuedJob
-from .celery_publish import task_envelope
-from .celery_results import ResultListener, missing_input, task_failure
+from .health import ClusterHealth
+from .inputs import FIELDS, InputStager, InputUnknown, inputs_of
+from .promotion import Promotions, QueuedJob
+from .publish import task_envelope
+from .results import ResultListener, missing_input, task_failure
 
 if TYPE_CHECKING:
     import redis.asyncio
@@ -227,7 +227,7 @@ class CeleryExecutor:
         staged_body: bool = False,
         promoted: bool = False,
     ) -> None:
-        """Push the task onto its queue (celery_publish.py); marks the broker down on
+        """Push the task onto its queue (publish.py); marks the broker down on
         failure."""
         from redis.exceptions import RedisError
 

@@ -16,7 +16,7 @@ import uuid
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from .base import (
+from ..workers.base import (
     BrokerUnavailable,
     ExecutorError,
     RendererUnavailable,

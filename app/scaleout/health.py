@@ -8,7 +8,7 @@ import logging
 from collections import Counter
 from typing import TYPE_CHECKING
 
-from .base import ExecutorStatus, Priority, WorkerInfo
+from ..workers.base import ExecutorStatus, Priority, WorkerInfo
 from .celery_app import QUEUES, REGISTRY
 
 if TYPE_CHECKING:

@@ -1,6 +1,6 @@
 """The Celery app both sides share: its queues, its settings, the task's name and the Redis
 keys the replicas and the workers agree on. The worker's side (each pool process's state and
-the render task) is celery_task.py.
+the render task) is task.py.
 
 Workers consume `interactive` before `batch` (kombu's "priority" queue order: each fetch
 tries the queues in the order given), hold one task per process (prefetch 1), acknowledge
