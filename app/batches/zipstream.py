@@ -7,6 +7,9 @@ one member, so every local header carries its real CRC and sizes (no data descri
 streaming readers such as Java's ZipInputStream refuse those on stored entries). Members
 are ZIP_STORED (PNG and KTX2 are compressed already) with a fixed time stamp, so the same
 members give the same bytes; Zip64 records are added where sizes need them.
+
+Hand-written over stdlib zipfile: the streaming-ZIP packages put a streamed member's CRC
+and sizes in a data descriptor, which those readers refuse.
 """
 
 from __future__ import annotations

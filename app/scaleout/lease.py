@@ -7,6 +7,8 @@ A holder that failed leaves its error for its waiters under its token, so one fa
 render answers all of them, as the local single flight does. A holder that died stops
 renewing: its lease expires and a waiter takes it over. With Redis unreachable the replica
 renders without a lease (the executor decides whether it can).
+
+Hand-written: redis-py's Lock has no way to leave the holder's error for its waiters.
 """
 
 from __future__ import annotations

@@ -32,7 +32,8 @@ class SceneStore:
     def __init__(self, root: Path, max_bytes: int) -> None:
         self.root = Path(root)
         self.max_bytes = max_bytes
-        self._index: OrderedDict[str, int] = OrderedDict()  # id -> bytes on disk, LRU first
+        # id -> bytes on disk, LRU first; not cachetools: eviction skips pinned scenes
+        self._index: OrderedDict[str, int] = OrderedDict()
         self._pins: Counter[str] = Counter()
         self._lock = threading.Lock()
         self.evictions = 0

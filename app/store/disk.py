@@ -82,7 +82,9 @@ class DiskStore(ResultStore):
     def __init__(self, root: Path, max_bytes: int) -> None:
         self.root = Path(root)
         self.max_bytes = max_bytes
-        self._index: OrderedDict[str, int] = OrderedDict()  # key -> file size, LRU first
+        # key -> file size, LRU first; not cachetools: each eviction unlinks a file and logs
+        # its error, which an LRUCache would do hidden inside __setitem__
+        self._index: OrderedDict[str, int] = OrderedDict()
         self._stats = StoreStats()
         self._lock = threading.Lock()
 

@@ -4,9 +4,25 @@ a few KB to hundreds of MB)."""
 from __future__ import annotations
 
 import threading
-from collections import OrderedDict
+
+from cachetools import LRUCache
 
 from .base import ResultStore, StoredResult, StoreStats
+
+
+def _nbytes(result: StoredResult) -> int:
+    return len(result.data)
+
+
+class _Results(LRUCache[str, StoredResult]):
+    """cachetools' LRU sized in result bytes; counts what it evicts."""
+
+    evictions = 0
+
+    def popitem(self) -> tuple[str, StoredResult]:
+        item = super().popitem()
+        self.evictions += 1
+        return item
 
 
 class MemoryStore(ResultStore):
@@ -14,7 +30,7 @@ class MemoryStore(ResultStore):
 
     def __init__(self, max_bytes: int) -> None:
         self.max_bytes = max_bytes
-        self._items: OrderedDict[str, StoredResult] = OrderedDict()
+        self._items = _Results(maxsize=max(1, max_bytes), getsizeof=_nbytes)
         self._stats = StoreStats()
         self._lock = threading.Lock()  # batch code may call from threads
 
@@ -26,28 +42,21 @@ class MemoryStore(ResultStore):
 
     def get_now(self, key: str) -> StoredResult | None:
         with self._lock:
-            item = self._items.get(key)
+            item = self._items.get(key)  # a hit is the most recent now
             if item is None:
                 self._stats.misses += 1
                 return None
-            self._items.move_to_end(key)
             self._stats.hits += 1
             return item
 
     async def put(self, key: str, result: StoredResult) -> None:
-        size = len(result.data)
-        if size > self.max_bytes:
+        if len(result.data) > self.max_bytes:
             return  # would evict everything and still not fit
         with self._lock:
-            old = self._items.pop(key, None)
-            if old is not None:
-                self._stats.bytes -= len(old.data)
-            self._items[key] = result
-            self._stats.bytes += size
-            while self._stats.bytes > self.max_bytes:
-                _, evicted = self._items.popitem(last=False)
-                self._stats.bytes -= len(evicted.data)
-                self._stats.evictions += 1
+            self._items.pop(key, None)  # replaced: not an eviction
+            self._items[key] = result  # evicts least recently used ones past max_bytes
+            self._stats.evictions = self._items.evictions
+            self._stats.bytes = int(self._items.currsize)
             self._stats.entries = len(self._items)
 
     def stats(self) -> dict[str, StoreStats]:

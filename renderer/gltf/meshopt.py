@@ -51,12 +51,7 @@ def decode_view(acc: Accessors, bv: Obj, where: str, length: int) -> bytes:
 
 
 def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
-    # The C decoder is called through the package's own ctypes handle with a destination we
-    # size ourselves: its Python wrappers size some destinations by count, not bytes.
-    import ctypes
-
     import meshoptimizer
-    from meshoptimizer._loader import lib
 
     if mode == "ATTRIBUTES" and (stride % 4 or stride > 256):
         raise ValueError("ATTRIBUTES needs a byteStride that is a multiple of 4, at most 256")
@@ -70,22 +65,17 @@ def _decode(src: bytes, count: int, stride: int, mode: str, filt: str) -> bytes:
         raise ValueError(f"filter {filt} applies only to ATTRIBUTES")
     if (filt == "OCTAHEDRAL" and stride not in (4, 8)) or (filt == "QUATERNION" and stride != 8):
         raise ValueError(f"filter {filt} does not allow byteStride {stride}")
-    out = np.zeros(count * stride, np.uint8)
-    source = np.frombuffer(src, np.uint8)
-    func = {
-        "ATTRIBUTES": lib.meshopt_decodeVertexBuffer,
-        "TRIANGLES": lib.meshopt_decodeIndexBuffer,
-        "INDICES": lib.meshopt_decodeIndexSequence,
-    }[mode]
-    rc = func(
-        out.ctypes.data_as(ctypes.c_void_p),
-        count,
-        stride,
-        source.ctypes.data_as(ctypes.POINTER(ctypes.c_ubyte)),
-        len(source),
-    )
-    if rc != 0:
-        raise ValueError(f"decoder error {rc}")
+    # The package's public decoders: a vertex buffer into `count` elements of `stride`
+    # bytes; indices into uint32 (count of them, each decoded `stride` wide: the first
+    # count x stride bytes hold them).
+    if mode == "ATTRIBUTES":
+        elements = np.dtype((np.void, stride))
+        out = meshoptimizer.decode_vertex_buffer(count, stride, src, dtype=elements)
+    elif mode == "TRIANGLES":
+        out = meshoptimizer.decode_index_buffer(count, stride, src)
+    else:
+        out = meshoptimizer.decode_index_sequence(count, stride, src)
+    out = out.view(np.uint8).ravel()[: count * stride]
     if filt != "NONE":
         apply = {
             "OCTAHEDRAL": meshoptimizer.decode_filter_oct,

@@ -35,6 +35,7 @@ class GLCache:
 
     def __init__(self, capacity: int, max_bytes: int = 1 << 62, keep: int = 1) -> None:
         self.capacity, self.max_bytes, self.keep = capacity, max_bytes, keep
+        # Not cachetools: two bounds (entries and bytes), `keep` and a GL release per eviction.
         self.items: OrderedDict[Any, tuple[Any, ...]] = OrderedDict()
         self.sizes: dict[Any, int] = {}
 

@@ -202,6 +202,7 @@ class SceneCache:
 
     def __init__(self, ctx: moderngl.Context, max_bytes: int) -> None:
         self.ctx, self.max_bytes = ctx, max_bytes
+        # Not cachetools: eviction skips the working set and releases GL objects.
         self.items: OrderedDict[Hashable, GpuScene] = OrderedDict()
         self.rendered: dict[Hashable, float] = {}  # key -> when a render last used it
         self.hits = self.misses = 0
