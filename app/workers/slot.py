@@ -11,7 +11,7 @@ import threading
 import time
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from . import health, warmup
 from .base import (
@@ -28,7 +28,13 @@ from .job_queue import Job
 from .worker import worker_main
 
 if TYPE_CHECKING:
-    from .pool import ProcessPool
+    from multiprocessing.context import ForkServerContext, SpawnContext
+
+    from renderer.request import RenderRequest
+
+    from .job_queue import JobQueue
+    from .warmup import Warmups
+    from .worker import WorkerOptions
 
 log = logging.getLogger("cubeprobe.workers")
 
@@ -41,6 +47,25 @@ _MAX_BACKOFF_S = 30.0
 RECENT_SCENES = 16  # scene ids remembered per worker for affinity
 
 
+class SlotHost(Protocol):
+    """What a slot needs of its pool (pool.ProcessPool, which imports this module)."""
+
+    ctx: SpawnContext | ForkServerContext
+    deadline_s: float
+    recycle_after: int
+    start_timeout_s: float
+    options: WorkerOptions
+    queue: JobQueue
+    stopping: bool
+    warmups: Warmups
+
+    def any_ready(self) -> bool: ...
+
+    def count(self, name: str) -> None: ...
+
+    def observe(self, req: RenderRequest, seconds: float, outcome: str) -> None: ...
+
+
 class _WorkerStartError(Exception):
     pass
 
@@ -48,7 +73,7 @@ class _WorkerStartError(Exception):
 class Slot:
     """One worker process and the thread that drives it."""
 
-    def __init__(self, pool: ProcessPool, index: int) -> None:
+    def __init__(self, pool: SlotHost, index: int) -> None:
         self.pool = pool
         self.index = index
         self.proc: BaseProcess | None = None

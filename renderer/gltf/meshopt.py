@@ -8,22 +8,29 @@ with a GltfError naming the extension.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
+from .container import Container
 from .jsonpath import Obj, as_index, integer, obj, string
 from .model import GltfError
-
-if TYPE_CHECKING:
-    from .accessors import Accessors
 
 EXT = "EXT_meshopt_compression"
 MODES = ("ATTRIBUTES", "TRIANGLES", "INDICES")
 FILTERS = ("NONE", "OCTAHEDRAL", "QUATERNION", "EXPONENTIAL")
 
 
-def decode_view(acc: Accessors, bv: Obj, where: str, length: int) -> bytes:
+class ViewReader(Protocol):
+    """What decoding needs of the file's reader (accessors.Accessors, which imports this)."""
+
+    c: Container
+    max_elements: int
+
+    def slice(self, spec: Obj, where: str, length: int) -> bytes: ...
+
+
+def decode_view(acc: ViewReader, bv: Obj, where: str, length: int) -> bytes:
     path = f"{where}.extensions.{EXT}"
     ext = obj(bv["extensions"][EXT], path)
     count = integer(ext, "count", path, lo=1)

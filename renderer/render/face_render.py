@@ -60,6 +60,7 @@ class CubeRenderer(FacePasses):
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)
         self.shadow_targets = GLCache(capacity=2, max_bytes=MAX_CACHED_TARGET_BYTES, keep=1)
         self.environments = EnvironmentCache(self.ctx)  # sky light and bounces
+        self._bounces = skylight.BounceRenderer(self._bounce_faces, self.ctx, self.environments)
         self.post_prog = self.ctx.program(
             vertex_shader=shaders.POST_VS, fragment_shader=shaders.POST_FS
         )
@@ -79,6 +80,12 @@ class CubeRenderer(FacePasses):
         self.environments.clear()
         self.post_vao.release()
         self.post_prog.release()
+
+    def _bounce_faces(
+        self, req: RenderRequest, gltf: GpuScene | None, sky_mask: bool
+    ) -> np.ndarray:
+        """The sky chain's render callback: level 0 of a bounce probe."""
+        return self.render(req, gltf=gltf, sky_mask=sky_mask)[0]
 
     # -- public -------------------------------------------------------------------------
 
@@ -101,7 +108,7 @@ class CubeRenderer(FacePasses):
         # Nested renders must not trim: the scene cache would release `gltf` under this one.
         self._depth += 1
         try:
-            env = None if sky_mask else skylight.environment(self, req, geometry, gltf)
+            env = None if sky_mask else skylight.environment(self._bounces, req, geometry, gltf)
             eight_bit = req.pixel == "rgba8"
             self.last_timings = {"draw_ms": 0.0, "read_ms": 0.0}
             self._mark = time.perf_counter()

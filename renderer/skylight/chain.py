@@ -19,6 +19,8 @@ request whatever the size of the probe that asked for it.
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,10 +31,11 @@ from ..ibl.cube import RadianceCube
 from ..ibl.prefilter import prefilter_ggx
 from ..ibl.sh import sh9
 from ..request import RenderRequest
-from .environment import Environment
+from .environment import Environment, EnvironmentCache
 
 if TYPE_CHECKING:
-    from ..render.face_render import CubeRenderer
+    import moderngl
+
     from ..render.geometry import SceneGeometry
     from ..render.gltf_scene import GpuScene
 
@@ -43,6 +46,20 @@ BOUNCE_SHADOW_MAP_SIZE = 256
 SKY_MASK = "sky-mask:"  # key prefix of a bounce-0 environment
 _MEMO_SIZE = 32
 _memo: OrderedDict[tuple[Any, ...], tuple[Any, RenderRequest, str]] = OrderedDict()
+
+
+# (a bounce request, its uploaded glTF scene, sky_mask) -> its level-0 faces (6, n, n, 4)
+RenderFaces = Callable[[RenderRequest, "GpuScene | None", bool], np.ndarray]
+
+
+@dataclass(frozen=True)
+class BounceRenderer:
+    """What the chain needs of the renderer that asks for an environment: a callback that
+    renders a bounce probe, the GL context and the environments' LRU (no renderer import)."""
+
+    render: RenderFaces
+    ctx: moderngl.Context
+    environments: EnvironmentCache
 
 
 def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
@@ -93,7 +110,7 @@ def has_surfaces(geometry: SceneGeometry, gltf: GpuScene | None) -> bool:
 
 
 def environment(
-    renderer: CubeRenderer, req: RenderRequest, geometry: SceneGeometry, gltf: GpuScene | None
+    renderer: BounceRenderer, req: RenderRequest, geometry: SceneGeometry, gltf: GpuScene | None
 ) -> Environment | None:
     """`req`'s environment, None when nothing would use it (no surfaces, sky_light 0)."""
     if req.scene.sky_light == 0.0 or not has_surfaces(geometry, gltf):
@@ -108,12 +125,12 @@ def environment(
 
 
 def _filtered(
-    renderer: CubeRenderer, b: RenderRequest, gltf: GpuScene | None, sky_mask: bool
+    renderer: BounceRenderer, b: RenderRequest, gltf: GpuScene | None, sky_mask: bool
 ) -> Environment:
     """Render `b`'s radiance once (level 0), then renderer/ibl's GGX prefilter (levels 1..)
     and SH9 of it: one render per bounce (render_ibl would draw a 64-texel source too)."""
     plain = b.model_copy(update={"mipmaps": False, "filter": "none"})
-    faces = renderer.render(plain, gltf=gltf, sky_mask=sky_mask)[0].astype(np.float32)
+    faces = renderer.render(plain, gltf, sky_mask).astype(np.float32)
     cube = RadianceCube(renderer.ctx, faces)
     try:
         rest = prefilter_ggx(cube, ENV_SIZE, "none")
