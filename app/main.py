@@ -38,9 +38,9 @@ from .render_service import RenderService
 from .routes import brdf_lut, cubemap, docs, health, images, metrics, preview, scenes
 from .scenes.inspect import SceneInspector
 from .scenes.service import SceneService
-from .scenes.store import SceneStore
 from .settings import ServiceSettings
 from .store import ResultStore, build_store
+from .store.content import ContentStore
 from .workers import Executor, ProcessPool
 from .workers.worker import WorkerOptions
 
@@ -81,7 +81,7 @@ def create_app(
     settings = settings or ServiceSettings()
     metrics_ = Metrics()
     scene_service = SceneService(
-        SceneStore(settings.data_dir / "scenes", settings.scene_store_bytes),
+        ContentStore(settings.data_dir / "scenes", settings.scene_store_bytes),
         SceneInspector(
             settings.render_limits(),
             settings.scene_validate_processes,
@@ -90,7 +90,7 @@ def create_app(
         settings.max_scene_bytes,
     )
     image_service = ImageService(
-        SceneStore(settings.data_dir / "images", settings.image_store_bytes),
+        ContentStore(settings.data_dir / "images", settings.image_store_bytes),
         image_inspector(
             ImageLimits(max_pixels=settings.max_image_pixels),
             settings.scene_validate_processes,

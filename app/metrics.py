@@ -14,7 +14,7 @@ from prometheus_client.registry import Collector
 from renderer.request import RenderRequest
 
 from .render_service import RenderService
-from .scenes.store import SceneStore
+from .store.content import ContentStore
 from .workers.warmup import OUTCOMES as WARMUP_OUTCOMES
 
 CONTENT_TYPE = "text/plain; version=0.0.4; charset=utf-8"
@@ -77,7 +77,7 @@ class Metrics:
     def bind(self, service: RenderService) -> None:
         self.registry.register(_StateCollector(service))
 
-    def bind_scenes(self, store: SceneStore) -> None:
+    def bind_scenes(self, store: ContentStore) -> None:
         self.registry.register(_SceneCollector(store))
 
     def exposition(self) -> bytes:
@@ -85,9 +85,9 @@ class Metrics:
 
 
 class _SceneCollector(Collector):
-    """The uploaded-scene store (app/scenes/store.py)."""
+    """The uploaded-scene store (app/store/content.py)."""
 
-    def __init__(self, store: SceneStore) -> None:
+    def __init__(self, store: ContentStore) -> None:
         self.store = store
 
     def collect(self) -> Iterator[Metric]:

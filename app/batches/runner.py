@@ -28,7 +28,7 @@ from renderer.validate import error_lines, validate_request
 
 from ..http.errors import rule_for
 from ..render_service import RenderService
-from ..scenes.store import SceneStore
+from ..store.content import ContentStore
 from ..workers import ExecutorError, Priority, QueueFull, RendererUnavailable, WorkerCrashed
 from . import views
 from .db import BatchDB, BatchRow
@@ -82,7 +82,7 @@ class LocalRunner:
         in_flight: int,
         attempts: int = 3,
         retry_delay_s: float = 1.0,
-        scenes: SceneStore | None = None,
+        scenes: ContentStore | None = None,
     ) -> None:
         self.db = db
         self.scenes = scenes

@@ -21,7 +21,7 @@ from renderer.request import ImageBackground, Scene
 
 from ..scenes.inspect import SceneInspector
 from ..scenes.source import StoreSceneSource
-from ..scenes.store import SceneStore
+from ..store.content import ContentStore
 from ..uploads.stream import Upload, store_upload, stored_info
 from .upload import receive_image
 
@@ -54,7 +54,9 @@ def _summary(upload: Upload, fields: dict[str, Any]) -> dict[str, Any]:
 
 
 class ImageService:
-    def __init__(self, store: SceneStore, inspector: SceneInspector, max_image_bytes: int) -> None:
+    def __init__(
+        self, store: ContentStore, inspector: SceneInspector, max_image_bytes: int
+    ) -> None:
         self.store = store
         self.inspector = inspector  # decodes in a child process (app/images/inspect.py)
         self.max_image_bytes = max_image_bytes

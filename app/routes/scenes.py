@@ -17,8 +17,8 @@ from ..http.auth import require_key, require_read_key
 from ..http.negotiation import etag_matches
 from ..openapi_spec import binary_responses, problem_responses
 from ..scenes.service import SceneService
-from ..scenes.store import MEDIA_TYPES
 from ..scenes.summary import scene_url
+from ..scenes.upload import MEDIA_TYPES
 
 router = APIRouter(tags=["scenes"])
 

@@ -16,10 +16,10 @@ from renderer.limits import RenderLimits
 from renderer.request import GltfRef, Scene
 from renderer.validate import triangle_count
 
+from ..store.content import ContentStore
 from ..uploads.stream import Upload, store_upload, stored_info
 from .inspect import SceneInspector
 from .source import StoreSceneSource
-from .store import SceneStore
 from .summary import summary
 from .upload import receive_upload
 
@@ -43,7 +43,7 @@ class SceneInUse(Exception):
 
 
 class SceneService:
-    def __init__(self, store: SceneStore, inspector: SceneInspector, max_scene_bytes: int):
+    def __init__(self, store: ContentStore, inspector: SceneInspector, max_scene_bytes: int):
         self.store = store
         self.inspector = inspector
         self.max_scene_bytes = max_scene_bytes

@@ -13,7 +13,7 @@ from renderer.request import SCENE_ID_PATTERN
 
 @dataclass(frozen=True)
 class StoreSceneSource:
-    root: Path  # <data_dir>/scenes, as SceneStore lays it out
+    root: Path  # <data_dir>/scenes, as ContentStore (app/store/content.py) lays it out
 
     def read(self, scene_id: str) -> bytes:
         import re

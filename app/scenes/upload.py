@@ -10,9 +10,9 @@ from starlette.requests import Request
 from renderer.gltf.model import GltfError
 
 from ..uploads.stream import Upload, media_type, receive
-from .store import MEDIA_TYPES
 
 GLB_MAGIC = b"glTF"
+MEDIA_TYPES = ("model/gltf-binary", "model/gltf+json")
 
 
 class SceneTooLarge(Exception):

@@ -17,7 +17,7 @@ from typing import Any
 from starlette.requests import Request
 
 from ..http.request_body import drain
-from ..scenes.store import SceneStore
+from ..store.content import ContentStore
 
 _WRITE_CHUNK = 1 << 20  # bytes gathered before one write, done off the event loop
 HEAD_BYTES = 16  # what the magic-byte checks read
@@ -97,14 +97,14 @@ async def receive(
     return Upload(tmp, digest.hexdigest(), size, media)
 
 
-async def stored_info(store: SceneStore, item_id: str) -> dict[str, Any] | None:
+async def stored_info(store: ContentStore, item_id: str) -> dict[str, Any] | None:
     if not store.has(item_id):
         return None
     return await asyncio.to_thread(store.info, item_id)
 
 
 async def store_upload(
-    store: SceneStore,
+    store: ContentStore,
     upload: Upload,
     inspect: Callable[[Path], Awaitable[dict[str, Any]]],
     summarise: Callable[[Upload, dict[str, Any]], dict[str, Any]],

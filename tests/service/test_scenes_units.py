@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from app.scenes.store import SceneStore
+from app.store.content import ContentStore
 from app.workers.base import Priority
 from app.workers.job_queue import Job, JobQueue
 from renderer.request import RenderRequest
@@ -23,7 +23,7 @@ from tests.gltf.samples import SAMPLES
 SHARED = SAMPLES
 
 
-def _put(store: SceneStore, data: bytes) -> str:
+def _put(store: ContentStore, data: bytes) -> str:
     scene_id = hashlib.sha256(data).hexdigest()
     tmp = store.tmp_path()
     tmp.write_bytes(data)
@@ -31,8 +31,8 @@ def _put(store: SceneStore, data: bytes) -> str:
     return scene_id
 
 
-def _store(tmp_path: Path, max_bytes: int) -> SceneStore:
-    store = SceneStore(tmp_path / "scenes", max_bytes)
+def _store(tmp_path: Path, max_bytes: int) -> ContentStore:
+    store = ContentStore(tmp_path / "scenes", max_bytes)
     store.open_sync()
     return store
 

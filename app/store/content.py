@@ -1,4 +1,5 @@
-"""SceneStore: uploaded glTF files, content-addressed under `<data_dir>/scenes/`.
+"""ContentStore: uploaded files (glTF scenes under `<data_dir>/scenes/`, images under
+`<data_dir>/images/`), content-addressed by the SHA-256 of their bytes.
 
 Layout: `objects/<id[:2]>/<id>` holds the bytes as uploaded, `<id>.json` beside it the
 summary POST /scenes answered (with the media type), `tmp/` the uploads in progress. Bounded
@@ -23,16 +24,14 @@ from typing import Any
 
 from renderer.request import SCENE_ID_PATTERN
 
-log = logging.getLogger("cubeprobe.scenes")
-
-MEDIA_TYPES = ("model/gltf-binary", "model/gltf+json")
+log = logging.getLogger("cubeprobe.uploads")
 
 
-class SceneStore:
+class ContentStore:
     def __init__(self, root: Path, max_bytes: int) -> None:
         self.root = Path(root)
         self.max_bytes = max_bytes
-        # id -> bytes on disk, LRU first; not cachetools: eviction skips pinned scenes
+        # id -> bytes on disk, LRU first; not cachetools: eviction skips pinned ids
         self._index: OrderedDict[str, int] = OrderedDict()
         self._pins: Counter[str] = Counter()
         self._lock = threading.Lock()
@@ -40,17 +39,17 @@ class SceneStore:
 
     # -- paths ---------------------------------------------------------------------------
     @staticmethod
-    def check_id(scene_id: str) -> str:
-        if not re.fullmatch(SCENE_ID_PATTERN, scene_id):
-            raise ValueError("a scene id is 64 lowercase hex digits")
-        return scene_id
+    def check_id(item_id: str) -> str:
+        if not re.fullmatch(SCENE_ID_PATTERN, item_id):
+            raise ValueError("an id is 64 lowercase hex digits")
+        return item_id
 
-    def file_path(self, scene_id: str) -> Path:
-        self.check_id(scene_id)
-        return self.root / "objects" / scene_id[:2] / scene_id
+    def file_path(self, item_id: str) -> Path:
+        self.check_id(item_id)
+        return self.root / "objects" / item_id[:2] / item_id
 
-    def info_path(self, scene_id: str) -> Path:
-        return self.file_path(scene_id).with_suffix(".json")
+    def info_path(self, item_id: str) -> Path:
+        return self.file_path(item_id).with_suffix(".json")
 
     def tmp_path(self) -> Path:
         return self.root / "tmp" / uuid.uuid4().hex
@@ -78,46 +77,46 @@ class SceneStore:
                     found.append((st.st_atime, name, st.st_size + info.stat().st_size))
         with self._lock:
             self._index.clear()
-            for _, scene_id, size in sorted(found):  # oldest first
-                self._index[scene_id] = size
+            for _, item_id, size in sorted(found):  # oldest first
+                self._index[item_id] = size
 
     # -- reading -------------------------------------------------------------------------
-    def has(self, scene_id: str) -> bool:
+    def has(self, item_id: str) -> bool:
         with self._lock:
-            return scene_id in self._index
+            return item_id in self._index
 
-    def info(self, scene_id: str) -> dict[str, Any] | None:
-        """The stored summary, or None when the scene is not here."""
+    def info(self, item_id: str) -> dict[str, Any] | None:
+        """The stored summary, or None when the file is not here."""
         try:
-            data: dict[str, Any] = json.loads(self.info_path(scene_id).read_text())
+            data: dict[str, Any] = json.loads(self.info_path(item_id).read_text())
         except (OSError, ValueError):
             return None
-        self.touch(scene_id)
+        self.touch(item_id)
         return data
 
-    def read(self, scene_id: str) -> bytes:
+    def read(self, item_id: str) -> bytes:
         """The file's bytes; KeyError when it is not stored (the SceneSource contract)."""
         try:
-            data = self.file_path(scene_id).read_bytes()
+            data = self.file_path(item_id).read_bytes()
         except (OSError, ValueError):
-            raise KeyError(scene_id) from None
-        self.touch(scene_id)
+            raise KeyError(item_id) from None
+        self.touch(item_id)
         return data
 
-    def touch(self, scene_id: str) -> None:
+    def touch(self, item_id: str) -> None:
         with self._lock:
-            if scene_id in self._index:
-                self._index.move_to_end(scene_id)
+            if item_id in self._index:
+                self._index.move_to_end(item_id)
 
     # -- writing -------------------------------------------------------------------------
-    def put(self, scene_id: str, tmp_file: Path, info: dict[str, Any]) -> bool:
+    def put(self, item_id: str, tmp_file: Path, info: dict[str, Any]) -> bool:
         """Move a validated upload into place; False when it was already stored (then the
         temporary file is removed and the stored one kept)."""
-        target = self.file_path(scene_id)
+        target = self.file_path(item_id)
         info_text = json.dumps(info, sort_keys=True).encode()
         with self._lock:
-            if scene_id in self._index and target.exists():
-                self._index.move_to_end(scene_id)
+            if item_id in self._index and target.exists():
+                self._index.move_to_end(item_id)
                 tmp_file.unlink(missing_ok=True)
                 return False
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -126,31 +125,31 @@ class SceneStore:
             # The bytes first, then the summary: open_sync treats bytes without a summary
             # as torn and deletes them.
             os.replace(tmp_file, target)
-            os.replace(info_tmp, self.info_path(scene_id))
-            self._index[scene_id] = target.stat().st_size + len(info_text)
-            self._evict_over_bound(keep=scene_id)
+            os.replace(info_tmp, self.info_path(item_id))
+            self._index[item_id] = target.stat().st_size + len(info_text)
+            self._evict_over_bound(keep=item_id)
             return True
 
-    def delete(self, scene_id: str) -> bool:
+    def delete(self, item_id: str) -> bool:
         with self._lock:
-            known = self._index.pop(scene_id, None) is not None
-            self._unlink(scene_id)
+            known = self._index.pop(item_id, None) is not None
+            self._unlink(item_id)
             return known
 
     # -- pins (unfinished batches) -------------------------------------------------------
-    def pin(self, scene_id: str) -> None:
+    def pin(self, item_id: str) -> None:
         with self._lock:
-            self._pins[scene_id] += 1
+            self._pins[item_id] += 1
 
-    def unpin(self, scene_id: str) -> None:
+    def unpin(self, item_id: str) -> None:
         with self._lock:
-            self._pins[scene_id] -= 1
-            if self._pins[scene_id] <= 0:
-                del self._pins[scene_id]
+            self._pins[item_id] -= 1
+            if self._pins[item_id] <= 0:
+                del self._pins[item_id]
 
-    def pinned(self, scene_id: str) -> bool:
+    def pinned(self, item_id: str) -> bool:
         with self._lock:
-            return self._pins[scene_id] > 0
+            return self._pins[item_id] > 0
 
     # -- bookkeeping ---------------------------------------------------------------------
     @property
@@ -162,22 +161,22 @@ class SceneStore:
         with self._lock:
             return len(self._index)
 
-    def _unlink(self, scene_id: str) -> None:
-        for path in (self.file_path(scene_id), self.info_path(scene_id)):
+    def _unlink(self, item_id: str) -> None:
+        for path in (self.file_path(item_id), self.info_path(item_id)):
             try:
                 path.unlink(missing_ok=True)
             except OSError as exc:
-                log.warning("cannot delete scene file %s: %s", path.name, exc)
+                log.warning("cannot delete stored file %s: %s", path.name, exc)
 
     def _evict_over_bound(self, keep: str) -> None:
         """Oldest unpinned first; the file just stored stays even when alone over bound."""
         total = sum(self._index.values())
-        for scene_id in list(self._index):
+        for item_id in list(self._index):
             if total <= self.max_bytes:
                 break
-            if scene_id == keep or self._pins[scene_id] > 0:
+            if item_id == keep or self._pins[item_id] > 0:
                 continue
-            total -= self._index.pop(scene_id)
-            self._unlink(scene_id)
+            total -= self._index.pop(item_id)
+            self._unlink(item_id)
             self.evictions += 1
-            log.info("evicted scene %s (store over %d bytes)", scene_id[:16], self.max_bytes)
+            log.info("evicted %s (store over %d bytes)", item_id[:16], self.max_bytes)
