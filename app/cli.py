@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -26,8 +25,11 @@ def _serve(args: argparse.Namespace) -> int:
     from .http.server_protocol import protocol_class
     from .logs import configure_logging
     from .main import create_app
+    from .setting_names import refuse_unknown
     from .settings import ServiceSettings, setting_errors
 
+    if refuse_unknown("serve"):
+        return EXIT_INVALID
     overrides: dict[str, Any] = {
         name: value
         for name in ("host", "port", "workers", "data_dir", "log_level")
@@ -40,11 +42,6 @@ def _serve(args: argparse.Namespace) -> int:
             print(f"cubeprobe serve: invalid setting {line}", file=sys.stderr)
         return EXIT_INVALID
     configure_logging(settings.log_level)
-    if settings.test_render_delay_s:
-        logging.getLogger("cubeprobe").warning(
-            "CUBEPROBE_TEST_RENDER_DELAY_S=%s: every render is slowed down (testing only)",
-            settings.test_render_delay_s,
-        )
     uvicorn.run(
         create_app(settings),
         host=settings.host,

@@ -40,8 +40,11 @@ def add_worker_parser(sub: Any) -> None:
 
 
 def run_worker(args: argparse.Namespace) -> int:
+    from ..setting_names import refuse_unknown
     from ..settings import ServiceSettings, default_workers, setting_errors
 
+    if refuse_unknown("worker"):
+        return 2
     overrides: dict[str, Any] = {"workers": 1}
     if args.broker:
         overrides["broker_url"] = args.broker
@@ -57,22 +60,20 @@ def run_worker(args: argparse.Namespace) -> int:
         print("cubeprobe worker: --broker or CUBEPROBE_BROKER_URL is required", file=sys.stderr)
         return 2
     try:
-        from ..workers.celery_app import QUEUES, make_celery
-        from ..workers.celery_task import WorkerConfig, install_worker
+        from .celery_app import QUEUES, make_celery
+        from .process import WorkerConfig
+        from .task import install_worker
     except ImportError as exc:
         print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
         return 2
     if args.egl_device is not None:  # glcontext reads it when each process creates its context
         os.environ["GLCONTEXT_DEVICE_INDEX"] = str(args.egl_device)
-    kill_on = os.environ.get("CUBEPROBE_TEST_KILL_ON_EXPOSURE")
     config = WorkerConfig(
         shared_url=settings.shared_cache_url or settings.broker_url,
         shared_bytes=settings.shared_cache_bytes,
         input_ttl_s=settings.input_ttl_s,
         scene_cache_bytes=settings.worker_scene_cache_bytes,
         image_cache_bytes=settings.worker_image_cache_bytes,
-        test_render_delay_s=settings.test_render_delay_s,
-        test_kill_on_exposure=float(kill_on) if kill_on else None,
     )
     app = make_celery(settings.broker_url, settings.render_deadline_s, settings.recycle_after)
     install_worker(app, config)

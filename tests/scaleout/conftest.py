@@ -18,6 +18,7 @@ from typing import Any
 
 import pytest
 
+from tests.hooks import hook_env, split_hooks
 from tests.service.conftest import CUBEPROBE, LiveServer, free_port, run_server
 
 redis = pytest.importorskip("redis")
@@ -86,7 +87,7 @@ def run_redis(tmp: Path, aof: bool = False) -> Iterator[RedisServer]:
 
 
 def worker_processes(r: RedisServer) -> list[dict[str, Any]]:
-    """The pool processes' heartbeat records (app/workers/celery_task.py's heartbeat)."""
+    """The pool processes' heartbeat records (app/scaleout/process.py's heartbeat)."""
     client = r.client()
     names = list(client.scan_iter(match="cubeprobe:worker:*"))
     return [json.loads(v) for v in client.mget(names) if v] if names else []
@@ -106,9 +107,11 @@ def run_worker(
     r: RedisServer, tmp: Path, concurrency: int = 1, expect: int | None = None, **settings: Any
 ) -> Iterator[Worker]:
     """`cubeprobe worker`; waits until `expect` (all) processes of the cluster are ready."""
+    settings, hooks = split_hooks(settings)  # test_<name>: a test hook (tests/hooks)
     env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
     for name, value in settings.items():
         env[f"CUBEPROBE_{name.upper()}"] = str(value)
+    env = hook_env(env, hooks)
     log_path = tmp / f"worker-{time.monotonic_ns()}.log"
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(
