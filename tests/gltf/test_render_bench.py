@@ -10,8 +10,13 @@ import pytest
 from bench import gltf_bench
 from renderer.gltf import import_gltf
 from tests.gltf.render_probe import MemoryScenes, render, request
+from tests.gltf.samples import SET_UP
+from tests.setup_steps import need_dir, need_module
 
-pytestmark = pytest.mark.skipif(not gltf_bench.HELMET.is_dir(), reason="no DamagedHelmet")
+
+@pytest.fixture(autouse=True)
+def _helmet() -> None:
+    need_dir(gltf_bench.HELMET, SET_UP)
 
 
 @pytest.mark.slow
@@ -26,8 +31,8 @@ def test_grid_scene_instances_the_helmet_per_cell() -> None:
 
 @pytest.mark.slow
 def test_pyrender_script_renders_six_faces(tmp_path: Path) -> None:
-    pytest.importorskip("pyrender")
-    pytest.importorskip("trimesh")
+    need_module("pyrender")  # the test extra brings the bench extra
+    need_module("trimesh")
     path = tmp_path / "grid.glb"
     path.write_bytes(gltf_bench.grid_glb(1))
     out = gltf_bench._pyrender(path, repeat=1, n=16)

@@ -18,8 +18,8 @@ from renderer.gltf import GltfError
 from renderer.scenefile import load_scene_file
 from tests.gltf import raycast as rc
 from tests.gltf.render_probe import MemoryScenes, render
-from tests.gltf.samples import SAMPLES
 from tests.gltf.samples import sample_file as _file
+from tests.gltf.samples import samples_dir
 from tests.readers import levels_from_output
 
 # Flat white ambient alone: no sky light and no bounce, so a texel reads its texture's colour.
@@ -29,8 +29,6 @@ AMBIENT = {
     "sky_light": 0.0,
     "bounces": 0,
 }
-
-pytestmark = pytest.mark.skipif(not SAMPLES.is_dir(), reason="no ../shared/gltf samples")
 
 
 def _doc(name: str) -> dict[str, Any]:
@@ -90,28 +88,36 @@ RENDERABLE = [
     "TextureSettingsTest",
     "TextureTransformTest",
 ]
+# Refused by design, each with the extension its refusal names (see the test below).
+REFUSED = {"StainedGlassLamp-KTX-BasisU": "KHR_texture_basisu"}  # issue 21: no Basis decoder
+
+
+def test_every_sample_is_rendered_or_refused_by_design() -> None:
+    """A sample added to ../shared/gltf is listed here, so none goes untested."""
+    folders = sorted(p.name for p in samples_dir().iterdir() if p.is_dir())
+    assert folders == sorted([*RENDERABLE, *REFUSED])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", RENDERABLE)
 def test_every_sample_renders_something(name: str) -> None:
     """Seen from outside its bounds, along -Z, each model covers part of the -Z face."""
-    try:
-        eye = _outside(name)
-    except GltfError as exc:  # BoxMeshopt without a meshopt decoder: the importer's call
-        pytest.skip(f"refused by the importer: {exc}")
+    eye = _outside(name)  # a refusal (GltfError) is a failure: every one here must import
     lights = [{"type": "directional", "direction": [0.3, -0.5, -1.0], "intensity": 2.0}]
     faces = _faces(name, eye, 48, lights=lights, ambient=[0.3, 0.3, 0.3])
     covered = (faces[5].max(axis=-1) > 0).mean()
     assert covered > 0.005, f"{name} covers {covered:.1%} of the -Z face"
 
 
-def test_basisu_only_textures_are_refused() -> None:
+@pytest.mark.parametrize("name", sorted(REFUSED))
+def test_refused_samples_are_refused_naming_their_extension(name: str) -> None:
+    """Pinned refusals: this fails once the sample imports (then move it to RENDERABLE);
+    the service's answer to it (422 naming the extension) is in tests/service/test_scenes.py."""
     from renderer.gltf import import_gltf
 
     with pytest.raises(GltfError) as err:
-        import_gltf(load_scene_file(_file("StainedGlassLamp-KTX-BasisU")).data)
-    assert "KHR_texture_basisu" in str(err.value)
+        import_gltf(load_scene_file(_file(name)).data)
+    assert REFUSED[name] in str(err.value)
 
 
 def test_lights_punctual_lamp_is_lit_by_its_own_lights() -> None:

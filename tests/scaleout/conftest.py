@@ -19,15 +19,16 @@ from typing import Any
 import pytest
 
 from tests.service.conftest import CUBEPROBE, LiveServer, free_port, run_server
+from tests.setup_steps import need_module, need_program
 
-redis = pytest.importorskip("redis")
+redis = need_module("redis")
 # Workers and replicas run the venv's `cubeprobe` script, whose editable install may point
 # at another checkout: this tree goes first on their path, so they run the code under test.
 _ROOT = str(Path(__file__).resolve().parents[2])
 os.environ["PYTHONPATH"] = os.pathsep.join(
     [_ROOT, *(p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p and p != _ROOT)]
 )
-REDIS_SERVER = shutil.which("redis-server") or "/usr/bin/redis-server"
+REDIS_SERVER = shutil.which("redis-server") or "/usr/bin/redis-server"  # need_program at use
 START_S = 90.0
 SLOW_S = 0.5  # render delay of the shared cluster's workers: renders overlap for sure
 KILL_EXPOSURE = 7.25  # a request with this exposure kills the worker process rendering it
@@ -74,7 +75,7 @@ class RedisServer:
 @contextmanager
 def run_redis(tmp: Path) -> Iterator[RedisServer]:
     if not Path(REDIS_SERVER).exists():
-        pytest.skip("redis-server is not installed (test-system-packages.txt)")
+        need_program("redis-server")  # fails naming `make test-deps` (test-system-packages.txt)
     server = RedisServer(free_port(), tmp)
     server.start()
     try:

@@ -22,6 +22,7 @@ from app.batches.settings import BatchSettings
 from app.cli import build_parser
 from app.settings import ServiceSettings
 from tests.service.conftest import free_port
+from tests.setup_steps import need_module, need_program
 
 ROOT = Path(__file__).resolve().parents[2]
 APPS = ("api-a", "api-b", "worker")  # the services running the cubeprobe image
@@ -138,10 +139,8 @@ def test_redis_command_starts_redis_server(compose: dict[str, Any], tmp_path: Pa
     """The redis service's flags, given to Debian's redis-server (the tests' Redis)."""
     cmd = compose["services"]["redis"]["command"]
     assert cmd[0] == "redis-server" and "noeviction" in cmd  # Redis must not drop queued tasks
-    server = shutil.which("redis-server")
-    if server is None:
-        pytest.skip("redis-server is not installed (test-system-packages.txt)")
-    redis = pytest.importorskip("redis")
+    server = need_program("redis-server")
+    redis = need_module("redis")
     port = free_port()
     proc = subprocess.Popen(
         [server, *cmd[1:], "--port", str(port), "--bind", "127.0.0.1", "--dir", str(tmp_path)],
