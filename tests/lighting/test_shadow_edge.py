@@ -1,0 +1,87 @@
+"""Soft edges (README "Shadows", "Soft edges"): one bilinear depth-compare tap, so a shadow
+edge is a linear ramp one map texel wide. A sphere under a sun straight above casts a disc on
+the ground; its edge crosses the +X axis at x = 1, where the map's texel columns run along
+the edge. The directional tile spans the caster's 2 m plus a 2-texel margin each side, so a
+map texel is 2 / (T - 4) m. The probe, just above the ground at the edge, sees the ramp
+across many of its texels: the lit fraction must rise monotonically and linearly over one
+map texel, centred on the analytic edge, for two map sizes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.lighting.geometry import hit_plane_y, hit_sphere, texel_directions
+from tests.lighting.probe import rgb
+
+EYE = np.array([1.0, 0.35, 0.0])
+CENTRE, RADIUS = np.array([0.0, 1.0, 0.0]), 1.0
+AMBIENT, ALBEDO, N = 0.05, 0.8, 64
+
+
+def request(map_size: int, shadows: bool) -> dict:
+    return {
+        "size": N,
+        "layout": "faces",
+        "position": EYE.tolist(),
+        "scene": {
+            "background": {"type": "color", "color": [0, 0, 0]},
+            "ambient": [AMBIENT] * 3,
+            "bounces": 0,
+            "shadow_map_size": map_size,
+            "lights": [
+                {
+                    "type": "directional",
+                    "direction": [0, -1, 0],
+                    "intensity": 2.0,
+                    "shadows": shadows,
+                }
+            ],  # fmt: skip
+            "objects": [
+                {
+                    "type": "sphere",
+                    "center": CENTRE.tolist(),
+                    "radius": RADIUS,
+                    "segments": [128, 64],
+                },
+                {
+                    "type": "plane",
+                    "size": [20, 20],
+                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
+                },
+            ],  # fmt: skip
+        },
+    }
+
+
+def linear(srgb8: np.ndarray) -> np.ndarray:
+    v = srgb8 / 255.0
+    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+
+
+@pytest.mark.parametrize("map_size", [16, 32])
+def test_a_shadow_edge_is_a_linear_ramp_one_map_texel_wide(map_size: int) -> None:
+    texel = 2.0 / (map_size - 4)
+    lit = linear(rgb(request(map_size, shadows=False))[3, ..., 1])  # -Y face, green
+    shadowed = linear(rgb(request(map_size, shadows=True))[3, ..., 1])
+    unlit = AMBIENT * ALBEDO
+    d = texel_directions(N)[3]
+    t_plane, p = hit_plane_y(EYE, d, 0.0, 10.0)
+    seen = np.isfinite(t_plane) & (t_plane < hit_sphere(EYE, d, CENTRE, RADIUS))
+    # A strip along +X, inside the middle of the map's texel row there.
+    strip = seen & (np.abs(p[..., 2]) < 0.3 * texel) & (np.abs(p[..., 0] - 1.0) < 1.5 * texel)
+    x = p[..., 0][strip]
+    f = ((shadowed - unlit) / (lit - unlit))[strip]
+    order = np.argsort(x)
+    x, f = x[order], f[order]
+    assert len(x) > 40
+    assert np.all(np.diff(f) > -0.04), "the edge is not monotonic"
+    ramp = (f > 0.05) & (f < 0.95)
+    assert ramp.sum() >= 8, f"{ramp.sum()} texels between shadow and light: a hard edge"
+    slope, offset = np.polyfit(x[ramp], f[ramp], 1)
+    width = 1.0 / slope
+    assert 0.8 * texel < width < 1.2 * texel, (width, texel)
+    assert np.abs(offset + slope * x[ramp] - f[ramp]).max() < 0.06, "the ramp is not linear"
+    middle = (0.5 - offset) / slope
+    assert abs(middle - 1.0) < 0.25 * texel, (middle, texel)
+    assert np.all(f[x < middle - 0.6 * texel] < 0.03) and np.all(f[x > middle + 0.6 * texel] > 0.97)
