@@ -152,8 +152,9 @@ def _follow(args: argparse.Namespace, data: Any, files: dict[str, Any]) -> int:
                     return EXIT_INVALID
                 raise
             batch_id = created["id"]
-            print(f"batch {batch_id}: {created['total']} probes", file=sys.stderr)
-        try:
+        try:  # from the first line on, Ctrl-C ends in the resume hint, never a traceback
+            if args.resume is None:
+                print(f"batch {batch_id}: {created['total']} probes", file=sys.stderr)
             with _progress_bar(args.quiet) as on_progress:
                 state = client.wait(batch_id, on_progress, timeout=args.timeout)
             outdir.mkdir(parents=True, exist_ok=True)

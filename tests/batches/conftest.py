@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import json
-import time
 import uuid
 import zipfile
 from collections.abc import Callable, Iterator
@@ -18,6 +17,7 @@ import httpx
 import pytest
 
 from tests.service.conftest import LiveServer, run_server
+from tests.waiting import wait_until
 
 WAIT_S = 90.0
 SLOW_RENDER_S = 0.1  # the slow server's per-render delay (CUBEPROBE_TEST_RENDER_DELAY_S)
@@ -73,13 +73,13 @@ def wait_for(
     until: Callable[[dict[str, Any]], bool] = lambda s: bool(s["ended"]),
     timeout: float = WAIT_S,
 ) -> dict[str, Any]:
-    deadline = time.monotonic() + timeout
-    while True:
-        current = state(http, batch_id, limit=0)
-        if until(current):
-            return current
-        assert time.monotonic() < deadline, f"batch {batch_id} still {current}"
-        time.sleep(0.02)
+    last: list[dict[str, Any]] = []
+
+    def reached() -> dict[str, Any] | None:
+        last[:] = [state(http, batch_id, limit=0)]
+        return last[0] if until(last[0]) else None
+
+    return wait_until(reached, timeout, lambda: f"batch {batch_id}, still {last}")
 
 
 def all_items(http: httpx.Client, batch_id: str) -> list[dict[str, Any]]:

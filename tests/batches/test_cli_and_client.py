@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import signal
 import subprocess
-import time
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -99,7 +98,8 @@ def test_ctrl_c_leaves_a_resumable_job(slow_server: LiveServer, tmp_path: Path) 
         assert proc.stderr is not None
         line = proc.stderr.readline()  # "batch ID: 18 probes", printed once submitted
         batch_id = line.split()[1].rstrip(":")
-        time.sleep(3 * 0.1)
+        # From that line on the CLI follows the batch (18 renders of 0.1 s each at least on
+        # two workers, so it is still running): Ctrl-C now, not after a guess at the clock.
         proc.send_signal(signal.SIGINT)
         _, rest = proc.communicate(timeout=30)
     finally:

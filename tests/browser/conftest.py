@@ -25,7 +25,9 @@ from tests.service.conftest import run_server
 
 ROOT = Path(__file__).resolve().parents[2]
 SCREENSHOTS = ROOT / "test-output" / "screenshots"
-WAIT_MS = 30_000  # longest wait for anything in the page (a render at these sizes: < 1 s)
+# Longest wait for anything in the page (a render at these sizes: < 1 s when idle): only a
+# bound on a hung test, so generous; a loaded machine makes the waits longer, never red.
+WAIT_MS = 120_000
 
 CHROMIUM_ARGS = [
     "--headless",
@@ -70,7 +72,7 @@ def browser() -> Iterator[Any]:
     except ImportError:
         pytest.fail("the browser tests need Playwright: pip install -e '.[test]'")
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS, timeout=60_000)
+        b = p.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS, timeout=180_000)
         try:
             yield b
         finally:

@@ -20,6 +20,7 @@ from renderer.cache_key import cache_key, canonical_json
 from renderer.request import RenderRequest
 from renderer.validate import field_path, validate_request
 from tests.service.conftest import LiveServer, server, unique_request  # noqa: F401
+from tests.waiting import wait_until
 
 from .common import DIRECTION_SKY, ktx2_levels, render
 
@@ -149,10 +150,10 @@ def test_service_batch_has_probes_json(server: LiveServer) -> None:  # noqa: F81
         batch = http.post("/batches", json=body)
         assert batch.status_code == 202, batch.text
         batch_id = batch.json()["id"]
-        deadline = time.monotonic() + 120
-        while not http.get(f"/batches/{batch_id}", params={"limit": 0}).json()["ended"]:
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        wait_until(
+            lambda: http.get(f"/batches/{batch_id}", params={"limit": 0}).json()["ended"],
+            what="the batch ended",
+        )
         zf = zipfile.ZipFile(io.BytesIO(http.get(f"/batches/{batch_id}/archive").content))
     _check_probes(zf.namelist(), json.loads(zf.read("probes.json")), zf.read)
 

@@ -15,6 +15,7 @@ import pytest
 
 from tests.batches.conftest import grid_batch, submit, wait_for
 from tests.service.conftest import metric_value, run_server, unique_request
+from tests.waiting import wait_until
 
 from .conftest import KILL_EXPOSURE, SLOW_S, Cluster, wait_for_processes, worker_processes
 
@@ -95,8 +96,13 @@ def test_a_request_that_kills_every_worker_stops_after_two_deliveries(cluster: C
 
 def test_readyz_and_metrics_report_the_remote_parts(cluster: Cluster) -> None:
     wait_for_processes(cluster.redis, 2)
-    time.sleep(1.5)  # the replica's snapshot is refreshed every second
-    ready = cluster.a.readyz()
+
+    def both_workers_seen() -> dict[str, Any] | None:  # the replica's snapshot: every second
+        ready = cluster.a.readyz()
+        workers = ready.get("workers", [])
+        return ready if len(workers) == 2 and all(w["renderer"] for w in workers) else None
+
+    ready = wait_until(both_workers_seen, what="the replica's snapshot of both workers")
     assert ready["status"] == "ready"
     assert ready["dependencies"] == {"broker": "up", "shared_cache": "up"}
     assert len(ready["workers"]) == 2 and all(w["renderer"] for w in ready["workers"])

@@ -13,6 +13,7 @@ import pytest
 from app.store.base import StoredResult
 from app.store.redis_tier import RedisTier
 from tests.service.conftest import run_server, unique_request
+from tests.waiting import wait_until
 
 from .conftest import RedisServer, run_redis, run_worker, wait_for_processes, worker_processes
 
@@ -44,12 +45,16 @@ def test_redis_down_gives_only_503_with_retry_after_then_full_service(tmp_path: 
         thread = threading.Thread(target=load)
         thread.start()
         try:
-            time.sleep(1.0)
+
+            def answered(in_phase: str, n: int, status: int | None = None) -> bool:
+                return sum(p == in_phase and status in (None, s) for p, s, _ in seen) >= n
+
+            wait_until(lambda: answered("up", 3, 200), what="renders while Redis is up")
             phase[0] = "stopping"
             r.stop()
-            time.sleep(0.5)
+            time.sleep(0.5)  # answers in flight as Redis goes are not judged
             phase[0] = "down"
-            time.sleep(2.0)
+            wait_until(lambda: answered("down", 5), what="answers while Redis is down")
             # a result the replica holds itself still serves while Redis is down
             hit = httpx.post(f"{api.url}/cubemap", json=stored, timeout=30)
             assert hit.status_code == 200 and hit.headers["x-cache"] == "hit"
@@ -59,10 +64,10 @@ def test_redis_down_gives_only_503_with_retry_after_then_full_service(tmp_path: 
             r.start()
             wait_for_processes(r, 1)  # the worker reconnects and heartbeats again
             phase[0] = "back"
-            deadline = time.monotonic() + 60
-            while sum(1 for p, s, _ in seen[-5:] if p == "back" and s == 200) < 5:
-                assert time.monotonic() < deadline, seen[-10:]
-                time.sleep(0.1)
+            wait_until(
+                lambda: sum(1 for p, s, _ in seen[-5:] if p == "back" and s == 200) == 5,
+                what="full service once Redis is back",
+            )
         finally:
             stop.set()
             thread.join(timeout=60)
@@ -141,13 +146,14 @@ def test_the_deadline_kills_the_render_504_and_processes_recycle(tmp_path: Path)
 
         def replaced(old: int) -> int:
             """The pid of the one process that took `old`'s place."""
-            deadline = time.monotonic() + 30
-            while True:
+
+            def one_new() -> int:
                 found = worker_processes(r)
                 if len(found) == 1 and found[0]["pid"] != old and found[0]["state"] == "ready":
                     return int(found[0]["pid"])
-                assert time.monotonic() < deadline, found
-                time.sleep(0.05)
+                return 0
+
+            return wait_until(one_new, what=f"a ready process in place of {old}")
 
         pid = worker_processes(r)[0]["pid"]
         late = httpx.post(f"{strict.url}/cubemap", json=unique_request(size=8), timeout=60)

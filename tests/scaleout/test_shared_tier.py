@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from tests.service.conftest import run_server, unique_request
+from tests.waiting import wait_until
 
 from .conftest import run_redis
 
@@ -86,7 +87,11 @@ def test_a_local_pool_renders_while_the_broker_is_down(tmp_path: Path) -> None:
         r.stop()
         answer = httpx.post(f"{api.url}/cubemap", json=unique_request(size=16), timeout=60)
         assert answer.status_code == 200 and answer.headers["x-cache"] == "miss"
-        time.sleep(1.5)
-        ready = httpx.get(f"{api.url}/readyz", timeout=10)
+
+        def broker_seen_down() -> httpx.Response | None:  # the snapshot: every second
+            ready = httpx.get(f"{api.url}/readyz", timeout=10)
+            return ready if ready.json()["dependencies"]["broker"] == "down" else None
+
+        ready = wait_until(broker_seen_down, what="readyz reporting the broker down")
         assert ready.status_code == 200
         assert ready.json()["dependencies"]["broker"] == "down"

@@ -13,17 +13,16 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.waiting import wait_until
+
 from .conftest import LiveServer, run_server, unique_request
 
 DELAY_S = 2.0  # the window in which a test's callers must all have arrived
 
 
-def _wait_for(predicate: Callable[[], bool], what: str, timeout: float = 20.0) -> None:
+def _wait_for(predicate: Callable[[], bool], what: str, timeout: float = 60.0) -> None:
     """Poll the server's own state (not the clock) until `predicate` holds."""
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"timed out waiting for {what}"
-        time.sleep(0.01)
+    wait_until(predicate, timeout, what, interval=0.01)
 
 
 def _busy(server: LiveServer) -> float:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import hashlib
 import io
 import struct
-import time
 import zlib
 from collections.abc import Iterator
 from typing import Any
@@ -23,6 +22,7 @@ import pytest
 from tests.analytic import direction_sky, equirect_directions, srgb8, texel_directions
 from tests.readers import faces_from_image, png_pixels
 from tests.service.conftest import AsgiClient, asgi_app
+from tests.waiting import wait_until
 
 MAX_IMAGE_BYTES = 1 << 20
 MAX_IMAGE_PIXELS = 512 * 256
@@ -350,13 +350,13 @@ def test_batches_check_the_image_and_render_it(http: AsgiClient) -> None:
     }
     r = http.post("/batches", json=body)
     assert r.status_code in (201, 202), r.text
-    deadline = time.monotonic() + 60
-    while (state := http.get(f"/batches/{r.json()['id']}").json())["status"] not in (
-        "done",
-        "failed",
-    ):
-        assert time.monotonic() < deadline, state
-        time.sleep(0.2)
+    state = wait_until(
+        lambda: (
+            (now := http.get(f"/batches/{r.json()['id']}").json())["status"] in ("done", "failed")
+            and now
+        ),
+        what="the batch ended",
+    )
     assert state["status"] == "done" and state["done"] == 1, state
 
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import os
 import signal
-import time
 from pathlib import Path
 
 import pytest
+
+from tests.waiting import wait_until
 
 from .conftest import run_server, unique_request
 
@@ -46,18 +47,19 @@ def test_killing_the_server_ends_its_helper_processes(tmp_path: Path) -> None:
         body["scene"]["objects"].append(mesh)
         with live.client() as http:
             assert http.post("/cubemap", json=body).status_code in (200, 422)
-        deadline = time.monotonic() + 60
-        while True:  # the scene and image inspectors start in the background
-            helpers = {p for p in _children(live.proc.pid) if _alive(p)}
-            if len(helpers) >= 4 or time.monotonic() > deadline:
-                break  # a render worker, a resource tracker and at least two pool children
-            time.sleep(0.2)
-        assert len(helpers) >= 4, helpers
+
+        def helpers_up() -> set[int]:  # the scene and image inspectors start in the background
+            found = {p for p in _children(live.proc.pid) if _alive(p)}
+            # a render worker, a resource tracker and at least two pool children
+            return found if len(found) >= 4 else set()
+
+        helpers = wait_until(helpers_up, what="four helper processes")
         os.kill(live.proc.pid, signal.SIGKILL)  # the server alone, not its process group
         live.proc.wait(timeout=10)
-        deadline = time.monotonic() + 15
-        while any(_alive(p) for p in helpers) and time.monotonic() < deadline:
-            time.sleep(0.2)
+        try:
+            wait_until(lambda: not any(_alive(p) for p in helpers), what="the helpers to end")
+        except pytest.fail.Exception:
+            pass  # named below, with their command lines
         left = {p: Path(f"/proc/{p}/cmdline").read_bytes()[:120] for p in helpers if _alive(p)}
         for pid in left:
             os.kill(pid, signal.SIGKILL)

@@ -20,6 +20,7 @@ from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
 from tests.gltf.builder import GltfBuilder, quad_arrays
 from tests.service.conftest import AsgiClient, asgi_app, metric_value
+from tests.waiting import wait_until, wait_until_async
 
 GLB = {"Content-Type": "model/gltf-binary"}
 
@@ -43,11 +44,11 @@ def _metric(http: AsgiClient, name: str, **labels: str) -> float:
     return metric_value(http.get("/metrics").text, name, **labels)
 
 
-def _wait_for_warmups(http: AsgiClient, n: int) -> None:
-    deadline = time.monotonic() + 60
-    while _metric(http, "cubeprobe_scene_warmups_total", outcome="imported") < n:
-        assert time.monotonic() < deadline, http.get("/metrics").text
-        time.sleep(0.05)
+def _wait_for_warmups(http: AsgiClient, n: int, outcome: str = "imported") -> None:
+    wait_until(
+        lambda: _metric(http, "cubeprobe_scene_warmups_total", outcome=outcome) >= n,
+        what=f"{n} warm-ups {outcome}",
+    )
 
 
 def test_after_an_upload_the_first_probe_imports_nothing(tmp_path: Path) -> None:
@@ -62,10 +63,7 @@ def test_after_an_upload_the_first_probe_imports_nothing(tmp_path: Path) -> None
         # The same bytes again (200): the worker holds them, nothing is imported.
         again = http.post("/scenes", content=_scene(1), headers=GLB)
         assert again.status_code == 200
-        deadline = time.monotonic() + 60
-        while _metric(http, "cubeprobe_scene_warmups_total", outcome="hit") < 1:
-            assert time.monotonic() < deadline, http.get("/metrics").text
-            time.sleep(0.05)
+        _wait_for_warmups(http, 1, "hit")
         assert _metric(http, "cubeprobe_scene_warmups_total", outcome="imported") == 1
 
 
@@ -122,17 +120,11 @@ def _store(root: Path, data: bytes) -> str:
 
 async def _started(pool: ProcessPool, workers: int) -> None:
     await pool.start()
-    deadline = time.monotonic() + 60
-    while pool.queue.idle_slots() < workers:
-        assert time.monotonic() < deadline, pool.status()
-        await asyncio.sleep(0.02)
+    await wait_until_async(lambda: pool.queue.idle_slots() >= workers, what="idle workers")
 
 
 async def _counted(pool: ProcessPool, name: str, n: int) -> None:
-    deadline = time.monotonic() + 60
-    while pool.stats().get(name, 0) < n:
-        assert time.monotonic() < deadline, pool.stats()
-        await asyncio.sleep(0.02)
+    await wait_until_async(lambda: pool.stats().get(name, 0) >= n, what=f"{n} {name}")
 
 
 def test_one_idle_worker_warms_and_a_scene_past_the_budget_is_not_kept(tmp_path: Path) -> None:
@@ -186,10 +178,9 @@ def test_a_render_that_waits_goes_before_a_warm_up(tmp_path: Path) -> None:
         await _started(pool, 1)
         try:
             slow = asyncio.ensure_future(pool.render(RenderRequest(size=16)))
-            deadline = time.monotonic() + 30
-            while pool.queue.idle_slots():  # until the worker has taken the slow render
-                assert time.monotonic() < deadline
-                await asyncio.sleep(0.01)
+            await wait_until_async(
+                lambda: not pool.queue.idle_slots(), what="the worker taking the slow render"
+            )
             pool.warm_scene(scene)
             await pool.render(RenderRequest.model_validate(_probe(scene)))
             await slow

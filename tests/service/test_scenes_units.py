@@ -7,7 +7,6 @@ import base64
 import hashlib
 import json
 import threading
-import time
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +18,7 @@ from app.workers.job_queue import Job, JobQueue
 from renderer.request import RenderRequest
 from renderer.scenefile import SceneFileError, load_scene_file, resolve_scene_paths
 from tests.gltf.samples import SAMPLES
+from tests.waiting import wait_until
 
 SHARED = SAMPLES
 
@@ -177,7 +177,7 @@ def test_an_idle_slot_leaves_a_job_to_the_idle_slot_that_holds_its_scene() -> No
     ]
     for t in threads:
         t.start()
-    time.sleep(0.2)  # both slots are idle in take()
+    wait_until(lambda: queue.idle_slots() == 2, what="both slots idle in take()")
     queue.put(_job(b))
     queue.put(_job(a))
     for t in threads:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable
 
 import pytest
 
@@ -14,6 +15,7 @@ from app.workers.job_queue import Job, JobQueue
 from app.workers.slot import FAILURES_BEFORE_REPLACING
 from app.workers.worker import WorkerOptions
 from renderer.request import RenderRequest
+from tests.waiting import wait_until_async
 
 
 def _job(priority: Priority, size: int = 2) -> Job:
@@ -33,10 +35,7 @@ def _one_worker_pool(options: WorkerOptions | None = None) -> ProcessPool:
 
 
 async def _ready(pool: ProcessPool) -> None:
-    deadline = time.monotonic() + 60
-    while not pool.status().ready:
-        assert time.monotonic() < deadline, pool.status()
-        await asyncio.sleep(0.05)
+    await wait_until_async(lambda: pool.status().ready, what="the pool ready")
 
 
 def test_interactive_first_with_a_fair_share_for_batch() -> None:
@@ -84,10 +83,18 @@ def test_pool_serves_interactive_before_waiting_batch_work() -> None:
                 assert out.data.startswith(b"\x89PNG") and out.render_ms > 0
                 done.append(name)
 
+            def status(state: str, **queued: int) -> Callable[[], bool]:
+                def check() -> bool:
+                    now = pool.status()
+                    want = {**now.queued, **queued}
+                    return now.workers[0].state == state and now.queued == want
+
+                return check
+
             first = asyncio.create_task(render("first", 8, Priority.INTERACTIVE))
-            await asyncio.sleep(0.1)  # the worker is busy with `first`
+            await wait_until_async(status("busy", interactive=0), what="busy with `first`")
             batch = asyncio.create_task(render("batch", 9, Priority.BATCH))
-            await asyncio.sleep(0.05)
+            await wait_until_async(status("busy", batch=1), what="the batch job queued")
             late = asyncio.create_task(render("interactive", 10, Priority.INTERACTIVE))
             await asyncio.wait_for(asyncio.gather(first, batch, late), timeout=60)
             # A renderer exception fails that job only.
