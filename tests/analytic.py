@@ -8,6 +8,7 @@ the tests that use these references fail (tests/test_conventions.py compares the
 from __future__ import annotations
 
 from collections import defaultdict
+from functools import cache
 
 import numpy as np
 
@@ -67,6 +68,14 @@ def _face_axes(face: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+# Cached for the whole run (read-only): the footprint of a level (2048^2 samples a face) was
+# computed afresh by each of the mip tests sharing it, most of test_direction_sky's time.
+@cache
 def direction_sky_footprint(n: int, seam: str, sub: int | None = None) -> np.ndarray:
     """Mean of 0.5*d + 0.5 over each texel's footprint, uniform in face coordinates."""
     sub = sub or max(2, min(24, 2048 // n))  # small footprints need few samples
@@ -80,7 +89,7 @@ def direction_sky_footprint(n: int, seam: str, sub: int | None = None) -> np.nda
         d = origin + coords[None, :, None] * right + coords[:, None, None] * down
         d /= np.sqrt(np.einsum("...k,...k->...", d, d))[..., None]
         out[f] = 0.5 * d.reshape(n, sub, n, sub, 3).mean(axis=(1, 3)) + 0.5
-    return out
+    return _frozen(out)
 
 
 def equirect_directions(w: int, h: int) -> np.ndarray:
@@ -94,6 +103,7 @@ def equirect_directions(w: int, h: int) -> np.ndarray:
     )
 
 
+@cache
 def shared_texels(n: int) -> list[list[tuple[int, int, int]]]:
     """Groups of (face, row, col) border texels that look along the same direction (seam fov).
 

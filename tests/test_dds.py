@@ -169,6 +169,7 @@ def test_direction_sky_texels(pixel: str, seam: str) -> None:
             ref = with_shared_edges_averaged(ref)
         # Left-handed: each texel shows the scene along its direction with x negated, and
         # the sky's red is 0.5 * x + 0.5.
+        ref = ref.copy()  # the footprint reference is shared, read-only, by the whole run
         ref[..., 0] = 1.0 - ref[..., 0]
         if lv.dtype == np.uint8:
             assert np.abs(lv[..., :3].astype(np.int64) - srgb8(ref)).max() <= 1, n
