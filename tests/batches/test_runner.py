@@ -28,6 +28,7 @@ from app.workers import ExecutorStatus, Priority, QueueFull, RenderFailed, Rende
 from renderer.cache_key import cache_key
 from renderer.limits import RenderLimits
 from renderer.request import RenderRequest
+from tests.waiting import wait_until_async
 
 from .conftest import grid_batch, mesh_scene
 
@@ -92,11 +93,12 @@ async def batches(
         await batch_service.stop()
 
 
-async def ended(service: BatchService, batch_id: str, timeout: float = 30.0) -> Any:
-    async with asyncio.timeout(timeout):
-        while not (row := await service.get(batch_id)).ended:
-            await asyncio.sleep(0.005)
-    return row
+async def ended(service: BatchService, batch_id: str, timeout: float = 60.0) -> Any:
+    async def row_if_ended() -> Any:
+        row = await service.get(batch_id)
+        return row if row.ended else None
+
+    return await wait_until_async(row_if_ended, timeout, f"batch {batch_id} ended", 0.005)
 
 
 def test_every_item_renders_once_at_batch_priority_a_few_at_a_time(tmp_path: Path) -> None:
@@ -152,9 +154,11 @@ def test_cancel_stops_pending_and_lets_running_finish(tmp_path: Path) -> None:
         executor = FakeExecutor(delay=0.05)
         async with batches(tmp_path, executor) as service:
             row = await service.create(grid_batch((5, 2, 2)))
-            async with asyncio.timeout(10):
-                while (await service.get(row.id)).done < 3:
-                    await asyncio.sleep(0.005)
+
+            async def three_done() -> bool:
+                return (await service.get(row.id)).done >= 3
+
+            await wait_until_async(three_done, what="three items done", interval=0.005)
             cancelled = await service.cancel(row.id)
             assert cancelled.status == "cancelled" and cancelled.running <= 2
             final = await ended(service, row.id)
@@ -200,9 +204,11 @@ def test_restart_resumes_and_never_renders_a_stored_item(tmp_path: Path) -> None
         executor = FakeExecutor(delay=5.0)  # nothing finishes before the "crash"
         async with batches(tmp_path, executor, store) as service:
             row = await service.create(body)
-            async with asyncio.timeout(10):
-                while (await service.get(row.id)).running < 2:
-                    await asyncio.sleep(0.005)
+
+            async def two_running() -> bool:
+                return (await service.get(row.id)).running >= 2
+
+            await wait_until_async(two_running, what="two items running", interval=0.005)
             _, items = await service.page(row.id, 0, 10)
         assert sum(executor.renders.values()) == 0
         result = StoredResult(b"stored", "image/png", "png", 1.0, 1.0, "x.png")

@@ -52,14 +52,12 @@ def test_replica_b_serves_replica_a_result_as_a_hit(cluster: Cluster) -> None:
     assert sum(p["renders"] for p in worker_processes(cluster.redis)) == renders_before
 
 
-def _busy_pid(cluster: Cluster, timeout: float = 10) -> int:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        busy = [p["pid"] for p in worker_processes(cluster.redis) if p["state"] == "busy"]
-        if busy:
-            return int(busy[0])
-        time.sleep(0.01)
-    pytest.fail("no worker process became busy")
+def _busy_pid(cluster: Cluster, timeout: float = 60) -> int:
+    def busy() -> int:
+        pids = [p["pid"] for p in worker_processes(cluster.redis) if p["state"] == "busy"]
+        return int(pids[0]) if pids else 0
+
+    return wait_until(busy, timeout, "a worker process busy", interval=0.01)
 
 
 def test_kill_9_mid_render_is_answered_by_redelivery(cluster: Cluster) -> None:

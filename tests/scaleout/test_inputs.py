@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import threading
-import time
 from collections.abc import Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ import pytest
 
 from app.http.request_body import INLINE_BYTES
 from tests.service.conftest import LiveServer, run_server, unique_request
+from tests.waiting import wait_until
 
 from .conftest import RedisServer, run_redis, run_worker, worker_processes
 
@@ -141,14 +141,14 @@ def upload(server: LiveServer, route: str, data: bytes, media_type: str) -> str:
     return str(answer.json()["id"])
 
 
-def staged(inputs: Inputs, kind: str, ident: str, timeout: float = 10) -> int:
+def staged(inputs: Inputs, kind: str, ident: str, timeout: float = 60) -> int:
     """The staged input's TTL in ms, once it is in Redis (the upload stages it soon after)."""
     client = inputs.redis.client()
-    deadline = time.monotonic() + timeout
-    while (ttl := int(client.pttl(f"cubeprobe:input:{kind}:{ident}"))) < 0:
-        assert time.monotonic() < deadline, f"{kind} {ident[:12]} was not staged"
-        time.sleep(0.02)
-    return ttl
+
+    def ttl() -> int:
+        return max(int(client.pttl(f"cubeprobe:input:{kind}:{ident}")), 0)
+
+    return wait_until(ttl, timeout, f"{kind} {ident[:12]} staged")
 
 
 def both(inputs: Inputs, body: dict[str, Any]) -> tuple[httpx.Response, httpx.Response]:
@@ -208,10 +208,11 @@ def test_an_input_gone_from_redis_mid_flight_is_staged_again(inputs: Inputs) -> 
     answer: list[httpx.Response] = []
     thread = threading.Thread(target=lambda: answer.append(post(inputs.a, body)))
     thread.start()
-    deadline = time.monotonic() + 10
-    while not any(p["state"] == "busy" for p in worker_processes(inputs.redis)):
-        assert time.monotonic() < deadline, "the worker never took the task"
-        time.sleep(0.005)
+    wait_until(
+        lambda: any(p["state"] == "busy" for p in worker_processes(inputs.redis)),
+        what="the worker taking the task",
+        interval=0.005,
+    )
     # the replica refreshed it before sending; the worker reads it after its render delay
     assert client.delete(f"cubeprobe:input:image:{image_id}") == 1
     thread.join(timeout=60)

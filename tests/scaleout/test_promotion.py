@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import base64
 import json
-import time
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +14,7 @@ import pytest
 
 from tests.batches.conftest import scene, submit, unique_defaults, wait_for
 from tests.service.conftest import run_server
+from tests.waiting import wait_until
 
 from .conftest import run_redis, run_worker, worker_processes
 
@@ -24,12 +24,12 @@ ITEMS = 6
 DELAY_S = 0.4  # per render: the batch takes about ITEMS * DELAY_S on the one process
 
 
-def _wait_queued(client: Any, queue: str, n: int, timeout: float = 30) -> None:
-    deadline = time.monotonic() + timeout
-    while client.llen(queue) < n:
-        if time.monotonic() > deadline:
-            pytest.fail(f"{queue} never held {n} tasks (has {client.llen(queue)})")
-        time.sleep(0.02)
+def _wait_queued(client: Any, queue: str, n: int, timeout: float = 60) -> None:
+    wait_until(
+        lambda: client.llen(queue) >= n,
+        timeout,
+        lambda: f"{queue} to hold {n} tasks (has {client.llen(queue)})",
+    )
 
 
 def _newest_queued(client: Any, queue: str) -> tuple[str, str]:

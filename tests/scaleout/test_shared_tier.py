@@ -63,10 +63,10 @@ def test_a_lease_whose_holder_died_is_taken_over(tmp_path: Path) -> None:
 
             threading.Thread(target=doomed, daemon=True).start()
             client = r.client()
-            deadline = time.monotonic() + 20
-            while not list(client.scan_iter(match="cubeprobe:lease:*")):
-                assert time.monotonic() < deadline, "replica A took no lease"
-                time.sleep(0.02)
+            wait_until(
+                lambda: list(client.scan_iter(match="cubeprobe:lease:*")),
+                what="replica A's lease",
+            )
             waiting: list[httpx.Response] = []
             thread = threading.Thread(
                 target=lambda: waiting.append(httpx.post(f"{b.url}/cubemap", json=body, timeout=60))
