@@ -60,10 +60,14 @@ bench-deps:
 	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
 	@$(MAKE) --no-print-directory $(VENV)/.installed-bench
 
+# PYTEST_FLAGS="-n 2 --dist loadgroup" runs pytest on two processes (pytest-xdist; each file,
+# and the browser package, stays on one: tests/conftest.py). Not the default: beside other
+# jobs it paid for server-bound directories and cost for render-bound ones (docs/testing.md).
+PYTEST_FLAGS ?=
 test: test-deps
 	$(BIN)/ruff check renderer app tests bench
 	$(BIN)/mypy
-	$(BIN)/python -m pytest -q --durations=20
+	$(BIN)/python -m pytest -q --durations=20 $(PYTEST_FLAGS)
 
 lint: test-deps
 	$(BIN)/ruff check renderer app tests bench
