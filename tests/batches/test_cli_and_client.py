@@ -93,6 +93,9 @@ def test_ctrl_c_leaves_a_resumable_job(slow_server: LiveServer, tmp_path: Path) 
         [CUBEPROBE, "batch", str(spec), "--server", slow_server.url, "-o", str(out)],
         stderr=subprocess.PIPE,
         text=True,
+        # A suite started in the background (`make test &`) ignores SIGINT, and so would the
+        # CLI it starts (Python keeps an ignored SIGINT ignored): give it the default back.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         assert proc.stderr is not None
