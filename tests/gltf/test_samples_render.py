@@ -14,12 +14,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from renderer.gltf import GltfError
 from renderer.scenefile import load_scene_file
 from tests.gltf import raycast as rc
 from tests.gltf.render_probe import MemoryScenes, render
-from tests.gltf.samples import SAMPLES
 from tests.gltf.samples import sample_file as _file
+from tests.gltf.samples import samples_dir
 from tests.readers import levels_from_output
 
 # Flat white ambient alone: no sky light and no bounce, so a texel reads its texture's colour.
@@ -29,8 +28,6 @@ AMBIENT = {
     "sky_light": 0.0,
     "bounces": 0,
 }
-
-pytestmark = pytest.mark.skipif(not SAMPLES.is_dir(), reason="no ../shared/gltf samples")
 
 
 def _doc(name: str) -> dict[str, Any]:
@@ -86,20 +83,24 @@ RENDERABLE = [
     "MultiUVTest",
     "NormalTangentTest",
     "OrientationTest",
+    "StainedGlassLamp-KTX-BasisU",  # KTX2 textures only (KHR_texture_basisu): see below too
     "TextureCoordinateTest",
     "TextureSettingsTest",
     "TextureTransformTest",
 ]
 
 
+def test_every_sample_is_rendered() -> None:
+    """A sample added to ../shared/gltf is listed here, so none goes untested."""
+    folders = sorted(p.name for p in samples_dir().iterdir() if p.is_dir())
+    assert folders == sorted(RENDERABLE)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", RENDERABLE)
 def test_every_sample_renders_something(name: str) -> None:
     """Seen from outside its bounds, along -Z, each model covers part of the -Z face."""
-    try:
-        eye = _outside(name)
-    except GltfError as exc:  # BoxMeshopt without a meshopt decoder: the importer's call
-        pytest.skip(f"refused by the importer: {exc}")
+    eye = _outside(name)  # a refusal (GltfError) is a failure: every one here must import
     lights = [{"type": "directional", "direction": [0.3, -0.5, -1.0], "intensity": 2.0}]
     faces = _faces(name, eye, 48, lights=lights, ambient=[0.3, 0.3, 0.3])
     covered = (faces[5].max(axis=-1) > 0).mean()

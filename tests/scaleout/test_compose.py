@@ -22,6 +22,7 @@ from app.batches.settings import BatchSettings
 from app.cli import build_parser
 from app.settings import ServiceSettings
 from tests.service.conftest import free_port
+from tests.setup_steps import need_module, need_program
 
 ROOT = Path(__file__).resolve().parents[2]
 APPS = ("api-a", "api-b", "worker")  # the services running the cubeprobe image
@@ -187,11 +188,8 @@ def test_redis_command_starts_redis_server_and_keeps_the_queue_across_kill_9(
     with SIGKILL and restarted on the same directory, it still holds what was queued."""
     cmd = compose["services"]["redis"]["command"]
     assert cmd[0] == "redis-server" and "noeviction" in cmd  # Redis must not drop queued tasks
-    server = shutil.which("redis-server")
-    if server is None:
-        pytest.fail("redis-server is not installed: make test-deps (test-system-packages.txt)")
-    import redis
-
+    server = need_program("redis-server")
+    redis = need_module("redis")
     port = free_port()
     proc = _start_redis(server, cmd, port, tmp_path)
     try:
