@@ -52,15 +52,14 @@ WRAP = (CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT)
 def uv_transform(
     offset: tuple[float, ...], rotation: float, scale: tuple[float, ...]
 ) -> np.ndarray:
-    """KHR_texture_transform as three.js builds it (Matrix3.setUvTransform with centre 0, as
-    its GLTFLoader sets texture.offset/rotation/repeat); Babylon.js and the glTF-Sample-Viewer
-    give the same UVs. Applied to (u, v, 1)."""
+    """KHR_texture_transform as its spec composes it: T * R * S (scale first, then the
+    rotation, then the offset), R = [[cos, sin], [-sin, cos]] as the spec's matrix is laid
+    out (a counter-clockwise turn of the UVs, v pointing down; the spec's own example, the
+    lower-left quadrant turned clockwise, pins the sign). Applied to (u, v, 1)."""
     c, s = math.cos(rotation), math.sin(rotation)
-    sx, sy = scale
-    return np.array(
-        [[sx * c, sx * s, offset[0]], [-sy * s, sy * c, offset[1]], [0.0, 0.0, 1.0]],
-        np.float32,
-    )
+    t = np.array([[1.0, 0.0, offset[0]], [0.0, 1.0, offset[1]], [0.0, 0.0, 1.0]])
+    r = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    return (t @ r @ np.diag([scale[0], scale[1], 1.0])).astype(np.float32)
 
 
 class Materials:

@@ -3,7 +3,7 @@ renderer is compared with, texel by texel.
 
 Independent of the renderer and the importer on purpose: its face table is written out
 here from the README's conventions, node matrices are composed here from TRS, texture
-transforms follow three.js's reading of KHR_texture_transform, and wrap modes and nearest /
+transforms follow the KHR_texture_transform spec's matrix, and wrap modes and nearest /
 bilinear sampling follow the OpenGL spec. A texel is reported ambiguous when rays a
 twentieth of a texel away from its centre disagree (a triangle edge or a texture texel
 boundary passes by it): rasteriser and ray cast may then rightly differ.
@@ -66,14 +66,17 @@ def trs(
 def texture_transform(
     offset: tuple[float, float] = (0, 0), rotation: float = 0.0, scale: tuple[float, float] = (1, 1)
 ) -> np.ndarray:
-    """KHR_texture_transform on (u, v, 1) as three.js applies it (the issue's convention:
-    GLTFLoader sets texture.offset/rotation/repeat, Matrix3.setUvTransform with centre 0):
-    T * S * R with R = [[cos, sin], [-sin, cos]]. (The extension's GLSL reads T * R * S;
-    the two differ only for a rotated non-uniform scale.)"""
+    """KHR_texture_transform on (u, v, 1) as the extension's spec defines it: `translation *
+    rotation * scale`, the rotation laid out as the spec writes it, rows (cos, sin) and
+    (-sin, cos). Multiplied out here element by element: scale first, then the turn, then
+    the offset. (The spec's example, offset (0, 1), rotation pi/2, scale 0.5, must show the
+    lower-left quadrant: tests/gltf/test_import_convert.py checks that against this.)"""
     c, s = np.cos(rotation), np.sin(rotation)
-    t = np.array([[1, 0, offset[0]], [0, 1, offset[1]], [0, 0, 1]], dtype=np.float64)
-    r = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]], dtype=np.float64)
-    return t @ np.diag([scale[0], scale[1], 1.0]) @ r
+    sx, sy = scale
+    return np.array(
+        [[sx * c, sy * s, offset[0]], [-sx * s, sy * c, offset[1]], [0.0, 0.0, 1.0]],
+        dtype=np.float64,
+    )
 
 
 def srgb_to_linear(c: np.ndarray) -> np.ndarray:

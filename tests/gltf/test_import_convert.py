@@ -243,31 +243,51 @@ def test_color_0_vec3_gets_alpha_one() -> None:
     assert item.colors.tolist() == [[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1], [1, 1, 1, 1]]
 
 
-def three_js_uv_transform(tx, ty, sx, sy, rotation, cx=0.0, cy=0.0) -> np.ndarray:
-    """three.js Matrix3.setUvTransform, written out (its GLTFLoader keeps centre 0)."""
+def spec_uv_transform(ox, oy, sx, sy, rotation) -> np.ndarray:
+    """KHR_texture_transform's `translation * rotation * scale`, the three matrices written
+    as the extension's spec lays them out (rotation rows (cos, sin), (-sin, cos))."""
     c, s = math.cos(rotation), math.sin(rotation)
-    return np.array(
-        [
-            [sx * c, sx * s, -sx * (c * cx + s * cy) + cx + tx],
-            [-sy * s, sy * c, -sy * (-s * cx + c * cy) + cy + ty],
-            [0, 0, 1],
-        ]
-    )
+    translation = np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1]])
+    turn = np.array([[c, s, 0], [-s, c, 0], [0, 0, 1]])
+    return translation @ turn @ np.diag([sx, sy, 1])
 
 
-def test_texture_transform_matrix_is_three_js_and_texcoord_overrides() -> None:
+def test_spec_uv_transform_reads_the_spec_example() -> None:
+    """The spec's own example: offset (0, 1), rotation pi/2, scale 0.5 "utilizes only the
+    lower left quadrant of the source image, rotated clockwise 90 degrees" (v points down):
+    the quad's top-left corner shows the image's bottom-left, its top-right the middle of
+    the image's left edge. This pins the rotation's sign of the reference below."""
+    m = spec_uv_transform(0, 1, 0.5, 0.5, math.pi / 2)
+    assert m @ [0, 0, 1] == pytest.approx([0, 1, 1])
+    assert m @ [1, 0, 1] == pytest.approx([0, 0.5, 1])
+    assert m @ [1, 1, 1] == pytest.approx([0.5, 0.5, 1])
+
+
+def test_texture_transform_matrix_is_the_spec_and_texcoord_overrides() -> None:
+    """A rotation with a non-uniform scale: the order of the three matters (three.js's
+    Matrix3.setUvTransform scales after the rotation, and differs here)."""
     b = GltfBuilder()
     tex = b.add_texture(b.add_image(np.zeros((2, 2, 4), np.uint8)))
     t = {"offset": [0.25, -0.5], "rotation": 0.7, "scale": [2.0, 3.0], "texCoord": 1}
-    mat = b.add_material(base_color_texture=b.tex(tex, texcoord=0, transform=t))
+    t2 = {"offset": [-0.1, 0.4], "rotation": -1.2, "scale": [0.5, 4.0]}
+    mat = b.add_material(
+        base_color_texture=b.tex(tex, texcoord=0, transform=t),
+        emissive_texture=b.tex(tex, texcoord=1, transform=t2),
+        metallic_roughness_texture=b.tex(tex),
+    )
     pos, uv, idx = quad_arrays()
     one_mesh({"positions": pos, "indices": idx, "uv0": uv, "uv1": uv, "material": mat}, b=b)
-    ref = import_gltf(b.glb()).materials[mat].base_color_texture
-    assert np.allclose(ref.transform, three_js_uv_transform(0.25, -0.5, 2.0, 3.0, 0.7), atol=1e-6)
+    m = import_gltf(b.glb()).materials[mat]
+    ref = m.base_color_texture
+    assert np.allclose(ref.transform, spec_uv_transform(0.25, -0.5, 2.0, 3.0, 0.7), atol=1e-6)
     assert ref.texcoord == 1
+    em = m.emissive_texture
+    assert np.allclose(em.transform, spec_uv_transform(-0.1, 0.4, 0.5, 4.0, -1.2), atol=1e-6)
+    assert em.texcoord == 1
+    assert np.allclose(m.metallic_roughness_texture.transform, np.eye(3))
     # The rotation turns the image counter-clockwise as seen (v points down in glTF UVs):
     # u' = M (u, v, 1) with a quarter turn sends (1, 0) to (0, -1).
-    q = three_js_uv_transform(0, 0, 1, 1, math.pi / 2)
+    q = spec_uv_transform(0, 0, 1, 1, math.pi / 2)
     assert q @ [1, 0, 1] == pytest.approx([0, -1, 1])
 
 

@@ -269,6 +269,38 @@ def test_texture_transform(transform: dict[str, Any]) -> None:
     _compare(s.render(), s.quads, (0.0, 0.0, 0.0), "fov", tol=1)
 
 
+def _setuv_order(transform: dict[str, Any]) -> np.ndarray:
+    """three.js's Matrix3.setUvTransform (scale after the rotation): the order the spec's
+    T * R * S is not, to show the test below can tell the two apart."""
+    c, s = np.cos(transform["rotation"]), np.sin(transform["rotation"])
+    (sx, sy), (ox, oy) = transform["scale"], transform["offset"]
+    return np.array([[sx * c, sx * s, ox], [-sy * s, sy * c, oy], [0, 0, 1]])
+
+
+def test_texture_transform_rotation_with_non_uniform_scale_per_texture_and_uv_set() -> None:
+    """Two quads, each with a rotation and a non-uniform scale of its own: an emissive
+    texture read through TEXCOORD_1 (a UV set unlike TEXCOORD_0) and an unlit base colour
+    texture through TEXCOORD_0. Texel for texel the spec's matrix (raycast.py)."""
+    s = Scene()
+    uv1 = np.array([[0.2, 0.1], [0.9, 0.3], [0.7, 1.1], [-0.1, 0.8]], np.float32)
+    t_emissive = {"offset": [0.3, -0.2], "rotation": 0.9, "scale": [2.5, 0.6]}
+    t_base = {"offset": [-0.4, 0.1], "rotation": -0.5, "scale": [0.7, 3.0]}
+    a = s.b.add_node(translation=(0.0, 0.0, -1.5), root=True)
+    s.quad(rc.trs((0.0, 0.0, -1.5)), a, size=(2.0, 2.0), uv1=uv1, texcoord=1, transform=t_emissive)
+    turn = (0.0, 1.0, 0.0, 0.0)  # faces the eye from +Z
+    b = s.b.add_node(translation=(0.0, 0.0, 1.5), rotation=turn, root=True)
+    s.quad(rc.trs((0.0, 0.0, 1.5), turn), b, size=(2.0, 2.0), unlit=True, transform=t_base)
+    got = s.render()
+    _compare(got, s.quads, (0.0, 0.0, 0.0), "fov", tol=1)
+    # The other order would be wrong on most of what the quads show.
+    want, ambiguous = rc.reference(s.quads, (0.0, 0.0, 0.0), N, "fov")
+    s.quads[0].transform = _setuv_order(t_emissive)
+    s.quads[1].transform = _setuv_order(t_base)
+    other, _ = rc.reference(s.quads, (0.0, 0.0, 0.0), N, "fov")
+    shown = ~ambiguous & (want.max(axis=-1) > 0)
+    assert (np.abs(other - want).max(axis=-1)[shown] > 1).mean() > 0.5
+
+
 @pytest.mark.parametrize(
     "wrap", [(REPEAT, REPEAT), (CLAMP, CLAMP), (MIRROR, MIRROR), (MIRROR, CLAMP), (CLAMP, REPEAT)]
 )
