@@ -10,6 +10,7 @@ import pytest
 from renderer.render.face_render import render_levels
 from renderer.validate import validate_request
 from tests.analytic import srgb8
+from tests.lighting.geometry import texel_directions
 
 PX, NX, PY, NY, PZ, NZ = range(6)
 BLACK_SKY = {"type": "color", "color": [0, 0, 0]}
@@ -46,6 +47,106 @@ def brdf_head_on(albedo: float, roughness: float) -> float:
     d = 1.0 / (math.pi * a * a)
     vis = 0.5 / (2.0 * a)
     return (1 - f0) * albedo / math.pi + f0 * d * vis
+
+
+def _ggx(
+    n: np.ndarray, v: np.ndarray, to_l: np.ndarray, rough: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(n.l, v.h, D * Vis): GGX with the height-correlated Smith visibility (the glTF
+    Sample Viewer's), alpha = roughness^2."""
+    h = (v + to_l) / np.linalg.norm(v + to_l, axis=-1, keepdims=True)
+    dot = lambda a, b: np.sum(a * b, axis=-1, keepdims=True)  # noqa: E731
+    nl, nv, nh, vh = (np.clip(dot(*p), 0, 1) for p in ((n, to_l), (n, v), (n, h), (v, h)))
+    a2 = rough**4
+    d = a2 / (math.pi * (nh * nh * (a2 - 1) + 1) ** 2)
+    vis = 0.5 / (nl * np.sqrt(nv * nv * (1 - a2) + a2) + nv * np.sqrt(nl * nl * (1 - a2) + a2))
+    return nl, vh, d * vis
+
+
+def gltf_spec_brdf(
+    n: np.ndarray, v: np.ndarray, to_l: np.ndarray, base: np.ndarray, metallic: float, rough: float
+) -> np.ndarray:
+    """f * (n.l), (..., 3), the glTF 2.0 spec's complete model (Appendix B), written from it:
+    material = mix(dielectric_brdf, metal_brdf, metallic), metal = conductor_fresnel(base,
+    specular), dielectric = fresnel_mix(ior 1.5, base / pi, specular), Schlick on v.h."""
+    nl, vh, specular = _ggx(n, v, to_l, rough)
+    schlick = (1 - vh) ** 5
+    metal = specular * (base + (1 - base) * schlick)
+    f0 = ((1 - 1.5) / (1 + 1.5)) ** 2  # 0.04
+    fr = f0 + (1 - f0) * schlick
+    dielectric = (1 - fr) * base / math.pi + fr * specular
+    return ((1 - metallic) * dielectric + metallic * metal) * nl
+
+
+def blended_f0_brdf(
+    n: np.ndarray, v: np.ndarray, to_l: np.ndarray, base: np.ndarray, metallic: float, rough: float
+) -> np.ndarray:
+    """The shortcut the service drew before: F = F(mix(0.04, base, m)) over the diffuse too,
+    (1 - F) (1 - m) base / pi + F D Vis."""
+    nl, vh, specular = _ggx(n, v, to_l, rough)
+    f0 = 0.04 + (base - 0.04) * metallic
+    f = f0 + (1 - f0) * (1 - vh) ** 5
+    return ((1 - f) * (1 - metallic) * base / math.pi + f * specular) * nl
+
+
+BASE = (0.9, 0.6, 0.3)
+
+
+def turquin_factor(n_dot_v: np.ndarray, rough: float, f0: np.ndarray) -> np.ndarray:
+    """Multiple-scattering energy compensation (Turquin 2019, as Filament applies it to
+    punctual lights): the specular times 1 + F0 (1 / Ess - 1), Ess = A + B the single-scatter
+    albedo at n.v. Not drawn by the service (docs/gltf.md): here to print what it would add."""
+    from tests.ibl.test_brdf_lut import dfg_quadrature
+
+    grid = np.linspace(0.02, 1.0, 12)
+    ess = np.array([sum(dfg_quadrature(float(x), rough, points=400)) for x in grid])
+    return 1 + f0 * (1 / np.interp(n_dot_v, grid, ess)[..., None] - 1)
+
+
+@pytest.mark.parametrize(("metallic", "roughness"), [(0.5, 0.3), (0.5, 0.8), (1.0, 1.0)])
+def test_partly_metallic_plane_is_the_spec_complete_model(
+    metallic: float, roughness: float
+) -> None:
+    """A plane of base (0.9, 0.6, 0.3) under a directional light, seen at every angle from
+    straight down to grazing; texel by texel the numpy model above. `pytest -s` prints the
+    8-bit steps per view angle, and those of the blended-F0 shortcut (what the service drew
+    before) or, for the rough metal, of the energy compensation it leaves out."""
+    base = np.asarray(BASE)
+    to_light = np.array([0.5, 1.0, 0.3]) / np.linalg.norm([0.5, 1.0, 0.3])
+    light = {"type": "directional", "direction": (-to_light).tolist(), "intensity": 2.0}
+    body = ground_request(light)
+    material = {"color": list(BASE), "roughness": roughness, "metallic": metallic}
+    body["scene"]["objects"][0]["material"] = material
+    body["scene"]["sky_light"] = 0.0
+    body["size"] = 65
+    (level,) = render_levels(validate_request(body))
+    d = texel_directions(65)
+    t = -1.0 / np.minimum(d[..., 1], -1e-9)
+    hit = (d[..., 1] < -0.1) & (np.abs(t * d[..., 0]) < 20) & (np.abs(t * d[..., 2]) < 20)
+    n = np.broadcast_to([0.0, 1.0, 0.0], d.shape)
+    args = (n, -d, np.broadcast_to(to_light, d.shape), base, metallic, roughness)
+    want = 2.0 * gltf_spec_brdf(*args)
+    got = level[..., :3].astype(np.float64)
+    angle = np.degrees(np.arccos(-d[..., 1]))  # from the plane's normal
+    if metallic < 1:
+        other, what = 2.0 * blended_f0_brdf(*args), "blended-F0 shortcut"
+    else:
+        other = want * turquin_factor(-d[..., 1], roughness, base)
+        what = "with energy compensation"
+    for lo in range(0, 90, 15):
+        band = hit & (angle >= lo) & (angle < lo + 15)
+        if band.any():
+            steps = np.abs(srgb8(got[band]) - srgb8(want[band]))
+            off = np.abs(srgb8(other[band]) - srgb8(want[band]))
+            print(
+                f"metallic {metallic} roughness {roughness} view {lo:2d}-{lo + 15:2d} deg: "
+                f"8-bit steps from the spec's model, rendered max {steps.max()} mean "
+                f"{steps.mean():.2f}; {what} max {off.max()} mean {off.mean():.2f}"
+            )
+    assert hit.sum() > 3000
+    np.testing.assert_allclose(got[hit], want[hit], rtol=4e-3, atol=2e-3)
+    if metallic < 1:  # not vacuous: the shortcut is far off on this material
+        assert np.abs(other[hit] - want[hit]).max() > 0.03
 
 
 def test_directional_light_on_a_ground_plane() -> None:

@@ -1,9 +1,9 @@
 """GLSL sources.
 
-Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF:
-height-correlated Smith visibility, Schlick Fresnel), punctual lights (each shadowed by its
-shadow map, see shadows.py), a constant ambient term times the base colour, and emissive
-on top. Surfaces are two-sided.
+Shading: Lambert diffuse plus a GGX specular lobe (the glTF metallic-roughness BRDF, the
+spec's complete model: height-correlated Smith visibility, Schlick Fresnel on VdotH),
+punctual lights (each shadowed by its shadow map, see shadows.py), a constant ambient term
+times the base colour, and emissive on top. Surfaces are two-sided.
 
 Programs are specialised per light count and sky kind: on llvmpipe every uniform branch
 and dynamic loop costs per fragment, so generated straight-line code is much faster.
@@ -43,6 +43,9 @@ void main() {
 
 # gv: the view half of the height-correlated Smith term, the same for every light.
 # D * Vis is one division; pow(x, 5) is multiplications (llvmpipe expands pow to exp2/log2).
+# The glTF spec's complete model, mix(dielectric, metal, metallic) (Appendix B): the
+# specular part is F(mix(0.04, base, m)) * D * Vis (Schlick is linear in f0), the diffuse
+# (1 - m) * base / pi under the dielectric layer's own Fresnel F(0.04), not 1 - F(f0).
 BRDF_GLSL = """
 vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3 diffuse) {
     float NdotL = max(dot(N, L), 0.0);
@@ -54,8 +57,10 @@ vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3
     float d_vis = (0.5 / PI) * a2 / max(dd * dd * (NdotL * gv + gl), 1e-12);
     float x = 1.0 - VdotH;
     float x2 = x * x;
-    vec3 F = f0 + (1.0 - f0) * (x2 * x2 * x);
-    return ((1.0 - F) * diffuse + F * d_vis) * NdotL;
+    float x5 = x2 * x2 * x;
+    vec3 F = f0 + (1.0 - f0) * x5;
+    float Fd = 0.04 + 0.96 * x5;
+    return ((1.0 - Fd) * diffuse + F * d_vis) * NdotL;
 }
 """
 

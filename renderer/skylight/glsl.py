@@ -3,8 +3,9 @@
 Diffuse: irradiance E(n) from SH9 (coefficients premultiplied on the CPU by the cosine
 lobe's band factors and the basis constants, so the shader evaluates bare polynomials).
 Specular: the GGX-prefiltered cube at lod = roughness * (levels - 1) times the split-sum
-F0 * A + B (renderer/ibl/dfg.py). The diffuse part is weighted by 1 - (F0 * A + B), so a
-uniform environment is returned exactly (the furnace test).
+F0 * A + B (renderer/ibl/dfg.py). As in the glTF spec's mix(dielectric, metal, metallic),
+the diffuse part (already times 1 - metallic) is weighted by the dielectric's 1 - (0.04 A +
+B), so a uniform environment is returned exactly by a white dielectric (the furnace test).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ vec3 env_light(vec3 N, vec3 V, float NdotV, float roughness, vec3 f0, vec3 diffu
     vec3 pre = textureLod(u_env, reflect(-V, N), roughness * u_env_lod).rgb;
     vec2 ab = texture(u_dfg, vec2(NdotV, roughness)).rg;
     vec3 spec = f0 * ab.x + ab.y;
-    return u_sky_light * ((1.0 - spec) * diffuse * max(E, vec3(0.0)) + spec * pre);
+    float spec_d = 0.04 * ab.x + ab.y;  // the dielectric layer's, over the diffuse
+    return u_sky_light * ((1.0 - spec_d) * diffuse * max(E, vec3(0.0)) + spec * pre);
 }
 """

@@ -152,6 +152,39 @@ def test_lambertian_sphere_under_the_direction_sky() -> None:
     assert np.abs(faces[on] - expected).max() < 0.02
 
 
+def test_partly_metallic_sphere_under_a_uniform_sky_is_the_spec_mix() -> None:
+    """The environment term of the glTF spec's mix(dielectric, metal, metallic): under a
+    uniform sky L, (1 - m) base (1 - (0.04 A + B)) L for the diffuse under the dielectric
+    layer, plus (mix(0.04, base, m) A + B) L for both lobes' reflection; A and B by the
+    quadrature of tests/ibl/test_brdf_lut.py. The blended-F0 shortcut weights the diffuse by
+    1 - (F0 A + B) instead: 10 to 20 percent darker here."""
+    from tests.ibl.test_brdf_lut import dfg_quadrature
+
+    base, metallic, rough = np.array([0.9, 0.6, 0.3]), 0.5, 0.5
+    centre = np.array([0.0, 0.0, -6.0])  # 9.6 degrees across: little of the sky is hidden
+    body = sphere_request(
+        96,
+        {"color": base.tolist(), "roughness": rough, "metallic": metallic},
+        {"type": "color", "color": [SKY] * 3},
+        centre,
+        bounces=0,
+    )
+    faces = linear_faces(body)
+    d, on = inner_texels(96, 0.9, centre)
+    t = hit_sphere(np.zeros(3), d, centre, RADIUS)
+    m = (np.where(on, t, 0.0)[..., None] * d - centre) / RADIUS
+    n_dot_v = -np.einsum("...k,...k->...", d, m)[on]
+    grid = np.linspace(max(n_dot_v.min() - 0.01, 0.01), 1.0, 16)
+    ab = np.array([dfg_quadrature(float(x), rough, points=600) for x in grid])
+    a = np.interp(n_dot_v, grid, ab[:, 0])[:, None]
+    b = np.interp(n_dot_v, grid, ab[:, 1])[:, None]
+    f0 = 0.04 + (base - 0.04) * metallic
+    expected = SKY * ((1 - metallic) * base * (1 - (0.04 * a + b)) + f0 * a + b)
+    assert on.sum() > 100
+    err = np.abs(faces[on] / expected - 1.0)
+    assert err.max() < 0.02, err.max()
+
+
 def test_glTF_occlusion_texture_darkens_the_sky_light() -> None:
     """A quad facing the probe under a uniform sky, no lights, no ambient: an occlusion
     texture of 0 at strength s scales its sky light by 1 - s."""
