@@ -26,6 +26,7 @@ def canonical_dumps(value: Any) -> str:
 # hold their default, so every key of a request that does not use them stays as it was.
 LATER_FIELDS: tuple[tuple[tuple[str, ...], Any], ...] = (
     (("scene", "gltf"), None),
+    (("scene", "gltf", "variant"), None),
     (("filter",), "none"),
 )
 

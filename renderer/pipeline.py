@@ -116,7 +116,7 @@ def set_scene_cache_bytes(nbytes: int) -> None:
 
 def cached_scenes() -> list[tuple[str, int | None]]:
     """(id, scene index) of the glTF scenes this process holds on the GPU, oldest first."""
-    return [key for key in _renderer().scenes.keys() if isinstance(key, tuple)]
+    return [(key[0], key[1]) for key in _renderer().scenes.keys() if isinstance(key, tuple)]
 
 
 def _loader(ref: GltfRef, scenes: SceneSource | None) -> Callable[[], ImportedScene]:
@@ -130,7 +130,7 @@ def _loader(ref: GltfRef, scenes: SceneSource | None) -> Callable[[], ImportedSc
             data = scenes.read(ref.id)
         except KeyError:
             raise SceneNotFound(ref.id) from None
-        return import_gltf(data, scene=ref.scene, limits=default_limits())
+        return import_gltf(data, scene=ref.scene, limits=default_limits(), variant=ref.variant)
 
     return load
 
@@ -139,14 +139,21 @@ def load_scene(
     renderer: CubeRenderer, ref: GltfRef, scenes: SceneSource | None
 ) -> tuple[GpuScene, bool]:
     """The uploaded scene `ref` names, from the renderer's LRU or imported from `scenes`."""
-    return renderer.scenes.get((ref.id, ref.scene), _loader(ref, scenes))
+    return renderer.scenes.get(scene_cache_key(ref), _loader(ref, scenes))
+
+
+def scene_cache_key(ref: GltfRef) -> tuple[str, int | None] | tuple[str, int | None, str]:
+    """A variant's materials are another import of the file."""
+    if ref.variant is None:
+        return (ref.id, ref.scene)
+    return (ref.id, ref.scene, ref.variant)
 
 
 def warm_scene(ref: GltfRef, scenes: SceneSource | None) -> str:
     """Put the scene `ref` names into this process's scene cache before a render asks for it
     (SceneCache.warm: hit | imported | too_big | no_room | off); SceneNotFound or GltfError
     as a render would raise them."""
-    return _renderer().scenes.warm((ref.id, ref.scene), _loader(ref, scenes))
+    return _renderer().scenes.warm(scene_cache_key(ref), _loader(ref, scenes))
 
 
 def set_image_cache_bytes(nbytes: int) -> None:

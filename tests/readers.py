@@ -99,6 +99,24 @@ def ktx_parse(data: bytes) -> dict:
     return json.loads(out.stdout)
 
 
+def gltf_validator(data: bytes) -> dict:
+    """The Khronos glTF-Validator's report on a GLB: {errors, warnings, messages}."""
+    node = shutil.which("node")
+    assert node, "node is required for the glTF validator (make test installs it)"
+    assert (ROOT / "node_modules" / "gltf-validator").is_dir(), "run `make test-deps`"
+    with tempfile.NamedTemporaryFile(suffix=".glb") as f:
+        f.write(data)
+        f.flush()
+        out = subprocess.run(
+            [node, str(ROOT / "tests" / "js" / "gltf_validate.mjs"), f.name],
+            capture_output=True,
+            check=True,
+            cwd=ROOT,
+            timeout=120,
+        )
+    return json.loads(out.stdout)
+
+
 def levels_from_ktx2(data: bytes) -> list[np.ndarray]:
     info = ktx_parse(data)
     dtype = np.uint8 if info["vkFormat"] == 43 else np.float16

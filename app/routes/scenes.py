@@ -58,6 +58,11 @@ _SUMMARY_SCHEMA: dict[str, Any] = {
             },
         },
         "extensions_used": {"type": "array", "items": {"type": "string"}},
+        "variants": {
+            "type": "array",
+            "items": {"type": "string"},
+            "description": "KHR_materials_variants names, for a request's scene.gltf.variant.",
+        },
         "warnings": {
             "type": "array",
             "items": {"type": "string"},

@@ -154,6 +154,9 @@ def scene_errors(
                 ref.scene,
             )
         ]
+    variant_error = _variant_error(ref, info, loc)
+    if variant_error is not None:
+        return [variant_error]
     index = ref.scene if ref.scene is not None else int(info.get("default_scene", 0))
     file_triangles = per_scene[index] if index < len(per_scene) else int(info["triangles"])
     total = file_triangles + request_triangles
@@ -167,3 +170,20 @@ def scene_errors(
             )
         ]
     return []
+
+
+def _variant_error(
+    ref: GltfRef, info: dict[str, Any], loc: tuple[str | int, ...]
+) -> InitErrorDetails | None:
+    """scene.gltf.variant must be one of the file's KHR_materials_variants names (a summary
+    stored before they were listed has none to check: the import checks it then)."""
+    if ref.variant is None or "variants" not in info:
+        return None
+    names = [str(n) for n in info["variants"]]
+    if not names:
+        msg = "the file has no KHR_materials_variants variants: leave the field out"
+    elif ref.variant not in names:
+        msg = f"no variant {ref.variant!r} in the file; its variants: {', '.join(names)}"
+    else:
+        return None
+    return _err((*loc, "gltf", "variant"), msg, ref.variant)

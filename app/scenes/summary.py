@@ -29,8 +29,8 @@ def summary(scene_id: str, size: int, media_type: str, fields: dict[str, Any]) -
     out["extensions_used"] = [str(e) for e in fields["extensions_used"]]
     out["warnings"] = [str(w) for w in fields["warnings"]]
     # Optional SceneInfo fields: the request checks use them to name scene.gltf.scene and
-    # to count the triangles of the scene a request picks.
-    for name in ("scenes", "default_scene", "scene_triangles"):
+    # scene.gltf.variant, and to count the triangles of the scene a request picks.
+    for name in ("scenes", "default_scene", "scene_triangles", "variants"):
         if name in fields:
             out[name] = fields[name]
     return out

@@ -18,6 +18,7 @@ SUPPORTED = frozenset(
         "EXT_texture_webp",
         "KHR_texture_basisu",  # only with a PNG/JPEG fallback source (checked per texture)
         "EXT_mesh_gpu_instancing",
+        "KHR_materials_variants",  # the request's scene.gltf.variant picks one
     }
 )
 APPROXIMATED = {
@@ -32,7 +33,6 @@ APPROXIMATED = {
     "KHR_materials_anisotropy": "anisotropy is ignored: the lobe is isotropic",
     "KHR_materials_dispersion": "dispersion is ignored",
     "KHR_materials_diffuse_transmission": "diffuse transmission is ignored",
-    "KHR_materials_variants": "material variants are ignored: the default materials are used",
     "KHR_materials_pbrSpecularGlossiness": "specular-glossiness is ignored: the "
     "metallic-roughness fallback is used",
     "KHR_animation_pointer": "animations are ignored: the static pose is drawn",

@@ -8,7 +8,7 @@ from typing import TypeVar
 import numpy as np
 
 from ..limits import RenderLimits, default_limits
-from . import extensions, instancing, lights
+from . import extensions, instancing, lights, variants
 from .accessors import Accessors
 from .bake import bake, prepare
 from .container import Container, open_container
@@ -31,7 +31,9 @@ def _capped(warnings: list[str]) -> list[str]:
 class Reader:
     """One file, opened and checked once; scenes are built from shared, cached reads."""
 
-    def __init__(self, container: Container, limits: RenderLimits) -> None:
+    def __init__(
+        self, container: Container, limits: RenderLimits, variant: str | None = None
+    ) -> None:
         self.c = container
         self.doc = container.doc
         self.limits = limits
@@ -43,6 +45,8 @@ class Reader:
         )
         self.n_materials = len(array(self.doc, "materials", ""))
         self.n_meshes = len(array(self.doc, "meshes", ""))
+        self.n_variants = len(variants.variant_names(self.doc))
+        self.variant = None if variant is None else variants.variant_index(self.doc, variant)
         self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}
 
     def warn(self, text: str) -> None:
@@ -133,8 +137,19 @@ class Reader:
             if mode_of(prim, where) < TRIANGLES:
                 self.warn(f"{where}: points and lines are skipped")
                 continue
-            if "material" in prim:
-                mat = as_index(prim["material"], self.n_materials, f"{where}.material", "materials")
+            mapped = None
+            if self.variant is not None:
+                mapped = variants.mapped_material(
+                    prim, where, self.variant, self.n_variants, self.n_materials
+                )
+            if mapped is not None or "material" in prim:
+                mat = (
+                    mapped
+                    if mapped is not None
+                    else as_index(
+                        prim["material"], self.n_materials, f"{where}.material", "materials"
+                    )
+                )
                 used.add(mat)
                 material = self.materials.material(mat)
             else:
@@ -203,10 +218,12 @@ def import_gltf(
     scene: int | None = None,
     limits: RenderLimits | None = None,
     resolve: Callable[[str], bytes] | None = None,
+    variant: str | None = None,
 ) -> ImportedScene:
-    """One scene of a GLB or glTF file (its `scene`, else 0) ready to draw."""
+    """One scene of a GLB or glTF file (its `scene`, else 0) ready to draw, with the
+    materials of the KHR_materials_variants `variant` (None: the primitives' own)."""
     lim = limits or default_limits()
-    return _guarded(lambda: Reader(open_container(bytes(data), resolve), lim).scene(scene))
+    return _guarded(lambda: Reader(open_container(bytes(data), resolve), lim, variant).scene(scene))
 
 
 def inspect_gltf(data: bytes, *, limits: RenderLimits | None = None) -> SceneInfo:
@@ -227,6 +244,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     ]
     for i in range(reader.n_materials):
         reader.materials.material(i)
+    variants.check_mappings(doc, reader.n_materials)
     for i in range(len(array(doc, "images", ""))):
         reader.materials.image(i)
     return SceneInfo(
@@ -243,4 +261,5 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
         scenes=n_scenes,
         default_scene=default,
         scene_triangles=per_scene,
+        variants=variants.variant_names(doc),
     )

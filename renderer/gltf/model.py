@@ -172,3 +172,4 @@ class SceneInfo:
     scenes: int = 1  # how many scenes the file has
     default_scene: int = 0  # the file's `scene`, else 0
     scene_triangles: list[int] = field(default_factory=list)  # triangles of each scene
+    variants: list[str] = field(default_factory=list)  # KHR_materials_variants names

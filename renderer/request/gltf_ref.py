@@ -29,3 +29,11 @@ class GltfRef(Strict):
     )
     lights: Bool = Field(True, description="Use the file's KHR_lights_punctual lights.")
     shadows: Bool = Field(True, description="The file's lights cast shadows.")
+    variant: Annotated[str, Field(min_length=1, max_length=256)] | None = Field(
+        None,
+        description="A KHR_materials_variants variant, by name: each primitive takes the "
+        "material its mappings give that variant (the others keep theirs); null: every "
+        "primitive's own material. A name the file does not have is a 422 listing its "
+        "variants.",
+        examples=["midnight"],
+    )

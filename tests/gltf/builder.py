@@ -281,6 +281,19 @@ class GltfBuilder:
             prim["mode"] = mode
         return prim
 
+    def add_variants(self, names: list[str]) -> None:
+        """KHR_materials_variants: the file's variant names (indices in this order)."""
+        self.use_extension("KHR_materials_variants")
+        exts = self.doc.setdefault("extensions", {})
+        exts["KHR_materials_variants"] = {"variants": [{"name": n} for n in names]}
+
+    @staticmethod
+    def map_variants(prim: dict[str, Any], mappings: list[tuple[int, list[int]]]) -> None:
+        """A primitive's KHR_materials_variants mappings: (material, variant indices)."""
+        prim.setdefault("extensions", {})["KHR_materials_variants"] = {
+            "mappings": [{"material": m, "variants": v} for m, v in mappings]
+        }
+
     def add_mesh(self, primitives: list[dict[str, Any]], weights: list[float] | None = None) -> int:
         mesh: dict[str, Any] = {"primitives": primitives}
         if weights is not None:

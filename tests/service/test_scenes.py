@@ -375,3 +375,35 @@ def test_the_same_new_file_uploaded_twice_at_once_is_stored_once(http: AsgiClien
     assert sorted(a.status_code for a in answers) == [200, 201]
     assert answers[0].json() == answers[1].json()
     assert http.get(f"/scenes/{answers[0].json()['id']}/file").content == data
+
+
+def test_a_variant_is_checked_against_the_file_and_keyed(http: AsgiClient) -> None:
+    from tests.gltf.test_variants import NAMES, lamp
+
+    info = upload(http, lamp()[0].glb()).json()
+    assert info["variants"] == NAMES
+    scene_id = info["id"]
+    unknown = dark({"id": scene_id, "variant": "noon"})  # type: ignore[arg-type]
+    body = assert_problem(
+        http.post("/cubemap", json=unknown), 422, "invalid-request", "scene.gltf.variant"
+    )
+    assert all(name in body["detail"] for name in NAMES), body
+    batch = {
+        "scene": {"gltf": {"id": scene_id, "variant": "noon"}},
+        "probes": [{"position": [0, 0, 0]}],
+    }
+    assert_problem(http.post("/batches", json=batch), 422, "invalid-request", "scene.gltf.variant")
+    plain = upload(http, emissive_quad().glb()).json()["id"]
+    none = dark({"id": plain, "variant": "midnight"})  # type: ignore[arg-type]
+    body = assert_problem(
+        http.post("/cubemap", json=none), 422, "invalid-request", "scene.gltf.variant"
+    )
+    assert "no KHR_materials_variants" in body["detail"]
+    default = http.post("/cubemap", json=dark(scene_id))
+    midnight: Any = {"id": scene_id, "variant": "midnight"}
+    named = http.post("/cubemap", json=dark(midnight))
+    explicit_none = http.post("/cubemap", json=dark({"id": scene_id, "variant": None}))  # type: ignore[arg-type]
+    assert default.status_code == named.status_code == 200, named.text
+    assert named.headers["etag"] != default.headers["etag"]
+    assert explicit_none.headers["etag"] == default.headers["etag"]
+    assert not np.array_equal(_face(named.content, 5, 16), _face(default.content, 5, 16))
