@@ -58,6 +58,18 @@ def _non_background_fraction(png: bytes, background: tuple[int, int, int]) -> fl
     return float((np.abs(faces - np.array(background)).max(axis=1) > 8).mean())
 
 
+def outside(bounds: dict[str, list[float]]) -> list[float]:
+    """Where the page puts the probe after an upload: in front of the bounds (+Z) at 1.5
+    times the bounding sphere's radius from their centre, beyond the box whatever its shape."""
+    lo, hi = np.asarray(bounds["min"]), np.asarray(bounds["max"])
+    r = float(np.linalg.norm(hi - lo) / 2)
+    return ((lo + hi) / 2 + [0.0, 0.0, r + max(0.5 * r, 0.1)]).tolist()
+
+
+def inside(p: list[float], bounds: dict[str, list[float]]) -> bool:
+    return bool(np.all(np.asarray(p) >= bounds["min"]) and np.all(np.asarray(p) <= bounds["max"]))
+
+
 def test_picker_uploads_a_glb_and_the_render_shows_it(preview: PreviewPage, server: Server) -> None:
     page = preview.page
     preview.pick("markers")
@@ -71,16 +83,14 @@ def test_picker_uploads_a_glb_and_the_render_shows_it(preview: PreviewPage, serv
     assert info["id"] in facts and "524" in facts
     assert page.inner_text('#gltf-facts dd[data-fact="materials"]') == str(info["materials"])
     assert page.get_attribute("#gltf-status", "data-kind") == "ok"
-    # The editor's scene names the file; the probe sits at the centre of the bounds.
+    # The editor's scene names the file; the probe sits in front of it, outside its bounds.
     doc = _editor(preview)
     assert doc["scene"]["gltf"] == info["id"]
     assert "objects" not in doc["scene"]  # the example's markers are dropped by default
-    centre = [
-        (a + b) / 2 for a, b in zip(info["bounds"]["min"], info["bounds"]["max"], strict=True)
-    ]
-    assert np.allclose(doc["position"], centre, rtol=1e-5, atol=1e-6)
+    assert np.allclose(doc["position"], outside(info["bounds"]), rtol=1e-5, atol=1e-6)
+    assert not inside(doc["position"], info["bounds"])
     assert [float(page.input_value(f"#ctl-pos-{a}")) for a in "xyz"] == doc["position"]
-    # Render it on a black sky with a bright ambient: the arrows around the centre show.
+    # Render it on a black sky with a bright ambient: the arrows show, seen from outside.
     doc["scene"]["background"] = {"type": "color", "color": [0, 0, 0]}
     doc["scene"]["ambient"] = [1, 1, 1]
     doc["size"] = 32
@@ -97,6 +107,34 @@ def test_picker_uploads_a_glb_and_the_render_shows_it(preview: PreviewPage, serv
     assert page.evaluate("window.__csp") == []
 
 
+def _cross_face(png: bytes, row: int, col: int) -> np.ndarray:
+    cross = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    n = cross.shape[1] // 4
+    return cross[row * n : (row + 1) * n, col * n : (col + 1) * n]
+
+
+def test_the_default_probe_sees_damaged_helmet_from_outside(
+    preview: PreviewPage, server: Server
+) -> None:
+    """The bounds' centre is inside DamagedHelmet: the page puts the probe in front of it.
+    From there the -Z face sees the helmet and the +Z face (looking away) only the sky."""
+    helmet = ORIENTATION.parent.parent / "DamagedHelmet" / "DamagedHelmet.glb"
+    assert helmet.is_file(), "the shared Khronos samples are missing (../shared/gltf)"
+    info = _pick(preview, [helmet])["info"]
+    doc = _editor(preview)
+    assert np.allclose(doc["position"], outside(info["bounds"]), rtol=1e-5, atol=1e-6)
+    assert not inside(doc["position"], info["bounds"])
+    doc["scene"]["background"] = {"type": "color", "color": [0, 0, 0]}
+    doc["scene"]["ambient"] = [1, 1, 1]
+    doc["size"] = 32
+    preview.page.fill("#json-text", json.dumps(doc, indent=2))
+    png = httpx.get(server.url + preview.render()["url"], timeout=30).content
+    seen = lambda face: (np.abs(face).max(axis=-1) > 8).mean()  # noqa: E731
+    assert seen(_cross_face(png, 1, 3)) > 0.05  # -Z: the helmet
+    assert seen(_cross_face(png, 1, 1)) == 0  # +Z: the black sky, nothing of the helmet
+    assert preview.log.errors == []
+
+
 def test_drop_uploads_a_gltf_with_its_bin_and_image(preview: PreviewPage, server: Server) -> None:
     up = _drop(preview, TEXCOORD_FILES)
     assert up["error"] is None, up["error"]
@@ -104,10 +142,8 @@ def test_drop_uploads_a_gltf_with_its_bin_and_image(preview: PreviewPage, server
     assert info["triangles"] == 10
     doc = _editor(preview)
     assert doc["scene"]["gltf"] == info["id"]
-    centre = [
-        (a + b) / 2 for a, b in zip(info["bounds"]["min"], info["bounds"]["max"], strict=True)
-    ]
-    assert np.allclose(doc["position"], centre, rtol=1e-5, atol=1e-6) and any(centre)
+    assert np.allclose(doc["position"], outside(info["bounds"]), rtol=1e-5, atol=1e-6)
+    assert not inside(doc["position"], info["bounds"])
     # What was stored is the packed, self-contained glTF, with the .bin's bytes inside.
     stored = httpx.get(f"{server.url}/scenes/{info['id']}/file", timeout=30)
     assert stored.status_code == 200
@@ -180,7 +216,7 @@ def test_the_scene_goes_into_the_editors_request(preview: PreviewPage) -> None:
     dropped, kept, bare, original = got
     assert dropped == {
         "size": 8,
-        "position": [1, 2, 0],
+        "position": [1, 2, 6.36396],  # 0 + 1.5 * |(1, 1, 4)|
         "scene": {"ambient": [1, 1, 1], "gltf": {"id": "b" * 64, "lights": False}},
     }
     assert kept["scene"]["objects"] == [{"type": "sphere"}]

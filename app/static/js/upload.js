@@ -1,6 +1,6 @@
 // The glTF upload panel: files by picker or drag and drop, packed in the page (gltfpack.js),
 // POST /scenes, what it answered, and the id put into the editor's scene with the probe at
-// the centre of the scene's bounds.
+// the front (+Z) of the scene's bounds, outside the geometry.
 import { getScene, postScene } from './api.js';
 import { droppedEntries, PackError, packScene, pickedEntries } from './gltfpack.js';
 import { state } from './state.js';
@@ -70,11 +70,22 @@ export function centreOf(bounds) {
   const ok = (v) => Array.isArray(v) && v.length === 3 && v.every(Number.isFinite);
   if (!bounds || !ok(bounds.min) || !ok(bounds.max)) return null;
   if (bounds.min.some((c, i) => c > bounds.max[i])) return null; // an empty scene
-  return bounds.min.map((c, i) => round((c + bounds.max[i]) / 2));
+  return bounds.min.map((c, i) => (c + bounds.max[i]) / 2);
 }
 
-// The editor's request with the uploaded scene in it: scene.gltf = id, the probe at the
-// centre of the bounds; the editor's objects are dropped unless asked to keep them.
+// Where the probe goes after an upload: the bounds' centre is inside most closed models
+// (DamagedHelmet), so in front of them instead, on the +Z side (glTF's front) at the
+// bounding sphere's radius and half as much again (at least 0.1 m beyond it): outside the
+// box whatever the model, at the centre's height.
+export function probeOutside(bounds) {
+  const c = centreOf(bounds);
+  if (!c) return null;
+  const r = Math.hypot(...bounds.max.map((v, i) => (v - bounds.min[i]) / 2));
+  return [round(c[0]), round(c[1]), round(c[2] + r + Math.max(0.5 * r, 0.1))];
+}
+
+// The editor's request with the uploaded scene in it: scene.gltf = id, the probe outside
+// the bounds (probeOutside); the editor's objects are dropped unless asked to keep them.
 export function withScene(doc, info, keepObjects) {
   const d = structuredClone(doc);
   const scene = isObject(d.scene) ? d.scene : {};
@@ -85,8 +96,8 @@ export function withScene(doc, info, keepObjects) {
     delete scene.gltf.scene;
   } else scene.gltf = info.id;
   d.scene = scene;
-  const centre = centreOf(info.bounds);
-  if (centre) d.position = centre;
+  const outside = probeOutside(info.bounds);
+  if (outside) d.position = outside;
   return d;
 }
 
@@ -152,7 +163,7 @@ export class UploadPanel {
       showInfo(res.info, pack);
       if (!this.useScene(res.info)) return;
       const stored = res.created ? 'Stored' : 'Already stored';
-      let note = `${stored}: ${pack.name}. The editor's scene now uses it (scene.gltf), the probe at the centre of its bounds.`;
+      let note = `${stored}: ${pack.name}. The editor's scene now uses it (scene.gltf), the probe in front of it, outside its bounds.`;
       if (!res.info.lights && !this.form.currentDoc()?.scene?.lights?.length) {
         note += ' The file has no lights: add some to scene.lights, or raise scene.ambient.';
       }
