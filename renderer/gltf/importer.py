@@ -137,19 +137,9 @@ class Reader:
             if mode_of(prim, where) < TRIANGLES:
                 self.warn(f"{where}: points and lines are skipped")
                 continue
-            mapped = None
-            if self.variant is not None:
-                mapped = variants.mapped_material(
-                    prim, where, self.variant, self.n_variants, self.n_materials
-                )
-            if mapped is not None or "material" in prim:
-                mat = (
-                    mapped
-                    if mapped is not None
-                    else as_index(
-                        prim["material"], self.n_materials, f"{where}.material", "materials"
-                    )
-                )
+            found_mat = self._material_of(prim, where)
+            if found_mat is not None:
+                mat = found_mat
                 used.add(mat)
                 material = self.materials.material(mat)
             else:
@@ -170,6 +160,19 @@ class Reader:
                 if item is not None and item.triangle_count:
                     out.append(item)
         return out
+
+    def _material_of(self, prim: Obj, where: str) -> int | None:
+        """The primitive's material: the variant's mapping when it has one, else its own
+        (None: the default material)."""
+        if self.variant is not None:
+            mapped = variants.mapped_material(
+                prim, where, self.variant, self.n_variants, self.n_materials
+            )
+            if mapped is not None:
+                return mapped
+        if "material" not in prim:
+            return None
+        return as_index(prim["material"], self.n_materials, f"{where}.material", "materials")
 
     def _weights(
         self, node: Obj, mesh: Obj, m: int, n: int, prims: list[object]
