@@ -41,12 +41,15 @@ def ground_request(light: dict, **scene: object) -> dict:
 
 
 def brdf_head_on(albedo: float, roughness: float) -> float:
-    """glTF BRDF * cos for N = V = L: F = F0 = 0.04, D = 1/(pi a^2), V = 1/(4 a)."""
+    """glTF BRDF * cos for N = V = L: F = F0 = 0.04, D = 1/(pi a^2), V = 1/(4 a), the lobe
+    times its energy compensation 1 + F0 (1 / Ess - 1) (Ess at the DFG table's last texel)."""
     a = roughness**2
     f0 = 0.04
     d = 1.0 / (math.pi * a * a)
     vis = 0.5 / (2.0 * a)
-    return (1 - f0) * albedo / math.pi + f0 * d * vis
+    edge = 63.5 / 64
+    ess = float(single_scatter_albedo(np.array(edge), min(roughness, edge)))
+    return (1 - f0) * albedo / math.pi + f0 * d * vis * (1 + f0 * (1 / ess - 1))
 
 
 def _ggx(
@@ -64,25 +67,50 @@ def _ggx(
 
 
 def gltf_spec_brdf(
-    n: np.ndarray, v: np.ndarray, to_l: np.ndarray, base: np.ndarray, metallic: float, rough: float
+    n: np.ndarray,
+    v: np.ndarray,
+    to_l: np.ndarray,
+    base: np.ndarray,
+    metallic: float,
+    rough: float,
+    compensate: bool = True,
 ) -> np.ndarray:
     """f * (n.l), (..., 3), the glTF 2.0 spec's complete model (Appendix B), written from it:
     material = mix(dielectric_brdf, metal_brdf, metallic), metal = conductor_fresnel(base,
-    specular), dielectric = fresnel_mix(ior 1.5, base / pi, specular), Schlick on v.h."""
+    specular), dielectric = fresnel_mix(ior 1.5, base / pi, specular), Schlick on v.h. With
+    `compensate`, each lobe's specular times its multiple-scattering energy compensation
+    1 + F0 (1 / Ess - 1) (Turquin 2019; F0 0.04 for the dielectric, base for the metal)."""
     nl, vh, specular = _ggx(n, v, to_l, rough)
     schlick = (1 - vh) ** 5
-    metal = specular * (base + (1 - base) * schlick)
     f0 = ((1 - 1.5) / (1 + 1.5)) ** 2  # 0.04
+    # Ess as the service's 64 x 64 DFG table holds it: at texel centres, so n.v and the
+    # roughness stop half a texel short of 0 and 1 (roughness 1 reads 0.992's Ess, 2% above).
+    edge = (0.5 / 64, 63.5 / 64)
+    n_dot_v = np.clip(np.sum(n * v, axis=-1), *edge)
+    k = 1 / single_scatter_albedo(n_dot_v, float(np.clip(rough, *edge)))[..., None] - 1
+    k = k if compensate else 0 * k
+    metal = specular * (1 + base * k) * (base + (1 - base) * schlick)
     fr = f0 + (1 - f0) * schlick
-    dielectric = (1 - fr) * base / math.pi + fr * specular
+    dielectric = (1 - fr) * base / math.pi + fr * specular * (1 + f0 * k)
     return ((1 - metallic) * dielectric + metallic * metal) * nl
+
+
+def single_scatter_albedo(n_dot_v: np.ndarray, rough: float) -> np.ndarray:
+    """Ess = A + B: the GGX lobe's directional albedo at F0 = 1, by the quadrature of
+    tests/ibl/test_brdf_lut.py (interpolated over n.v)."""
+    from tests.ibl.test_brdf_lut import dfg_quadrature
+
+    grid = np.linspace(0.0, 1.0, 41) ** 1.5  # denser at grazing
+    grid = grid * (grid.max() - 0.005) + 0.005
+    ess = np.array([sum(dfg_quadrature(float(x), rough, points=600)) for x in grid])
+    return np.asarray(np.interp(n_dot_v, grid, ess))
 
 
 def blended_f0_brdf(
     n: np.ndarray, v: np.ndarray, to_l: np.ndarray, base: np.ndarray, metallic: float, rough: float
 ) -> np.ndarray:
     """The shortcut the service drew before: F = F(mix(0.04, base, m)) over the diffuse too,
-    (1 - F) (1 - m) base / pi + F D Vis."""
+    (1 - F) (1 - m) base / pi + F D Vis, no energy compensation."""
     nl, vh, specular = _ggx(n, v, to_l, rough)
     f0 = 0.04 + (base - 0.04) * metallic
     f = f0 + (1 - f0) * (1 - vh) ** 5
@@ -92,25 +120,14 @@ def blended_f0_brdf(
 BASE = (0.9, 0.6, 0.3)
 
 
-def turquin_factor(n_dot_v: np.ndarray, rough: float, f0: np.ndarray) -> np.ndarray:
-    """Multiple-scattering energy compensation (Turquin 2019, as Filament applies it to
-    punctual lights): the specular times 1 + F0 (1 / Ess - 1), Ess = A + B the single-scatter
-    albedo at n.v. Not drawn by the service (docs/gltf.md): here to print what it would add."""
-    from tests.ibl.test_brdf_lut import dfg_quadrature
-
-    grid = np.linspace(0.02, 1.0, 12)
-    ess = np.array([sum(dfg_quadrature(float(x), rough, points=400)) for x in grid])
-    return 1 + f0 * (1 / np.interp(n_dot_v, grid, ess)[..., None] - 1)
-
-
 @pytest.mark.parametrize(("metallic", "roughness"), [(0.5, 0.3), (0.5, 0.8), (1.0, 1.0)])
 def test_partly_metallic_plane_is_the_spec_complete_model(
     metallic: float, roughness: float
 ) -> None:
     """A plane of base (0.9, 0.6, 0.3) under a directional light, seen at every angle from
     straight down to grazing; texel by texel the numpy model above. `pytest -s` prints the
-    8-bit steps per view angle, and those of the blended-F0 shortcut (what the service drew
-    before) or, for the rough metal, of the energy compensation it leaves out."""
+    8-bit steps per view angle from it: of the render, of the blended-F0 shortcut without
+    compensation (what the service drew before) and of the model without compensation."""
     base = np.asarray(BASE)
     to_light = np.array([0.5, 1.0, 0.3]) / np.linalg.norm([0.5, 1.0, 0.3])
     light = {"type": "directional", "direction": (-to_light).tolist(), "intensity": 2.0}
@@ -128,25 +145,29 @@ def test_partly_metallic_plane_is_the_spec_complete_model(
     want = 2.0 * gltf_spec_brdf(*args)
     got = level[..., :3].astype(np.float64)
     angle = np.degrees(np.arccos(-d[..., 1]))  # from the plane's normal
-    if metallic < 1:
-        other, what = 2.0 * blended_f0_brdf(*args), "blended-F0 shortcut"
-    else:
-        other = want * turquin_factor(-d[..., 1], roughness, base)
-        what = "with energy compensation"
+    others = {
+        "blended-F0 shortcut (before)": 2.0 * blended_f0_brdf(*args),
+        "no energy compensation": 2.0 * gltf_spec_brdf(*args, compensate=False),
+    }
     for lo in range(0, 90, 15):
         band = hit & (angle >= lo) & (angle < lo + 15)
         if band.any():
             steps = np.abs(srgb8(got[band]) - srgb8(want[band]))
-            off = np.abs(srgb8(other[band]) - srgb8(want[band]))
-            print(
-                f"metallic {metallic} roughness {roughness} view {lo:2d}-{lo + 15:2d} deg: "
-                f"8-bit steps from the spec's model, rendered max {steps.max()} mean "
-                f"{steps.mean():.2f}; {what} max {off.max()} mean {off.mean():.2f}"
-            )
+            line = f"metallic {metallic} roughness {roughness} view {lo:2d}-{lo + 15:2d} deg, "
+            line += f"8-bit steps from the reference: rendered max {steps.max()} mean "
+            line += f"{steps.mean():.2f}"
+            for what, other in others.items():
+                off = np.abs(srgb8(other[band]) - srgb8(want[band]))
+                line += f"; {what} max {off.max()} mean {off.mean():.2f}"
+            print(line)
     assert hit.sum() > 3000
     np.testing.assert_allclose(got[hit], want[hit], rtol=4e-3, atol=2e-3)
-    if metallic < 1:  # not vacuous: the shortcut is far off on this material
-        assert np.abs(other[hit] - want[hit]).max() > 0.03
+    # Not vacuous: the shortcut is far off on partly metallic materials, the lobe without
+    # compensation on rough ones.
+    if metallic < 1:
+        assert np.abs(others["blended-F0 shortcut (before)"] - want)[hit].max() > 0.03
+    if roughness > 0.5:
+        assert np.abs(others["no energy compensation"] - want)[hit].max() > 0.03
 
 
 def test_directional_light_on_a_ground_plane() -> None:

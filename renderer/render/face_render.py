@@ -11,6 +11,7 @@ faces (seams.py) for seam "fov".
 from __future__ import annotations
 
 import time
+from typing import cast
 
 import moderngl
 import numpy as np
@@ -18,6 +19,7 @@ import numpy as np
 from .. import skylight
 from ..request import RenderRequest
 from ..skylight import EnvironmentCache
+from ..skylight.glsl import DFG_UNIT
 from . import lights as light_uniforms
 from . import shaders, shadow_pass
 from .environment import SkyImageCache
@@ -122,6 +124,11 @@ class CubeRenderer(FacePasses):
                     if gltf is not None
                     else None,
                 )
+                # The energy compensation of every lit program reads the DFG table.
+                self.environments.dfg().use(DFG_UNIT)
+                for prog in self._lit_programs(scene_prog, scene):
+                    if "u_dfg" in prog:
+                        cast(moderngl.Uniform, prog["u_dfg"]).value = DFG_UNIT
                 if env is not None:
                     self.environments.bind(env)
                     for prog in self._lit_programs(scene_prog, scene):

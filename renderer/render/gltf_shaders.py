@@ -62,6 +62,7 @@ const float PI = 3.14159265358979;
 uniform float u_exposure;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
+uniform sampler2D u_dfg;         // the split-sum table, x: NdotV, y: roughness
 uniform vec4 u_base_factor;
 uniform vec2 u_rm_factor;        // roughness, metallic
 uniform vec3 u_emissive_factor;  // times KHR_materials_emissive_strength
@@ -126,10 +127,12 @@ void main() {{
     float metal = rm.y;
     float a = max(rm.x * rm.x, 1e-3);
     float a2 = a * a;
-    vec3 f0 = mix(vec3(0.04), base.rgb, metal);
     vec3 diffuse = base.rgb * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
+    vec3 s0, s1;
+    float cd;
+    lobes(base.rgb, metal, NdotV, rm.x, s0, s1, cd);
     vec3 lo = u_ambient * base.rgb;
 {env}
 #ifdef OCCLUSION_TEX

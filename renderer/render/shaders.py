@@ -44,10 +44,12 @@ void main() {
 # gv: the view half of the height-correlated Smith term, the same for every light.
 # D * Vis is one division; pow(x, 5) is multiplications (llvmpipe expands pow to exp2/log2).
 # The glTF spec's complete model, mix(dielectric, metal, metallic) (Appendix B): the
-# specular part is F(mix(0.04, base, m)) * D * Vis (Schlick is linear in f0), the diffuse
-# (1 - m) * base / pi under the dielectric layer's own Fresnel F(0.04), not 1 - F(f0).
+# specular part is (s0 + s1 * (1 - v.h)^5) * D * Vis, the two lobes' Schlick Fresnel mixed
+# (see lobes), the diffuse (1 - m) * base / pi under the dielectric layer's own Fresnel
+# F(0.04), not 1 - F(mix(0.04, base, m)).
 BRDF_GLSL = """
-vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3 diffuse) {
+vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 s0, vec3 s1,
+          vec3 diffuse) {
     float NdotL = max(dot(N, L), 0.0);
     vec3 H = normalize(L + V);
     float NdotH = max(dot(N, H), 0.0);
@@ -58,9 +60,22 @@ vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 f0, vec3
     float x = 1.0 - VdotH;
     float x2 = x * x;
     float x5 = x2 * x2 * x;
-    vec3 F = f0 + (1.0 - f0) * x5;
+    vec3 F = s0 + s1 * x5;
     float Fd = 0.04 + 0.96 * x5;
     return ((1.0 - Fd) * diffuse + F * d_vis) * NdotL;
+}
+// Multiple-scattering energy compensation (Turquin 2019, as Filament and three.js): each
+// lobe times 1 + F0 (1 / Ess - 1), Ess = A + B its single-scattering albedo at n.v (the DFG
+// table). With it, F = s0 + s1 * (1 - v.h)^5 is mix(dielectric, metal, metallic)'s Fresnel,
+// each lobe compensated with its own F0 (0.04, base); cd is the dielectric's factor.
+void lobes(vec3 base, float metal, float NdotV, float roughness,
+           out vec3 s0, out vec3 s1, out float cd) {
+    vec2 ab = texture(u_dfg, vec2(NdotV, roughness)).rg;
+    float k = 1.0 / max(ab.x + ab.y, 1e-3) - 1.0;
+    cd = 1.0 + 0.04 * k;
+    vec3 cm = 1.0 + base * k;
+    s0 = (1.0 - metal) * cd * 0.04 + metal * cm * base;
+    s1 = (1.0 - metal) * cd * 0.96 + metal * cm * (1.0 - base);
 }
 """
 
@@ -70,6 +85,7 @@ const float PI = 3.14159265358979;
 uniform float u_exposure;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
+uniform sampler2D u_dfg;   // the split-sum table, x: NdotV, y: roughness
 {uniforms}
 {env_glsl}
 in vec3 v_pos;
@@ -86,10 +102,12 @@ void main() {{
     float metal = v_rm.y;
     float a = max(v_rm.x * v_rm.x, 1e-3);
     float a2 = a * a;
-    vec3 f0 = mix(vec3(0.04), v_color, metal);
     vec3 diffuse = v_color * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
+    vec3 s0, s1;
+    float cd;
+    lobes(v_color, metal, NdotV, v_rm.x, s0, s1, cd);
     vec3 lo = u_ambient * v_color;
 {env}
 {body}
@@ -97,10 +115,10 @@ void main() {{
 }}
 """
 
-# The light loops read N, V, NdotV, gv, a2, f0, diffuse and v_pos, and add to lo.
+# The light loops read N, V, NdotV, gv, a2, s0, s1, diffuse and v_pos, and add to lo.
 _DIRECTIONAL = """
     for (int i = 0; i < {n}; ++i)  // u_dir_to_light: unit vector towards the light
-        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, f0, diffuse)
+        lo += brdf(N, V, u_dir_to_light[i], NdotV, gv, a2, s0, s1, diffuse)
             * u_dir_radiance[i]{dir_vis};
 """
 
@@ -111,7 +129,7 @@ _POINT = """
         float r = d2 * u_point_pos[i].w;  // w = 1 / range^2, 0 for no range
         float w = clamp(1.0 - r * r, 0.0, 1.0);
         vec3 E = u_point_radiance[i] * (w * w / d2);
-        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, gv, a2, f0, diffuse) * E{point_vis};
+        lo += brdf(N, V, toL * inversesqrt(d2), NdotV, gv, a2, s0, s1, diffuse) * E{point_vis};
     }}
 """
 
@@ -126,7 +144,7 @@ _SPOT = """
         vec3 L = toL * inversesqrt(d2);
         float t = clamp(-dot(u_spot_dir[i].xyz, L) * u_spot_dir[i].w + u_spot_cone[i], 0.0, 1.0);
         vec3 E = u_spot_radiance[i] * (w * w * t * t / d2);
-        lo += brdf(N, V, L, NdotV, gv, a2, f0, diffuse) * E{spot_vis};
+        lo += brdf(N, V, L, NdotV, gv, a2, s0, s1, diffuse) * E{spot_vis};
     }}
 """
 
@@ -173,7 +191,7 @@ def light_code(
 
 
 # The environment term (renderer/skylight), where the scene has one.
-ENV_TERM = "    lo += env_light(N, V, NdotV, {roughness}, f0, diffuse);"
+ENV_TERM = "    lo += env_light(N, V, NdotV, {roughness}, s0, s1, cd, diffuse);"
 
 
 def scene_fs(

@@ -84,7 +84,13 @@ def test_sky_light_scales_the_environment() -> None:
         bounces=0,
     )
     _, on = inner_texels(64, 0.9)
-    assert np.abs(linear_faces(body)[on] / (0.25 * SKY) - 1.0).max() < 0.02
+    half = linear_faces(body)[on]
+    body["scene"]["sky_light"] = 1.0
+    full = linear_faces(body)[on]
+    assert np.abs(half / full - 0.5).max() < 0.003
+    # Half the sky's radiance times the albedo 0.5, plus the small (energy-compensated)
+    # specular reflection of the sky, 2 to 3 percent of it at roughness 1.
+    assert np.abs(half / (0.25 * SKY) - 1.0).max() < 0.03
 
 
 def test_mirror_sphere_reflects_the_sky_at_the_analytic_directions() -> None:
@@ -154,10 +160,11 @@ def test_lambertian_sphere_under_the_direction_sky() -> None:
 
 def test_partly_metallic_sphere_under_a_uniform_sky_is_the_spec_mix() -> None:
     """The environment term of the glTF spec's mix(dielectric, metal, metallic): under a
-    uniform sky L, (1 - m) base (1 - (0.04 A + B)) L for the diffuse under the dielectric
-    layer, plus (mix(0.04, base, m) A + B) L for both lobes' reflection; A and B by the
-    quadrature of tests/ibl/test_brdf_lut.py. The blended-F0 shortcut weights the diffuse by
-    1 - (F0 A + B) instead: 10 to 20 percent darker here."""
+    uniform sky L, (1 - m) base (1 - Sd) L for the diffuse under the dielectric layer, plus
+    ((1 - m) Sd + m Sm) L for the lobes' reflection, Sd = (0.04 A + B) and Sm = (base A + B)
+    each times its energy compensation; A and B by the quadrature of
+    tests/ibl/test_brdf_lut.py. The blended-F0 shortcut weights the diffuse by 1 - (F0 A + B)
+    instead: 10 to 20 percent darker here."""
     from tests.ibl.test_brdf_lut import dfg_quadrature
 
     base, metallic, rough = np.array([0.9, 0.6, 0.3]), 0.5, 0.5
@@ -178,8 +185,13 @@ def test_partly_metallic_sphere_under_a_uniform_sky_is_the_spec_mix() -> None:
     ab = np.array([dfg_quadrature(float(x), rough, points=600) for x in grid])
     a = np.interp(n_dot_v, grid, ab[:, 0])[:, None]
     b = np.interp(n_dot_v, grid, ab[:, 1])[:, None]
-    f0 = 0.04 + (base - 0.04) * metallic
-    expected = SKY * ((1 - metallic) * base * (1 - (0.04 * a + b)) + f0 * a + b)
+    # Each lobe energy-compensated by 1 + F0 (1 / Ess - 1), Ess = A + B (Turquin 2019).
+    ess = np.array([sum(dfg_quadrature(float(x), rough, points=600)) for x in grid])
+    k = 1 / np.interp(n_dot_v, grid, ess)[:, None] - 1
+    dielectric = (0.04 * a + b) * (1 + 0.04 * k)
+    metal = (base * a + b) * (1 + base * k)
+    diffuse = (1 - metallic) * base * (1 - dielectric)
+    expected = SKY * (diffuse + (1 - metallic) * dielectric + metallic * metal)
     assert on.sum() > 100
     err = np.abs(faces[on] / expected - 1.0)
     assert err.max() < 0.02, err.max()
