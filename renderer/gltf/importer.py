@@ -8,7 +8,7 @@ from typing import TypeVar
 import numpy as np
 
 from ..limits import RenderLimits, default_limits
-from . import extensions, images, instancing, lights
+from . import extensions, images, instancing, lights, variants
 from .accessors import Accessors
 from .bake import bake, column_bounds, prepare
 from .container import Container, open_container
@@ -32,7 +32,9 @@ def _capped(warnings: list[str]) -> list[str]:
 class Reader:
     """One file, opened and checked once; scenes are built from shared, cached reads."""
 
-    def __init__(self, container: Container, limits: RenderLimits) -> None:
+    def __init__(
+        self, container: Container, limits: RenderLimits, variant: str | None = None
+    ) -> None:
         self.c = container
         self.doc = container.doc
         self.limits = limits
@@ -54,6 +56,8 @@ class Reader:
         n_nodes = len(array(self.doc, "nodes", ""))
         if n_nodes > limits.max_nodes:  # before the hierarchy is walked
             raise GltfError("nodes", f"{n_nodes} nodes: more than {limits.max_nodes} (MAX_NODES)")
+        self.n_variants = len(variants.variant_names(self.doc))
+        self.variant = None if variant is None else variants.variant_index(self.doc, variant)
         self._geometry: dict[tuple[int, int, tuple[float, ...], int | None], Geometry] = {}
         self._prefetched = False
         self.every_image = False  # inspect_gltf decodes every image, used or not
@@ -162,8 +166,9 @@ class Reader:
             if mode_of(prim, where) < TRIANGLES:
                 self.warn(f"{where}: points and lines are skipped")
                 continue
-            if "material" in prim:
-                mat = as_index(prim["material"], self.n_materials, f"{where}.material", "materials")
+            found_mat = self._material_of(prim, where)
+            if found_mat is not None:
+                mat = found_mat
                 used.add(mat)
                 material = self.materials.material(mat)
             else:
@@ -184,6 +189,19 @@ class Reader:
                 if item is not None and item.triangle_count:
                     out.append(item)
         return out
+
+    def _material_of(self, prim: Obj, where: str) -> int | None:
+        """The primitive's material: the variant's mapping when it has one, else its own
+        (None: the default material)."""
+        if self.variant is not None:
+            mapped = variants.mapped_material(
+                prim, where, self.variant, self.n_variants, self.n_materials
+            )
+            if mapped is not None:
+                return mapped
+        if "material" not in prim:
+            return None
+        return as_index(prim["material"], self.n_materials, f"{where}.material", "materials")
 
     def _weights(
         self, node: Obj, mesh: Obj, m: int, n: int, prims: list[object]
@@ -249,10 +267,12 @@ def import_gltf(
     scene: int | None = None,
     limits: RenderLimits | None = None,
     resolve: Callable[[str], bytes] | None = None,
+    variant: str | None = None,
 ) -> ImportedScene:
-    """One scene of a GLB or glTF file (its `scene`, else 0) ready to draw."""
+    """One scene of a GLB or glTF file (its `scene`, else 0) ready to draw, with the
+    materials of the KHR_materials_variants `variant` (None: the primitives' own)."""
     lim = limits or default_limits()
-    return _guarded(lambda: Reader(open_container(bytes(data), resolve), lim).scene(scene))
+    return _guarded(lambda: Reader(open_container(bytes(data), resolve), lim, variant).scene(scene))
 
 
 def inspect_gltf(data: bytes, *, limits: RenderLimits | None = None) -> SceneInfo:
@@ -274,6 +294,7 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
     ]
     for i in range(reader.n_materials):
         reader.materials.material(i)
+    variants.check_mappings(doc, reader.n_materials)
     for i in range(len(array(doc, "images", ""))):
         reader.materials.check_image(i)
     return SceneInfo(
@@ -290,4 +311,5 @@ def _inspect(data: bytes, limits: RenderLimits) -> SceneInfo:
         scenes=n_scenes,
         default_scene=default,
         scene_triangles=per_scene,
+        variants=variants.variant_names(doc),
     )

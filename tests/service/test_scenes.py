@@ -406,3 +406,35 @@ def test_costly_files_are_refused_at_upload_naming_the_limit(http: AsgiClient) -
     for name, data in costly_files().items():
         body = assert_problem(upload(http, data), 422, "invalid-scene", "scenes[0]")
         assert "MAX_DRAW_ITEMS" in body["detail"], (name, body)
+
+
+def test_a_variant_is_checked_against_the_file_and_keyed(http: AsgiClient) -> None:
+    from tests.gltf.test_variants import NAMES, lamp
+
+    info = upload(http, lamp()[0].glb()).json()
+    assert info["variants"] == NAMES
+    scene_id = info["id"]
+    unknown = dark({"id": scene_id, "variant": "noon"})  # type: ignore[arg-type]
+    body = assert_problem(
+        http.post("/cubemap", json=unknown), 422, "invalid-request", "scene.gltf.variant"
+    )
+    assert all(name in body["detail"] for name in NAMES), body
+    batch = {
+        "scene": {"gltf": {"id": scene_id, "variant": "noon"}},
+        "probes": [{"position": [0, 0, 0]}],
+    }
+    assert_problem(http.post("/batches", json=batch), 422, "invalid-request", "scene.gltf.variant")
+    plain = upload(http, emissive_quad().glb()).json()["id"]
+    none = dark({"id": plain, "variant": "midnight"})  # type: ignore[arg-type]
+    body = assert_problem(
+        http.post("/cubemap", json=none), 422, "invalid-request", "scene.gltf.variant"
+    )
+    assert "no KHR_materials_variants" in body["detail"]
+    default = http.post("/cubemap", json=dark(scene_id))
+    midnight: Any = {"id": scene_id, "variant": "midnight"}
+    named = http.post("/cubemap", json=dark(midnight))
+    explicit_none = http.post("/cubemap", json=dark({"id": scene_id, "variant": None}))  # type: ignore[arg-type]
+    assert default.status_code == named.status_code == 200, named.text
+    assert named.headers["etag"] != default.headers["etag"]
+    assert explicit_none.headers["etag"] == default.headers["etag"]
+    assert not np.array_equal(_face(named.content, 5, 16), _face(default.content, 5, 16))
