@@ -127,9 +127,8 @@ class CubeRenderer(FacePasses):
                     for prog in self._lit_programs(scene_prog, scene):
                         self.environments.write_uniforms(prog, env, req.scene.sky_light)
                 if plan is not None:
-                    depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
                     atlas = shadow_pass.draw_atlas(
-                        self.ctx, depth_prog, self.shadow_targets, plan, geometry, gltf, scope
+                        self.ctx, self.shadow_targets, plan, geometry, gltf, scope
                     )
                     atlas.write_uniforms(scene_prog)
                     if scene.gltf is not None:

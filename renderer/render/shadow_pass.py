@@ -3,6 +3,7 @@ request's objects and the glTF scene, and the depth draw of both into a reused t
 
 from __future__ import annotations
 
+import weakref
 from typing import Any, cast
 
 import moderngl
@@ -13,7 +14,9 @@ from . import shadow_gltf, shadows
 from .geometry import SceneGeometry
 from .gl_cache import GLCache, Scope
 from .gltf_scene import GpuScene
+from .shaders import DEPTH_FS, FLAT_VS
 from .shadow_casters import CasterGroups, group
+from .shadow_shaders import DILATE, DILATE_GS
 
 
 def plan(
@@ -53,7 +56,6 @@ def plan(
 
 def draw_atlas(
     ctx: moderngl.Context,
-    prog: moderngl.Program,
     targets: GLCache,
     p: shadows.ShadowPlan,
     geometry: SceneGeometry,
@@ -62,8 +64,11 @@ def draw_atlas(
 ) -> shadows.ShadowAtlas:
     """Depth of every surface that casts (request objects; glTF items as shadow_gltf says)
     per tile, but for the triangles a tile's light cannot shadow anything with
-    (shadow_casters); `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
+    (shadow_casters), dilated by shadow_shaders.DILATE texels."""
     draws: list[shadows.Draw] = []
+    prog = dilating_program(ctx)
+    cast(moderngl.Uniform, prog["u_dilate"]).value = (2.0 / p.tile, 2.0 / p.tile)
+    cast(moderngl.Uniform, prog["u_texels"]).value = DILATE
     viewproj = cast(moderngl.Uniform, prog["u_viewproj"])
     if geometry.triangle_count and p.groups is not None:
         vao = _request_casters(ctx, prog, geometry, scope)
@@ -100,3 +105,20 @@ def _request_casters(
     return scope.add(
         ctx.vertex_array(prog, [(vbo, "3f", "in_pos")], index_buffer=ibo, index_element_size=4)
     )
+
+
+_programs: weakref.WeakKeyDictionary[moderngl.Context, moderngl.Program] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def dilating_program(ctx: moderngl.Context) -> moderngl.Program:
+    """Positions only, each triangle dilated (one per context, kept: a compile costs tens of
+    milliseconds on llvmpipe)."""
+    prog = _programs.get(ctx)
+    if prog is None:
+        prog = ctx.program(
+            vertex_shader=FLAT_VS, geometry_shader=DILATE_GS, fragment_shader=DEPTH_FS
+        )
+        _programs[ctx] = prog
+    return prog

@@ -7,9 +7,9 @@ see the same occlusion along their shared edge and the seam guarantee is kept.
 - spot: perspective along the cone axis, half-angle outer_cone_angle (at most 80 degrees);
 - point: a cube of six 90-degree-plus-margin perspective tiles, looked up by major axis.
 
-Bias is applied in the receiver shader, in world units of one shadow texel at the
-receiver: a normal offset plus a depth offset towards the light that grows with the slope
-(tan of the angle to the light), so flat lit surfaces have no acne whatever their angle.
+Casters are drawn dilated, and the receiver is looked up offset in world units of one
+shadow texel there (shadow_shaders: across the light, and towards the probe), so flat lit
+surfaces have no acne and the joints of zero-thickness walls do not leak.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ MAX_SPOT_HALF_ANGLE = math.radians(80.0)
 PCF_MARGIN = 3.0  # texels of a cube face rendered beyond 90 degrees, for the filter taps
 NEAR_RATIO = 1e-3  # near = far * NEAR_RATIO for perspective tiles
 
-FIT_MARGIN = 2  # empty texels around a directional tile's casters: receivers beyond read lit
+FIT_MARGIN = 4  # empty texels around a directional tile's casters (2 + their dilation):
+# receivers beyond read lit
 Box = tuple[np.ndarray, np.ndarray]
 
 

@@ -17,8 +17,7 @@ from tests.lighting.probe import faces, rgb
 AMBIENT, ALBEDO, EMISSIVE = 0.04, 0.7, (0.6, 0.3, 0.1)
 SUNS = [np.array([0.4, -1.0, 0.3]), np.array([-1.0, -0.35, 0.2]), np.array([0.2, -0.5, -1.0])]
 ROOM = {"center": [0, 1.5, 0], "size": [6.0, 3.0, 5.0]}
-WALL = 0.2  # walls have a thickness, as in real levels: a zero-thickness wall lets a sliver
-# of light through where it meets another along the light's silhouette (README, Shadows)
+WALL = 0.2  # walls with a thickness; zero-thickness ones: test_zero_thickness_leaks.py
 
 
 def slabs() -> list[tuple[np.ndarray, np.ndarray]]:
