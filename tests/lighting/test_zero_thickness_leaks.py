@@ -1,7 +1,8 @@
 """Issue 19, leaks: interiors whose walls have no thickness (request planes, a box seen from
 inside, glTF single-sided quads) and with thick walls, under suns, point and spot lights,
-at shadow map sizes from 47 texels to the largest the API accepts (leak_scenes.MAP_SIZES;
-smaller maps still leak, docs/lighting.md). Texels that the numpy reference
+at shadow map sizes from 47 texels to the largest the API accepts (leak_scenes.MAP_SIZES),
+from one of each scene's eyes per size (smaller maps, and a joint seen edge-on from far,
+still leak: docs/lighting.md, "Shadow bias"). Texels that the numpy reference
 (tests/lighting/leak_scenes.py) finds out of every light's reach, with 2 texels of margin,
 must read no more than 1/255 above the same probe with no lights (its own ambient, and
 with bounces the walls' inter-reflection of it)."""
