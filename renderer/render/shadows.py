@@ -32,8 +32,7 @@ MAX_SPOT_HALF_ANGLE = math.radians(80.0)
 PCF_MARGIN = 3.0  # texels of a cube face rendered beyond 90 degrees, for the filter taps
 NEAR_RATIO = 1e-3  # near = far * NEAR_RATIO for perspective tiles
 
-FIT_MARGIN = 4  # empty texels around a directional tile's casters (2 + their dilation):
-# receivers beyond read lit
+FIT_MARGIN = 4  # empty texels around a directional tile's casters (2 + dilation): beyond, lit
 Box = tuple[np.ndarray, np.ndarray]
 
 
