@@ -156,9 +156,8 @@ class CubeRenderer(FacePasses):
                         self.environments.write_uniforms(prog, env, req.scene.sky_light)
                 if plan is not None:
                     if atlas is None:
-                        depth_prog = self._program(shaders.DEPTH_FS, shaders.FLAT_VS)
                         atlas = shadow_pass.draw_atlas(
-                            self.ctx, depth_prog, self.shadow_maps, plan, geometry, gltf, scope
+                            self.ctx, self.shadow_maps, plan, geometry, gltf, scope
                         )
                         self.shadow_maps.keep(map_key, atlas)
                     atlas.write_uniforms(scene_prog)

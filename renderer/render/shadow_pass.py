@@ -4,6 +4,7 @@ request's objects and the glTF scene, and the depth draw of both into a target o
 
 from __future__ import annotations
 
+import weakref
 from typing import Any, cast
 
 import moderngl
@@ -14,8 +15,10 @@ from . import shadow_gltf, shadows
 from .geometry import SceneGeometry
 from .gl_cache import Scope
 from .gltf_scene import GpuScene
+from .shaders import DEPTH_FS, FLAT_VS
 from .shadow_cache import ShadowMaps
 from .shadow_casters import CasterGroups, group
+from .shadow_shaders import DILATE, DILATE_GS
 
 
 def plan(
@@ -55,7 +58,6 @@ def plan(
 
 def draw_atlas(
     ctx: moderngl.Context,
-    prog: moderngl.Program,
     maps: ShadowMaps,
     p: shadows.ShadowPlan,
     geometry: SceneGeometry,
@@ -64,8 +66,11 @@ def draw_atlas(
 ) -> shadows.ShadowAtlas:
     """Depth of every surface that casts (request objects; glTF items as shadow_gltf says)
     per tile, but for the triangles a tile's light cannot shadow anything with
-    (shadow_casters); `prog` draws positions only (shaders.FLAT_VS + DEPTH_FS)."""
+    (shadow_casters), dilated by shadow_shaders.DILATE texels."""
     draws: list[shadows.Draw] = []
+    prog = dilating_program(ctx)
+    cast(moderngl.Uniform, prog["u_dilate"]).value = (2.0 / p.tile, 2.0 / p.tile)
+    cast(moderngl.Uniform, prog["u_texels"]).value = DILATE
     viewproj = cast(moderngl.Uniform, prog["u_viewproj"])
     if geometry.triangle_count and p.groups is not None:
         vao = _request_casters(ctx, prog, geometry, scope)
@@ -107,3 +112,20 @@ def _request_casters(
     return scope.add(
         ctx.vertex_array(prog, [(vbo, "3f", "in_pos")], index_buffer=ibo, index_element_size=4)
     )
+
+
+_programs: weakref.WeakKeyDictionary[moderngl.Context, moderngl.Program] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def dilating_program(ctx: moderngl.Context) -> moderngl.Program:
+    """Positions only, each triangle dilated (one per context, kept: a compile costs tens of
+    milliseconds on llvmpipe)."""
+    prog = _programs.get(ctx)
+    if prog is None:
+        prog = ctx.program(
+            vertex_shader=FLAT_VS, geometry_shader=DILATE_GS, fragment_shader=DEPTH_FS
+        )
+        _programs[ctx] = prog
+    return prog
