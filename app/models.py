@@ -78,7 +78,9 @@ class RenderInfo(_Model):
         description="Output container.", examples=["png"]
     )
     layout: str = Field(description="Face arrangement (PNG).", examples=["cross-horizontal"])
-    pixel: Literal["rgba8", "rgba16f"] = Field(description="Texel format.", examples=["rgba8"])
+    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h"] = Field(
+        description="Texel format.", examples=["rgba8"]
+    )
 
 
 class Health(_Model):

@@ -81,7 +81,11 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
         "--filter", choices=["none", "ggx", "lambertian"], help=fields["filter"].description
     )
     p.add_argument("--layout", help=fields["layout"].description)
-    p.add_argument("--pixel", choices=["rgba8", "rgba16f"], help=fields["pixel"].description)
+    p.add_argument(
+        "--pixel",
+        choices=["rgba8", "rgba16f", "bc7", "bc6h"],
+        help=fields["pixel"].description,
+    )
     p.add_argument(
         "--mipmaps",
         action=argparse.BooleanOptionalAction,

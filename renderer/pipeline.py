@@ -184,6 +184,11 @@ def render_request(
     `images` the file of an image background; `key`, the request's cache key when known."""
     t0 = time.perf_counter()
     renderer = _renderer()
+    out_req = req
+    if req.pixel in ("bc7", "bc6h"):  # render the texels the blocks are encoded from
+        from .encode.bcn import SOURCE_PIXEL
+
+        req = req.model_copy(update={"pixel": SOURCE_PIXEL[req.pixel]})
     if isinstance(req.scene.background, ImageBackground):
         load_image(renderer, req.scene.background, images)
     gpu, upload_ms = None, 0.0
@@ -197,15 +202,15 @@ def render_request(
 
         out = render_ibl(req, renderer, gltf=gpu)
         t1 = time.perf_counter()
-        data = out.document or encode_levels(req, out.levels, out.key_values)
+        data = out.document or encode_levels(out_req, out.levels, out.key_values)
     else:
         levels = renderer.render(req, gltf=gpu)
         t1 = time.perf_counter()
-        data = encode_levels(req, levels)
+        data = encode_levels(out_req, levels)
     t2 = time.perf_counter()
     return RenderResult(
         data=data,
-        key=key or cache_key(req),
+        key=key or cache_key(out_req),
         media_type=req.media_type,
         extension=req.extension,
         render_ms=(t1 - t0) * 1e3,

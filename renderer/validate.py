@@ -107,7 +107,7 @@ def _format_errors(req: RenderRequest) -> list[InitErrorDetails]:
             if getattr(req, name) != defaults[name].default:
                 errors.append(_err((name,), f"applies to format {where} only", getattr(req, name)))
     if req.pixel != "rgba8" and req.format in ("png", "sh"):
-        errors.append(_err(("pixel",), "'rgba16f' needs format 'ktx2' or 'dds'", req.pixel))
+        errors.append(_err(("pixel",), f"'{req.pixel}' needs format 'ktx2' or 'dds'", req.pixel))
     return errors
 
 

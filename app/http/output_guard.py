@@ -29,7 +29,8 @@ def estimated_output_bytes(req: RenderRequest) -> int:
     """Uncompressed bytes of the result: what a decoder must hold, and about what the worker
     holds while encoding. Compressed files are smaller except for noise-like images, where
     PNG or zstd add a fraction of a percent of framing."""
-    bytes_per_texel = 8 if req.pixel == "rgba16f" else 4
+    # bc6h/bc7: the worker holds the rgba16f/rgba8 texels it compresses.
+    bytes_per_texel = 8 if req.pixel in ("rgba16f", "bc6h") else 4
     if req.format == "sh":
         return SH_DOCUMENT_BYTES
     if req.format in ("ktx2", "dds"):

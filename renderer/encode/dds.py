@@ -15,6 +15,10 @@ File produced
   sRGB-encoded, as in the PNG and KTX2 outputs (the legacy header cannot say so).
 - rgba16f: FourCC "DX10", DXGI_FORMAT_R16G16B16A16_FLOAT, TEXTURE2D, miscFlag TEXTURECUBE,
   arraySize 1 (one cube); linear half floats.
+- bc7 / bc6h: the same DX10 header with DXGI_FORMAT_BC7_UNORM_SRGB (99) or BC6H_UF16 (95),
+  DDSD_LINEARSIZE with the bytes of the top level's face; 4x4 blocks (renderer.encode.bcn),
+  levels under 4x4 padded to one block. The left-handed faces are mirrored as texels and
+  then compressed (mirroring blocks is no byte operation).
 - Faces +X, -X, +Y, -Y, +Z, -Z, each face's whole mip chain (largest first) before the next
   face; rows top first, with Direct3D's cube addressing (the same table as OpenGL's).
 - Left-handed: the cube as seen in the world with X negated (`left_handed=True`). The
@@ -35,12 +39,14 @@ from typing import Any, Literal
 
 import numpy as np
 
-Pixel = Literal["rgba8", "rgba16f"]
+from renderer.encode.bcn import SOURCE_PIXEL, compress_face, level_bytes
+
+Pixel = Literal["rgba8", "rgba16f", "bc7", "bc6h"]
 
 MAGIC = b"DDS "
 # DDS_HEADER.dwFlags
 DDSD_CAPS, DDSD_HEIGHT, DDSD_WIDTH, DDSD_PITCH = 0x1, 0x2, 0x4, 0x8
-DDSD_PIXELFORMAT, DDSD_MIPMAPCOUNT = 0x1000, 0x20000
+DDSD_PIXELFORMAT, DDSD_MIPMAPCOUNT, DDSD_LINEARSIZE = 0x1000, 0x20000, 0x80000
 # DDS_PIXELFORMAT.dwFlags
 DDPF_ALPHAPIXELS, DDPF_FOURCC, DDPF_RGB = 0x1, 0x4, 0x40
 # dwCaps, dwCaps2
@@ -48,7 +54,8 @@ DDSCAPS_COMPLEX, DDSCAPS_TEXTURE, DDSCAPS_MIPMAP = 0x8, 0x1000, 0x400000
 DDSCAPS2_CUBEMAP = 0x200
 DDSCAPS2_CUBEMAP_ALLFACES = 0xFC00  # POSITIVEX 0x400 ... NEGATIVEZ 0x8000
 # DDS_HEADER_DXT10
-DXGI_FORMAT_R16G16B16A16_FLOAT = 10
+# R16G16B16A16_FLOAT, BC7_UNORM_SRGB, BC6H_UF16
+DXGI_FORMAT = {"rgba16f": 10, "bc7": 99, "bc6h": 95}
 D3D10_RESOURCE_DIMENSION_TEXTURE2D = 3
 DDS_RESOURCE_MISC_TEXTURECUBE = 0x4
 
@@ -63,6 +70,7 @@ _DTYPE: dict[str, np.dtype[Any]] = {"rgba8": np.dtype(np.uint8), "rgba16f": np.d
 
 
 def _check_levels(levels: list[np.ndarray], pixel: Pixel) -> int:
+    pixel = SOURCE_PIXEL.get(pixel, pixel)  # block formats take rgba8 / rgba16f texels
     if not levels or levels[0].ndim != 4 or levels[0].shape[1] < 1:
         raise ValueError("level 0 must have shape (6, N, N, 4)")
     size = levels[0].shape[1]
@@ -80,12 +88,14 @@ def _check_levels(levels: list[np.ndarray], pixel: Pixel) -> int:
 
 def dds_header(size: int, levels: int, pixel: Pixel) -> bytes:
     """Magic, DDS_HEADER and (rgba16f) DDS_HEADER_DXT10 of a cube map of `levels` levels."""
-    flags = DDSD_CAPS | DDSD_HEIGHT | DDSD_WIDTH | DDSD_PITCH | DDSD_PIXELFORMAT
+    block = pixel in SOURCE_PIXEL
+    flags = DDSD_CAPS | DDSD_HEIGHT | DDSD_WIDTH | DDSD_PIXELFORMAT
+    flags |= DDSD_LINEARSIZE if block else DDSD_PITCH
     caps = DDSCAPS_TEXTURE | DDSCAPS_COMPLEX
     if levels > 1:
         flags |= DDSD_MIPMAPCOUNT
         caps |= DDSCAPS_MIPMAP
-    pitch = size * _TEXEL_BYTES[pixel]
+    pitch = level_bytes(size) if block else size * _TEXEL_BYTES[pixel]
     head = _HEADER.pack(124, flags, size, size, pitch, 0, levels, *(0,) * 11)
     if pixel == "rgba8":
         pf = _PIXELFORMAT.pack(32, DDPF_RGB | DDPF_ALPHAPIXELS, b"\0" * 4, 32, *A8R8G8B8_MASKS)
@@ -93,7 +103,7 @@ def dds_header(size: int, levels: int, pixel: Pixel) -> bytes:
     else:
         pf = _PIXELFORMAT.pack(32, DDPF_FOURCC, b"DX10", 0, 0, 0, 0, 0)
         dx10 = _DXT10.pack(
-            DXGI_FORMAT_R16G16B16A16_FLOAT,
+            DXGI_FORMAT[pixel],
             D3D10_RESOURCE_DIMENSION_TEXTURE2D,
             DDS_RESOURCE_MISC_TEXTURECUBE,
             1,  # arraySize: one cube (the six faces are implied by TEXTURECUBE)
@@ -114,6 +124,13 @@ def encode_dds(levels: list[np.ndarray], *, pixel: Pixel, left_handed: bool = Fa
     faces, as a DDS file; `left_handed` writes the cube of the world with X negated (what
     the service delivers), else the faces as given."""
     size = _check_levels(levels, pixel)
+    if pixel == "bc7" or pixel == "bc6h":
+        parts = [dds_header(size, len(levels), pixel)]
+        for face in range(6):
+            for level in levels:
+                src = level[_LH_SOURCE[face], :, ::-1] if left_handed else level[face]
+                parts.append(compress_face(src, pixel))
+        return b"".join(parts)
     arrays = [np.ascontiguousarray(level, dtype=_DTYPE[pixel]) for level in levels]
     if pixel == "rgba16f":
         # One u64 per texel: the mirrored copy moves whole texels, ten times faster than

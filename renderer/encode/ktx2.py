@@ -8,12 +8,13 @@ Specification 1.4 it references.
 
 File produced
 -------------
-- vkFormat 43 (R8G8B8A8_SRGB, sRGB-encoded uint8) or 97 (R16G16B16A16_SFLOAT, linear),
+- vkFormat 43 (R8G8B8A8_SRGB, sRGB-encoded uint8), 97 (R16G16B16A16_SFLOAT, linear),
+  146 (BC7_SRGB_BLOCK) or 131 (BC6H_UFLOAT_BLOCK; blocks from renderer.encode.bcn),
   faceCount 6, layerCount 0, pixelDepth 0, levelCount = number of levels given.
 - Faces +X, -X, +Y, -Y, +Z, -Z, rows top first, exactly as given: that is KTX2's
   orientation "rd", which we also write explicitly as `KTXorientation` so that no
   reader has to rely on the default.
-- supercompressionScheme 0 (levels padded to lcm(texel size, 4)) or 2 (one Zstandard
+- supercompressionScheme 0 (levels padded to lcm(texel or block size, 4)) or 2 (one Zstandard
   frame per level, packed tightly, as the spec requires alignment 1).
 - The DFD keeps bytesPlane0 = texel size even when zstd-compressed: revision 4 of the
   spec requires supercompressed files to preserve the pre-deflation bytesPlane values
@@ -46,8 +47,9 @@ import numpy as np
 import zstandard
 
 from renderer.conventions import CONVENTIONS_VERSION
+from renderer.encode.bcn import BLOCK_BYTES, SOURCE_PIXEL, compress_level, is_block_compressed
 
-Pixel = Literal["rgba8", "rgba16f"]
+Pixel = Literal["rgba8", "rgba16f", "bc7", "bc6h"]
 Supercompression = Literal["none", "zstd"]
 Seam = Literal["fov", "none"]
 
@@ -58,8 +60,8 @@ SEAM_KEY = "cubeprobe.seam"
 # 9 123 ms / 0.80 MB. 6 keeps encoding under the render time for most of the size gain.
 ZSTD_LEVEL = 6
 
-VK_FORMAT = {"rgba8": 43, "rgba16f": 97}
-TYPE_SIZE = {"rgba8": 1, "rgba16f": 2}
+VK_FORMAT = {"rgba8": 43, "rgba16f": 97, "bc7": 146, "bc6h": 131}
+TYPE_SIZE = {"rgba8": 1, "rgba16f": 2, "bc7": 1, "bc6h": 1}  # 1 for block formats (spec)
 DTYPE: dict[str, np.dtype[Any]] = {"rgba8": np.dtype(np.uint8), "rgba16f": np.dtype("<f2")}
 SCHEME = {"none": 0, "zstd": 2}
 
@@ -73,10 +75,37 @@ _TRANSFER_LINEAR, _TRANSFER_SRGB = 1, 2
 _CHANNELS = (0, 1, 2, 15)  # red, green, blue, alpha
 _Q_LINEAR, _Q_SIGNED, _Q_FLOAT = 0x10, 0x40, 0x80  # qualifier bits of the channelType byte
 _FLOAT_M1, _FLOAT_P1 = 0xBF800000, 0x3F800000  # -1.0f and 1.0f: the nominal float range
+_MODEL = {"bc7": 134, "bc6h": 133}  # KHR_DF_MODEL_BC7, KHR_DF_MODEL_BC6H
 
 
 def texel_size(pixel: Pixel) -> int:
-    return 4 * TYPE_SIZE[pixel]
+    """Bytes of one texel, or of one 4x4 block for the block-compressed formats."""
+    return BLOCK_BYTES if is_block_compressed(pixel) else 4 * TYPE_SIZE[pixel]
+
+
+def _dfd_block(pixel: Pixel) -> bytes:
+    """The DFD of BC7_SRGB / BC6H_UFLOAT: one 128-bit sample per 4x4 block (KDF 1.4,
+    section 5.6 and the BC7/BC6H format descriptors of its section 14)."""
+    if pixel == "bc7":
+        transfer, channel, lower, upper = _TRANSFER_SRGB, 0, 0, 0xFFFFFFFF
+    else:  # BC6H_COLOR with the FLOAT qualifier, unsigned: nominal range 0.0f..1.0f
+        transfer, channel, lower, upper = _TRANSFER_LINEAR, _Q_FLOAT, 0, _FLOAT_P1
+    sample = struct.pack("<HBB4BII", 0, 127, channel, 0, 0, 0, 0, lower, upper)
+    block_size = 24 + len(sample)
+    head = struct.pack(
+        "<IHH4B4B8B",
+        0,  # vendorId KHRONOS | descriptorType BASICFORMAT
+        _DF_VERSION,
+        block_size,
+        _MODEL[pixel],
+        _PRIMARIES_BT709,
+        transfer,
+        0,  # flags: ALPHA_STRAIGHT
+        *(3, 3, 0, 0),  # texelBlockDimension: 4x4x1x1, stored minus one
+        BLOCK_BYTES,  # bytesPlane0
+        *(0,) * 7,
+    )
+    return struct.pack("<I", 4 + block_size) + head + sample
 
 
 def _align(offset: int, alignment: int) -> int:
@@ -100,6 +129,8 @@ def seam_value(seam: Seam) -> str:
 
 
 def _dfd(pixel: Pixel) -> bytes:
+    if is_block_compressed(pixel):
+        return _dfd_block(pixel)
     srgb = pixel == "rgba8"
     bits = 8 * TYPE_SIZE[pixel]
     samples = b""
@@ -141,6 +172,7 @@ def _kvd(entries: dict[str, bytes]) -> bytes:
 
 
 def _check_levels(levels: list[np.ndarray], pixel: Pixel) -> int:
+    pixel = SOURCE_PIXEL.get(pixel, pixel)  # block formats take rgba8 / rgba16f texels
     if not levels:
         raise ValueError("at least one level is required")
     size = levels[0].shape[1] if levels[0].ndim == 4 else 0
@@ -168,9 +200,13 @@ def encode_ktx2(
     key_values: dict[str, str] | None = None,
 ) -> bytes:
     """Encode a cube map, `levels[0]` largest, each (6, N_L, N_L, 4), as a KTX2 file.
+    For bc7/bc6h the levels are the rgba8/rgba16f texels to compress.
     `key_values` adds entries (NUL-terminated UTF-8), e.g. `cubeprobe.filter`."""
     size = _check_levels(levels, pixel)
-    raw = [np.ascontiguousarray(level, dtype=DTYPE[pixel]).tobytes() for level in levels]
+    if pixel == "bc7" or pixel == "bc6h":
+        raw = [b"".join(compress_level(level, pixel)) for level in levels]
+    else:
+        raw = [np.ascontiguousarray(level, dtype=DTYPE[pixel]).tobytes() for level in levels]
     if supercompression == "zstd":
         cctx = zstandard.ZstdCompressor(level=ZSTD_LEVEL, write_content_size=True)
         stored = [cctx.compress(data) for data in raw]
@@ -227,7 +263,7 @@ def encode_ktx2(
 def decode_ktx2(data: bytes) -> dict[str, Any]:
     """Parse a file written by `encode_ktx2` back into its fields and level arrays.
 
-    Only the subset we write is supported (RGBA8 sRGB / RGBA16F cube maps, no or zstd
+    Only the subset we write is supported (RGBA8 sRGB / RGBA16F / BC7 / BC6H cube maps, no or zstd
     supercompression); anything else raises ValueError.
     """
     fields = _HEADER.unpack_from(data)
@@ -264,6 +300,9 @@ def decode_ktx2(data: bytes) -> dict[str, Any]:
         if scheme == "zstd":
             chunk = dctx.decompress(chunk, max_output_size=raw_length)
         n = max(1, out["pixelWidth"] >> i)
+        if is_block_compressed(pixel):  # the blocks as stored: (6, bytes per face)
+            out["levels"].append(np.frombuffer(chunk, np.uint8).reshape(6, -1))
+            continue
         level = np.frombuffer(chunk, dtype=DTYPE[pixel]).reshape(6, n, n, 4)
         out["levels"].append(level)
     return out

@@ -75,9 +75,10 @@ class RenderRequest(Strict):
         description="PNG only: how the six faces are arranged.",
         examples=["cross-horizontal"],
     )
-    pixel: Literal["rgba8", "rgba16f"] = Field(
+    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h"] = Field(
         "rgba8",
-        description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats (ktx2, dds).",
+        description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats; 'bc7' sRGB and "
+        "'bc6h' unsigned linear HDR, block-compressed (ktx2, dds).",
         examples=["rgba8"],
     )
     mipmaps: Bool = Field(
