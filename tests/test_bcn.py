@@ -152,7 +152,7 @@ def edge_mismatch(level: np.ndarray) -> float:
 GOAL = {"bc7": 42.0, "bc6h": 40.0}
 # Measured floors (dB, 1 below the figure) of the direction sky's small levels, where one
 # 4x4 block spans a two-dimensional colour gradient that one BCn endpoint line cannot hold.
-SKY_FLOOR = {"bc7": {16: 40.0, 8: 33.5, 4: 26.5}, "bc6h": {16: 33.5, 8: 27.5, 4: 19.0}}
+SKY_FLOOR = {"bc7": {16: 38.5, 8: 32.0, 4: 24.0}, "bc6h": {16: 33.5, 8: 27.5, 4: 19.0}}
 
 
 def goal(pixel: str, n: int, lit: bool) -> float:
@@ -205,7 +205,7 @@ def test_seam_mismatch_is_bounded(pixel: str) -> None:
     size = 64
     got = decoded(dds_surfaces(rendered("dds", pixel, size, True, "none", False), pixel),
                   size, pixel)  # fmt: skip
-    bound = {"bc7": {64: 3, 32: 4, 16: 12, 8: 16, 4: 41},
+    bound = {"bc7": {64: 3, 32: 4, 16: 7, 8: 20, 4: 41},
              "bc6h": {64: 5, 32: 7, 16: 9, 8: 26, 4: 103}}[pixel]  # fmt: skip
     for lv in got:
         n = lv.shape[1]
@@ -222,3 +222,42 @@ def test_rules(pixel: str) -> None:
     from renderer.cache_key import cache_key
 
     assert cache_key(a) != cache_key(b)
+
+
+@pytest.mark.parametrize("pixel", ["bc7", "bc6h"])
+def test_sizes_not_multiples_of_4_are_padded(pixel: str) -> None:
+    """A 6px face: the headers keep 6, 3, 1; each level is whole 4x4 blocks whose first
+    n x n texels are the level (the rest replicate its last row and column)."""
+    size = 6
+    data = rendered("dds", pixel, size, True, "none", False)
+    assert struct.unpack_from("<2I", data, 12) == (6, 6)
+    faces = dds_surfaces(data, pixel)
+    assert [len(s) for s in faces[0]] == [4 * 16, 16, 16]
+    got = decoded(faces, size, pixel)
+    want = source(pixel, size, False, "dds")
+    floor = {"bc7": 24.0, "bc6h": 19.0}[pixel]  # measured on the 3px level: 24.7, 19.8 dB
+    for a, b in zip(got, want, strict=True):
+        assert psnr(a, b) >= floor, (a.shape, psnr(a, b))
+    k = ktx_parse(rendered("ktx2", pixel, size, True, "zstd", False))
+    assert (k["pixelWidth"], k["pixelHeight"], k["levelCount"]) == (6, 6, 3)
+    assert [lv["uncompressedByteLength"] for lv in k["levels"]] == [6 * 64, 6 * 16, 6 * 16]
+
+
+@pytest.mark.parametrize(("pixel", "filt"), [("bc6h", "lambertian"), ("bc7", "lambertian")])
+def test_filtered_maps(pixel: str, filt: str) -> None:
+    """The filters' levels are compressed like radiance levels (level 0 against the
+    uncompressed file of the same filter)."""
+    size = 16
+
+    def dds(p: str) -> bytes:
+        fields = {"size": size, "format": "dds", "pixel": p, "filter": filt, "scene": DIRECTION}
+        return render_request(validate_request(fields)).data
+
+    from tests.test_dds import levels_of, parse_dds
+
+    got = decoded(dds_surfaces(dds(pixel), pixel), size, pixel)
+    ref = levels_of(parse_dds(dds(SOURCE[pixel])))
+    assert len(got) == len(ref)
+    scale = 255.0 if pixel == "bc7" else 1.0
+    want = np.clip(ref[0][..., :3].astype(np.float64) / scale, 0, 1)
+    assert psnr(got[0], want) >= 38.0, psnr(got[0], want)

@@ -20,9 +20,10 @@ BlockPixel = Literal["bc7", "bc6h"]
 BLOCK_BYTES = 16  # both formats: 128 bits per 4x4 block
 # The uncompressed texels each format is encoded from (what the renderer is asked for).
 SOURCE_PIXEL: dict[str, Literal["rgba8", "rgba16f"]] = {"bc7": "rgba8", "bc6h": "rgba16f"}
-# Profiles: "basic" is the ISPC sample's default; "slow" gave no PSNR gain on our probes.
-BC7_PROFILE: Final = "basic"
-BC6H_PROFILE: Final = "basic"
+# "fast": 2.6x (BC7) and 2.6x (BC6H) quicker than "basic" on the 256 direction sky, for
+# at most 1.5 dB (BC7) and 0.1 dB (BC6H) less; "slow" gained nothing (docs/outputs.md).
+BC7_PROFILE: Final = "fast"
+BC6H_PROFILE: Final = "fast"
 
 
 def is_block_compressed(pixel: str) -> bool:
