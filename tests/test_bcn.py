@@ -103,6 +103,10 @@ def ktx2_faces(data: bytes, pixel: str, size: int) -> list[list[bytes]]:
     (sample,) = dfd["samples"]
     assert (sample["bitOffset"], sample["bitLength"], sample["channelType"]) == (0, 127, 0)
     assert sample["qualifiers"] == (0 if pixel == "bc7" else 0x80)
+    # KDF: UNORM/sRGB blocks 0..0xFFFFFFFF; UFLOAT 0.0f..1.0f (what KTX-Software writes).
+    want = (0, 0xFFFFFFFF) if pixel == "bc7" else (0, 0x3F800000)
+    assert (sample["lower"], sample["upper"], sample["samplePosition"]) == (*want, [0, 0, 0, 0])
+    assert (dfd["flags"], dfd["colorPrimaries"], dfd["versionNumber"]) == (0, 1, 2)
     faces: list[list[bytes]] = [[] for _ in range(6)]
     for lv, entry in enumerate(info["levels"]):
         raw = base64.b64decode(entry["data"])
