@@ -87,7 +87,7 @@ def _check_levels(levels: list[np.ndarray], pixel: Pixel) -> int:
 
 
 def dds_header(size: int, levels: int, pixel: Pixel) -> bytes:
-    """Magic, DDS_HEADER and (rgba16f) DDS_HEADER_DXT10 of a cube map of `levels` levels."""
+    """Magic, DDS_HEADER and (not rgba8) DDS_HEADER_DXT10 of a cube map of `levels` levels."""
     block = pixel in SOURCE_PIXEL
     flags = DDSD_CAPS | DDSD_HEIGHT | DDSD_WIDTH | DDSD_PIXELFORMAT
     flags |= DDSD_LINEARSIZE if block else DDSD_PITCH
