@@ -1,12 +1,20 @@
 """The service's glTF metallic-roughness BRDF as a Mitsuba 3 BSDF (`cubeprobe_gltf`), written
-from the README ("Shading") and the glTF 2.0 spec (Appendix B), never importing renderer/.
-Importing it as tests.reference.brdf imports Mitsuba and sets its variant first
-(tests/reference/__init__.py).
+from docs/gltf.md ("The metallic-roughness BRDF") and the glTF 2.0 spec (Appendix B), never
+importing renderer/. Importing it as tests.reference.brdf imports Mitsuba and sets its
+variant first (tests/reference/__init__.py).
 
-    f = diffuse_weight * base * (1 - metallic) / pi  +  F * D * Vis
-    D   = a2 / (pi * (NdotH^2 (a2 - 1) + 1)^2),  a = roughness^2        (GGX)
+The spec's complete model, mix(dielectric_brdf, metal_brdf, metallic), Schlick on v.h:
+
+    f  = (1 - m) [(1 - Fd) base / pi + Fd S cd]  +  m Fm S cm
+    Fd = 0.04 + 0.96 (1 - VdotH)^5,   Fm = base + (1 - base) (1 - VdotH)^5
+    S  = D * Vis,  D = a2 / (pi (NdotH^2 (a2 - 1) + 1)^2),  a = roughness^2       (GGX)
     Vis = 0.5 / (NdotL sqrt(NdotV^2 (1 - a2) + a2) + NdotV sqrt(NdotL^2 (1 - a2) + a2))
-    F   = F0 + (1 - F0) (1 - VdotH)^5,  F0 = mix(0.04, base, metallic)  (Schlick)
+
+with each specular lobe's multiple-scattering energy compensation (Turquin 2019) `cd = 1 +
+0.04 k`, `cm = 1 + base k`, `k = 1 / Ess(NdotV) - 1`, Ess the single-scattering GGX albedo
+at F0 = 1 (`ess_row`). The compensation depends on the view alone, so with it the BRDF is
+neither reciprocal nor energy-conserving, on purpose: `compensate=False` gives the plain
+single-scattering model (test_brdf.py checks that one's reciprocity).
 
 Surfaces are two-sided (README): the lobe is mirrored to whichever side `wi` is on.
 `eval` returns f * |cos(wo)|, as Mitsuba's BSDFs do. Sampling is a mixture of GGX normal
@@ -17,23 +25,65 @@ only steers the noise, never the mean.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import mitsuba as mi
+import numpy as np
 
 DIELECTRIC_F0 = 0.04
 Vec = tuple[float, float, float]
 
+# The service reads Ess from a 64 x 64 split-sum table, bilinearly, at texel centres (clamped
+# to the edge): n.v and roughness stop half a texel short of 0 and 1 (roughness 1 reads the
+# Ess of 0.992, 2% above; docs/gltf.md). The reference models those texel positions, not the
+# table's values: each Ess below is its own quadrature at a texel centre.
+TABLE = 64
+CENTRES = (np.arange(TABLE) + 0.5) / TABLE
 
-def diffuse_weight(f: Vec, f0: Vec, base: Vec, metallic: float) -> Vec:
-    """The factor on Lambert's `base * (1 - metallic) / pi`, per channel: the one place the
-    reference follows the service's choice of how diffuse and specular share the energy.
 
-    Today's service weights the diffuse lobe by 1 - F(VdotH), the Schlick Fresnel `f` of the
-    specular lobe (its shader; its sky term uses the hemispherical 1 - (F0 A + B)). The glTF
-    spec's complete model (a mix of the dielectric and metal BRDFs) weights it by
-    1 - F_dielectric(VdotH), Schlick with F0 = 0.04, instead: change this function when the
-    service changes, and nothing else here."""
-    return (1.0 - f[0], 1.0 - f[1], 1.0 - f[2])
+@lru_cache(maxsize=16)
+def _ess_at_centres(row: int, points: int = 600, phis: int = 128) -> np.ndarray:
+    """Ess at each n.v texel centre, for the roughness of texel row `row`: the integral over
+    the half vector h of D Vis (n.l) 4 (v.h) dh, midpoint rule in (theta_h, phi_h) with
+    theta_h dense near 0 where D peaks (phi over half the circle: the lobe is symmetric)."""
+    rough = float(CENTRES[row])
+    alpha = max(rough * rough, 1e-4)
+    a2 = alpha * alpha
+    s = (np.arange(points) + 0.5) / points
+    th = (0.5 * math.pi * s**3)[:, None]
+    dth = (0.5 * math.pi * 3 * s**2 / points)[:, None]
+    ph = ((np.arange(phis) + 0.5) * math.pi / phis)[None, :]
+    hx, hz = np.sin(th) * np.cos(ph), np.cos(th) + 0 * ph  # v in the xz plane: h.y unused
+    d = a2 / (math.pi * (hz * hz * (a2 - 1) + 1) ** 2)
+    weight = d * np.sin(th) * dth * (2 * math.pi / phis)  # both halves of the circle
+    out = np.empty(TABLE)
+    for i, nv in enumerate(CENTRES):
+        vh = hx * math.sqrt(1 - nv * nv) + hz * nv
+        nl = 2 * vh * hz - nv
+        ok = (nl > 0) & (vh > 0)
+        nl = np.where(ok, nl, 0.0)
+        g = nl * math.sqrt(nv * nv * (1 - a2) + a2) + nv * np.sqrt(nl * nl * (1 - a2) + a2)
+        vis = 0.5 / np.maximum(g, 1e-30)
+        out[i] = float(np.where(ok, weight * vis * nl * 4 * vh, 0.0).sum())
+    out.setflags(write=False)
+    return out
+
+
+def ess_row(roughness: float) -> np.ndarray:
+    """Ess at the 64 n.v texel centres for `roughness`, interpolated linearly between the two
+    nearest roughness rows (clamped at the first and last), as the service's texture reads."""
+    y = min(max(roughness * TABLE - 0.5, 0.0), TABLE - 1.0)
+    j = min(int(y), TABLE - 2)
+    t = y - j
+    return np.asarray((1 - t) * _ess_at_centres(j) + t * _ess_at_centres(j + 1))
+
+
+def ess_at(row: np.ndarray, n_dot_v: float) -> float:
+    """Linear in n.v between texel centres, clamped to the first and last (the texture)."""
+    x = min(max(n_dot_v * TABLE - 0.5, 0.0), TABLE - 1.0)
+    i = min(int(x), TABLE - 2)
+    t = x - i
+    return float((1 - t) * row[i] + t * row[i + 1])
 
 
 class GltfBSDF(mi.BSDF):
@@ -43,10 +93,9 @@ class GltfBSDF(mi.BSDF):
         self.base: Vec = (float(c[0]), float(c[1]), float(c[2]))
         self.roughness = float(props.get("roughness", 0.5))
         self.metallic = float(props.get("metallic", 0.0))
+        self.compensate = bool(props.get("compensate", True))
         self.alpha = self.roughness * self.roughness
-        m = self.metallic
-        f0 = [DIELECTRIC_F0 * (1.0 - m) + b * m for b in self.base]
-        self.f0: Vec = (f0[0], f0[1], f0[2])
+        self.ess = ess_row(self.roughness)
         self.ggx = mi.MicrofacetDistribution(mi.MicrofacetType.GGX, max(self.alpha, 1e-3), False)
         # the chance of sampling the specular lobe: more for metals and smooth surfaces
         self.p_spec = min(0.9, max(0.1, 0.25 + 0.5 * self.metallic + 0.25 * (1 - self.roughness)))
@@ -72,10 +121,15 @@ class GltfBSDF(mi.BSDF):
         )
         vis = 0.5 / max(g, 1e-12)
         x5 = (1.0 - v_h) ** 5
-        f = tuple(f0 + (1.0 - f0) * x5 for f0 in self.f0)
-        w = diffuse_weight((f[0], f[1], f[2]), self.f0, self.base, self.metallic)
-        kd = (1.0 - self.metallic) / math.pi
-        r, gg, b = (w[k] * self.base[k] * kd + f[k] * d * vis for k in range(3))
+        s = d * vis
+        k = 1.0 / max(ess_at(self.ess, n_v), 1e-3) - 1.0 if self.compensate else 0.0
+        m = self.metallic
+        fd = DIELECTRIC_F0 + (1.0 - DIELECTRIC_F0) * x5  # the dielectric layer's Fresnel
+        dielectric = (1.0 - m) * fd * (1.0 + DIELECTRIC_F0 * k)
+        kd = (1.0 - m) * (1.0 - fd) / math.pi  # the diffuse: uncompensated, under Fd
+        r, gg, b = (
+            kd * c + s * (dielectric + m * (c + (1.0 - c) * x5) * (1.0 + c * k)) for c in self.base
+        )
         return (r, gg, b)
 
     @staticmethod
@@ -144,7 +198,10 @@ class GltfBSDF(mi.BSDF):
         pass
 
     def to_string(self) -> str:
-        return f"GltfBSDF[base={self.base}, roughness={self.roughness}, metallic={self.metallic}]"
+        return (
+            f"GltfBSDF[base={self.base}, roughness={self.roughness}, "
+            f"metallic={self.metallic}, compensate={self.compensate}]"
+        )
 
 
 mi.register_bsdf("cubeprobe_gltf", lambda props: GltfBSDF(props))

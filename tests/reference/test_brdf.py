@@ -1,6 +1,7 @@
-"""The reference's own checks (issue 19): its BRDF conserves energy and is reciprocal, its
-sampling agrees with its eval (what the path tracer's estimates rest on), and Mitsuba's
-path integrator with it passes the furnace test."""
+"""The reference's own checks (issue 19): its BRDF keeps the energy the compensated model
+promises (a white metal about 1), its single-scattering part is reciprocal, its Ess agrees
+with eval's albedo, its sampling agrees with its eval (what the path tracer's estimates rest
+on), and Mitsuba's path integrator with it passes the furnace test."""
 
 from __future__ import annotations
 
@@ -11,18 +12,19 @@ import mitsuba as mi
 import numpy as np
 import pytest
 
-import tests.reference.brdf  # noqa: F401  (registers cubeprobe_gltf)
+from tests.reference.brdf import ess_at, ess_row  # registers cubeprobe_gltf
 
 WHITE = mi.ScalarColor3f(1.0, 1.0, 1.0)
 
 
-def _bsdf(roughness: float, metallic: float) -> mi.BSDF:
+def _bsdf(roughness: float, metallic: float, compensate: bool = True) -> mi.BSDF:
     return mi.load_dict(
         {
             "type": "cubeprobe_gltf",
             "base_color": WHITE,
             "roughness": roughness,
             "metallic": metallic,
+            "compensate": compensate,
         }
     )
 
@@ -44,20 +46,21 @@ def albedo(bsdf: mi.BSDF, theta: float, n: int = 48) -> float:
     return total * (math.pi / (2 * n)) ** 2
 
 
-# (roughness, metallic). White metals conserve energy (single scattering loses some);
-# white dielectrics gain a little away from normal incidence: the service's 1 - F(VdotH)
-# weighting of the diffuse lobe (brdf.diffuse_weight) takes less than the specular lobe
-# adds (1.017 at 57 degrees, 1.14 at 74 degrees for roughness 0.3: docs/lighting.md).
-CASES = [(0.3, 1.0), (0.6, 1.0), (1.0, 0.0), (0.3, 0.0)]
+# (roughness, metallic, lowest albedo). With the energy compensation a white metal keeps its
+# energy (1 within the quadrature's 0.2%), except at roughness 1, which reads the Ess of
+# roughness 0.992 (the table's last texel row): 2.5% low. White dielectrics gain a little
+# away from normal incidence: 1 - F_dielectric(VdotH) takes less from the diffuse lobe than
+# the specular lobe adds (1.017 at 57 degrees for roughness 0.3: docs/lighting.md).
+CASES = [(0.3, 1.0, 0.998), (0.6, 1.0, 0.998), (1.0, 1.0, 0.97), (1.0, 0.0, 0.95), (0.3, 0.0, 0.99)]
 
 
-@pytest.mark.parametrize("roughness,metallic", CASES)
-def test_energy_is_conserved_and_sampling_matches_eval(roughness: float, metallic: float) -> None:
+@pytest.mark.parametrize("roughness,metallic,lowest", CASES)
+def test_energy_and_sampling_matches_eval(roughness: float, metallic: float, lowest: float) -> None:
     bsdf, ctx = _bsdf(roughness, metallic), mi.BSDFContext()
     for theta in (0.2, 1.0):
         a = albedo(bsdf, theta)
         bound = 1.002 if metallic == 1.0 or theta < 0.5 else 1.03  # 0.2%: quadrature error
-        assert 0.75 < a <= bound, a  # a rough white metal loses up to ~20% (one scattering)
+        assert lowest < a <= bound, a
         si, m, acc = _si(theta), 48, 0.0
         for u in (np.arange(m) + 0.5) / m:
             for v in (np.arange(m) + 0.5) / m:
@@ -67,8 +70,24 @@ def test_energy_is_conserved_and_sampling_matches_eval(roughness: float, metalli
         assert acc / m**2 == pytest.approx(a, rel=0.04)
 
 
+@pytest.mark.parametrize("roughness", [0.3, 0.6])
+def test_ess_is_the_uncompensated_white_metals_albedo(roughness: float) -> None:
+    """Ess (a half-vector quadrature, brdf.ess_row) against eval's own directional albedo
+    (a quadrature over the light direction) of the single-scattering white metal, and the
+    compensation is 1 / Ess of the view alone there."""
+    plain, comp = _bsdf(roughness, 1.0, False), _bsdf(roughness, 1.0)
+    for theta in (0.2, 1.0):
+        ess = ess_at(ess_row(roughness), math.cos(theta))
+        assert albedo(plain, theta) == pytest.approx(ess, rel=2e-3)
+        si, wo = _si(theta), dr.normalize(mi.Vector3f(-0.4, 0.3, 0.8))
+        ctx = mi.BSDFContext()
+        ratio = np.array(comp.eval(ctx, si, wo)) / np.array(plain.eval(ctx, si, wo))
+        assert ratio == pytest.approx(1 / ess, rel=1e-6)
+
+
 def test_brdf_is_reciprocal_and_two_sided() -> None:
-    bsdf, ctx = _bsdf(0.4, 0.3), mi.BSDFContext()
+    """Without the compensation (which depends on the view alone, so is not reciprocal)."""
+    bsdf, ctx = _bsdf(0.4, 0.3, False), mi.BSDFContext()
     wi, wo = mi.Vector3f(0.3, -0.2, 0.93), mi.Vector3f(-0.5, 0.4, 0.77)
     wi, wo = dr.normalize(wi), dr.normalize(wo)
     si = mi.SurfaceInteraction3f()
@@ -83,10 +102,11 @@ def test_brdf_is_reciprocal_and_two_sided() -> None:
     assert not np.array(bsdf.eval(ctx, si, wi)).any()  # transmission: none
 
 
-def test_furnace() -> None:
+@pytest.mark.parametrize(("roughness", "metallic"), [(1.0, 0.0), (0.6, 1.0)])
+def test_furnace(roughness: float, metallic: float) -> None:
     """A white rough sphere in a uniform sky of radiance 1, through Mitsuba's path
     integrator at depth 2 (no occlusion: the sphere is convex): the radiance towards the
-    camera is the BRDF's directional albedo."""
+    camera is the BRDF's directional albedo; for the compensated rough metal, about 1."""
     scene = mi.load_dict(
         {
             "type": "scene",
@@ -96,8 +116,8 @@ def test_furnace() -> None:
                 "bsdf": {
                     "type": "cubeprobe_gltf",
                     "base_color": WHITE,
-                    "roughness": 1.0,
-                    "metallic": 0.0,
+                    "roughness": roughness,
+                    "metallic": metallic,
                 },
             },
             "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}},
@@ -113,5 +133,7 @@ def test_furnace() -> None:
         value, _, _ = integ.sample(scene, sampler, ray)
         acc += value[1]
         sampler.advance()
-    expected = albedo(_bsdf(1.0, 0.0), 0.0)
+    expected = albedo(_bsdf(roughness, metallic), 0.0)
     assert acc / spp == pytest.approx(expected, rel=0.02)
+    if metallic == 1.0:
+        assert acc / spp == pytest.approx(1.0, rel=0.02)
