@@ -11,6 +11,7 @@ import pytest
 
 from renderer.gltf import GltfError, import_gltf, inspect_gltf
 from renderer.gltf.model import CLAMP_TO_EDGE, MIRRORED_REPEAT, REPEAT
+from renderer.scenefile import load_scene_file
 from tests.gltf.samples import sample
 
 
@@ -110,8 +111,13 @@ def test_stained_glass_lamp_ktx2_textures_are_decoded() -> None:
         assert (img.shape[1], img.shape[0]) in sizes and img.dtype == np.uint8
         assert img[..., :3].std() > 1.0
     assert not [w for w in scene.warnings if "basisu" in w.lower()]
-    for ext in ("clearcoat", "transmission", "volume", "ior", "variants"):
+    for ext in ("clearcoat", "transmission", "volume", "ior"):  # not drawn yet: warned
         assert any(f"KHR_materials_{ext}" in w for w in scene.warnings), ext
+    # KHR_materials_variants is read (scene.gltf.variant): no warning, its names listed.
+    assert not [w for w in scene.warnings if "KHR_materials_variants" in w]
+    names = [v["name"] for v in doc["extensions"]["KHR_materials_variants"]["variants"]]
+    packed = load_scene_file(folder / "StainedGlassLamp.gltf").data  # packed as the CLI packs it
+    assert inspect_gltf(packed).variants == names and len(names) > 1
 
 
 def test_fox_warns_about_its_skin() -> None:

@@ -127,4 +127,8 @@ def test_no_request_field_can_name_a_file_or_a_host() -> None:
         if path == ".scene.background.image":  # an uploaded image's id (the image store)
             assert spec.get("pattern") == IMAGE_ID_PATTERN == r"^[0-9a-f]{64}$", spec
             continue
+        if path == ".scene.gltf.variant":  # a KHR_materials_variants name: only ever
+            # compared with the names in the uploaded file's JSON, never used to open anything
+            assert spec.get("maxLength") == 256, spec
+            continue
         assert "enum" in spec or "const" in spec, f"{path} is a free-form string"
