@@ -85,36 +85,30 @@ def faces_from_zip(data: bytes) -> np.ndarray:
         return np.stack([png_pixels(zf.read(name)) for name in FACE_FILES])
 
 
-def ktx_parse(data: bytes) -> dict:
-    """ktx-parse's view of a KTX2 file (fails, never skips, when Node is missing)."""
+def _node_json(script: Path, package: str, data: bytes, suffix: str, what: str) -> dict:
+    """What a Node script prints (JSON) for `data` written to a temporary file; fails, never
+    skips, when Node or the npm package is missing."""
     node = shutil.which("node")
-    assert node, "node is required for the KTX2 reader (make test installs it)"
-    assert (ROOT / "node_modules" / "ktx-parse").is_dir(), "run `make test-deps` (npm install)"
-    with tempfile.NamedTemporaryFile(suffix=".ktx2") as f:
+    assert node, f"node is required for {what} (make test installs it)"
+    assert (ROOT / "node_modules" / package).is_dir(), "run `make test-deps` (npm install)"
+    with tempfile.NamedTemporaryFile(suffix=suffix) as f:
         f.write(data)
         f.flush()
         out = subprocess.run(
-            [node, str(KTX_DUMP), f.name], capture_output=True, check=True, cwd=ROOT, timeout=120
+            [node, str(script), f.name], capture_output=True, check=True, cwd=ROOT, timeout=120
         )
     return json.loads(out.stdout)
+
+
+def ktx_parse(data: bytes) -> dict:
+    """ktx-parse's view of a KTX2 file."""
+    return _node_json(KTX_DUMP, "ktx-parse", data, ".ktx2", "the KTX2 reader")
 
 
 def gltf_validator(data: bytes) -> dict:
     """The Khronos glTF-Validator's report on a GLB: {errors, warnings, messages}."""
-    node = shutil.which("node")
-    assert node, "node is required for the glTF validator (make test installs it)"
-    assert (ROOT / "node_modules" / "gltf-validator").is_dir(), "run `make test-deps`"
-    with tempfile.NamedTemporaryFile(suffix=".glb") as f:
-        f.write(data)
-        f.flush()
-        out = subprocess.run(
-            [node, str(ROOT / "tests" / "js" / "gltf_validate.mjs"), f.name],
-            capture_output=True,
-            check=True,
-            cwd=ROOT,
-            timeout=120,
-        )
-    return json.loads(out.stdout)
+    script = ROOT / "tests" / "js" / "gltf_validate.mjs"
+    return _node_json(script, "gltf-validator", data, ".glb", "the glTF validator")
 
 
 def levels_from_ktx2(data: bytes) -> list[np.ndarray]:
