@@ -51,6 +51,7 @@ def file_response(
     result: StoredResult,
     cache: str,
     range_header: str | None = None,
+    *,
     head: bool = False,
 ) -> Response:
     """200 with the file, or 206 with one byte range of it (RangeNotSatisfiable -> 416)."""

@@ -9,10 +9,8 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import struct
 import subprocess
-import sys
 import tempfile
 import threading
 import time
@@ -25,10 +23,9 @@ import numpy as np
 from PIL import Image
 
 from bench.hostile_bench import _kib, _tree
-from bench.processes import free_port, wait_until
+from bench.processes import serve
 from bench.processes import stop as stop_server
 
-BIN = Path(sys.executable).parent
 MiB = 1 << 20
 # The limits of issue 23, lifted far enough that each file is accepted: the "before".
 LIFTED = {
@@ -107,9 +104,7 @@ def zero_textures(count: int = 4, edge: int = 8192) -> bytes:
         body += png
     textures = [{"source": i} for i in range(count)]
     mats = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": i}}} for i in range(count)]
-    prims = [
-        {"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "material": i} for i in range(count)
-    ]
+    prims = [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "material": i} for i in range(count)]
     doc = {
         "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0}], "meshes": [{"primitives": prims}], "accessors": acc,
@@ -162,21 +157,9 @@ def _measure(url: str, pid: int, data: bytes) -> dict[str, Any]:
 
 
 def _server(tmp: str, extra: dict[str, str]) -> tuple[subprocess.Popen[bytes], str]:
-    port = free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
-    env.update(
-        CUBEPROBE_PORT=str(port), CUBEPROBE_DATA_DIR=tmp, CUBEPROBE_WORKERS="1",
-        CUBEPROBE_LOG_LEVEL="warning", CUBEPROBE_SCENE_WARMUP="false",
-        CUBEPROBE_RENDER_DEADLINE_S="300", **extra,
-    )  # fmt: skip
-    with open(Path(tmp) / "server.log", "ab") as log:
-        proc = subprocess.Popen(
-            [str(BIN / "cubeprobe"), "serve"], env=env, stdout=log, stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )  # fmt: skip
-    url = f"http://127.0.0.1:{port}"
-    wait_until(f"{url}/readyz")
-    return proc, url
+    return serve(
+        Path(tmp), CUBEPROBE_SCENE_WARMUP="false", CUBEPROBE_RENDER_DEADLINE_S="300", **extra
+    )
 
 
 def _cell(result: dict[str, Any]) -> str:

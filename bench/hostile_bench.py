@@ -11,9 +11,7 @@ workers, validation processes) sampled every 20 ms.
 from __future__ import annotations
 
 import json
-import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -24,10 +22,9 @@ from pathlib import Path
 
 import httpx
 
-from bench.processes import free_port, wait_until
+from bench.processes import serve
 from bench.processes import stop as stop_server
 
-BIN = Path(sys.executable).parent
 MiB = 1 << 20
 CLIENTS = 16
 BODY_MIB = 30
@@ -90,21 +87,9 @@ def _p(values: list[float], q: float) -> float:
 
 def run(quick: bool = False) -> str:
     body = mesh_body(BODY_MIB * MiB)
-    port = free_port()
-    url = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="cubeprobe-hostile-bench-") as tmp:
-        env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
-        env.update(
-            CUBEPROBE_PORT=str(port), CUBEPROBE_DATA_DIR=tmp, CUBEPROBE_WORKERS="1",
-            CUBEPROBE_LOG_LEVEL="warning",
-        )  # fmt: skip
-        with open(Path(tmp) / "server.log", "wb") as log:
-            proc = subprocess.Popen(
-                [str(BIN / "cubeprobe"), "serve"], env=env, stdout=log, stderr=subprocess.STDOUT,
-                start_new_session=True,
-            )  # fmt: skip
+        proc, url = serve(Path(tmp))
         try:
-            wait_until(f"{url}/readyz")
             idle: list[float] = []
             stop = threading.Event()
             watcher = threading.Thread(target=_healthz, args=(url, stop, idle))

@@ -6,6 +6,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -45,6 +46,24 @@ def process(
         yield
     finally:
         stop(proc)
+
+
+def serve(data_dir: Path, **settings: str) -> tuple[subprocess.Popen[bytes], str]:
+    """`cubeprobe serve` on a free port with none of the caller's CUBEPROBE_ variables, one
+    worker and warnings only unless `settings` say otherwise, logging to data_dir/server.log;
+    returns once /readyz answers."""
+    port = free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("CUBEPROBE_")}
+    env.update(CUBEPROBE_WORKERS="1", CUBEPROBE_LOG_LEVEL="warning")
+    env.update(settings, CUBEPROBE_PORT=str(port), CUBEPROBE_DATA_DIR=str(data_dir))
+    with open(Path(data_dir) / "server.log", "ab") as out:
+        proc = subprocess.Popen(
+            [str(Path(sys.executable).parent / "cubeprobe"), "serve"],
+            env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
+        )  # fmt: skip
+    url = f"http://127.0.0.1:{port}"
+    wait_until(f"{url}/readyz")
+    return proc, url
 
 
 def stop(proc: subprocess.Popen[bytes]) -> None:

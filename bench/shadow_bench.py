@@ -51,6 +51,7 @@ def rows(
     def drawn(req: Any) -> None:
         renderer.shadow_maps.clear()  # the maps are drawn, not the kept ones reused
         renderer.render(req)
+
     for kind in kinds:
         for n in sizes:
             for count in counts:

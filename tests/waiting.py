@@ -18,8 +18,16 @@ DEFAULT_S = 60.0
 Described = str | Callable[[], str]  # a callable: the message is made when it fails
 
 
-def _text(what: Described, predicate: object) -> str:
-    return (what() if callable(what) else what) or repr(predicate)
+class _Deadline:
+    def __init__(self, timeout: float, what: Described, predicate: object) -> None:
+        self.end = time.monotonic() + timeout
+        self.timeout, self.what, self.predicate = timeout, what, predicate
+
+    def check(self) -> None:
+        """Fail the test, naming what was awaited, once the deadline has passed."""
+        if time.monotonic() > self.end:
+            what = self.what() if callable(self.what) else self.what
+            pytest.fail(f"waited {self.timeout:g} s for {what or repr(self.predicate)}")
 
 
 def wait_until(
@@ -29,14 +37,11 @@ def wait_until(
     interval: float = 0.02,
 ) -> T:
     """predicate()'s first truthy value; fails after `timeout` seconds."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            pytest.fail(f"waited {timeout:g} s for {_text(what, predicate)}")
+    deadline = _Deadline(timeout, what, predicate)
+    while not (value := predicate()):
+        deadline.check()
         time.sleep(interval)
+    return value
 
 
 async def wait_until_async(
@@ -46,13 +51,12 @@ async def wait_until_async(
     interval: float = 0.01,
 ) -> T:
     """As wait_until, in an event loop: the loop keeps running between polls."""
-    deadline = time.monotonic() + timeout
+    deadline = _Deadline(timeout, what, predicate)
     while True:
         value = predicate()
         if isinstance(value, Awaitable):
             value = await value
         if value:
-            return value  # type: ignore[return-value]
-        if time.monotonic() > deadline:
-            pytest.fail(f"waited {timeout:g} s for {_text(what, predicate)}")
+            return value
+        deadline.check()
         await asyncio.sleep(interval)

@@ -24,6 +24,8 @@ from typing import Any
 
 from renderer.request import SCENE_ID_PATTERN
 
+from . import layout
+
 log = logging.getLogger("cubeprobe.uploads")
 
 
@@ -57,24 +59,15 @@ class ContentStore:
     # -- life cycle ----------------------------------------------------------------------
     def open_sync(self) -> None:
         """Create the folders, drop uploads a crash left behind, index what is stored."""
-        (self.root / "objects").mkdir(parents=True, exist_ok=True)
-        tmp = self.root / "tmp"
-        tmp.mkdir(exist_ok=True)
-        for stale in tmp.iterdir():
-            stale.unlink(missing_ok=True)
+        layout.prepare(self.root)
         found = []
-        for sub in (self.root / "objects").iterdir():
-            if not sub.is_dir():
+        for entry in layout.stored(self.root):
+            info = Path(entry.path).with_suffix(".json")
+            if not info.exists():  # torn store (crash between the two renames)
+                Path(entry.path).unlink(missing_ok=True)
                 continue
-            for entry in os.scandir(sub):
-                name = entry.name
-                if entry.is_file() and len(name) == 64 and name[:2] == sub.name:
-                    info = Path(entry.path).with_suffix(".json")
-                    if not info.exists():  # torn store (crash between the two renames)
-                        Path(entry.path).unlink(missing_ok=True)
-                        continue
-                    st = entry.stat()
-                    found.append((st.st_atime, name, st.st_size + info.stat().st_size))
+            st = entry.stat()
+            found.append((st.st_atime, entry.name, st.st_size + info.stat().st_size))
         with self._lock:
             self._index.clear()
             for _, item_id, size in sorted(found):  # oldest first

@@ -25,7 +25,8 @@ import uuid
 from collections import OrderedDict
 from pathlib import Path
 
-from .base import KEY_RE, ResultStore, StoredResult, StoreStats, check_key
+from . import layout
+from .base import ResultStore, StoredResult, StoreStats, check_key
 
 log = logging.getLogger("cubeprobe.store")
 
@@ -101,24 +102,11 @@ class DiskStore(ResultStore):
         if self.max_bytes <= 0:
             return
         try:
-            (self.root / "objects").mkdir(parents=True, exist_ok=True)
-            tmp = self.root / "tmp"
-            tmp.mkdir(exist_ok=True)
-            for stale in tmp.iterdir():  # left by a crash mid-write
-                stale.unlink(missing_ok=True)
+            layout.prepare(self.root)
             found = []
-            for sub in (self.root / "objects").iterdir():
-                if not sub.is_dir():
-                    continue
-                for entry in os.scandir(sub):
-                    # only well-formed keys in their own folder: a stray file is not ours
-                    if (
-                        entry.is_file()
-                        and KEY_RE.fullmatch(entry.name)
-                        and (entry.name[:2] == sub.name)
-                    ):
-                        st = entry.stat()
-                        found.append((st.st_mtime, entry.name, st.st_size))
+            for entry in layout.stored(self.root):
+                st = entry.stat()
+                found.append((st.st_mtime, entry.name, st.st_size))
         except OSError as exc:
             self._error("open", exc)
             return

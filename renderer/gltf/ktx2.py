@@ -28,7 +28,8 @@ def is_ktx2(data: bytes) -> bool:
 
 def read_header(data: bytes, where: str) -> Header:
     """The size and orientation, read by hand before the transcoder sees the file: the
-    texel limits must apply first, and opengl_basisu does not report KTXorientation."""
+    texel limits must apply first, and opengl_basisu does not report
+    KTXorientation. A size of 0 is left to the caller's size check, which names it."""
     if not is_ktx2(data):
         raise GltfError(where, "is labelled image/ktx2 but is not a KTX2 file")
     if len(data) < 12 + _HEADER.size:
@@ -42,8 +43,6 @@ def read_header(data: bytes, where: str) -> Header:
             f"is a KTX2 {'3D' if depth else 'array' if layers > 1 else 'cube map'} texture; "
             "KHR_texture_basisu images are 2D",
         )
-    if w < 1 or h < 1:
-        raise GltfError(where, "has no texels")
     if kv_off + kv_len > len(data):
         raise GltfError(where, "is a truncated KTX2 file (its key/value data is cut off)")
     return Header(w, h, _orientation(data[kv_off : kv_off + kv_len]))

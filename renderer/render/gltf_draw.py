@@ -54,7 +54,7 @@ class GltfDraw:
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
         for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
-            prog = program(gltf_fs(v, *counts, shadows=shadows, env=env), GLTF_VS)
+            prog = program(gltf_fs(v, counts, shadows=shadows, env=env), GLTF_VS)
             _set(prog, "u_eye", tuple(eye))
             _set(prog, "u_ambient", tuple(ambient))
             _set(prog, "u_exposure", exposure)

@@ -183,13 +183,9 @@ def variant(m: MaterialData) -> Variant:
 
 
 def gltf_fs(
-    v: Variant,
-    n_directional: int,
-    n_point: int,
-    n_spot: int,
-    shadows: bool = False,
-    env: bool = False,
+    v: Variant, counts: tuple[int, int, int], *, shadows: bool = False, env: bool = False
 ) -> str:
+    """The fragment shader of one variant; `counts`: directional, point and spot lights."""
     defines = [
         f"#define {slot.upper()}_TEX\n#define {slot.upper()}_UV v_uv{tc}" for slot, tc in v.textures
     ]
@@ -202,7 +198,7 @@ def gltf_fs(
         uniforms, body = "", ""
         env = False
     else:
-        uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
+        uniforms, body = light_code(*counts, shadows)
     return _FS.format(
         defines="\n".join(defines),
         uniforms=uniforms,

@@ -127,25 +127,28 @@ def box_room() -> Scene:
     return Scene("box room", box_rects(ROOM_LO, ROOM_HI), ROOM_EYES, [box])
 
 
-def thick_room(wall: float = 0.12) -> Scene:
-    """The room with six slabs `wall` thick outside it (the reference traces their inner
-    faces: nothing inside sees the rest)."""
-    slabs = []
-    c, s = (ROOM_LO + ROOM_HI) / 2, ROOM_HI - ROOM_LO
+def wall_slabs(lo: np.ndarray, hi: np.ndarray, wall: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centre, size) of the six slabs `wall` thick just outside the box lo..hi."""
+    out = []
+    c, s = (lo + hi) / 2, hi - lo
     for axis in range(3):
         for sign in (-1, 1):
             size = s + 2 * wall
             size[axis] = wall
             centre = c.copy()
             centre[axis] += sign * (s[axis] + wall) / 2
-            slabs.append(
-                {
-                    "type": "box",
-                    "center": centre.tolist(),
-                    "size": size.tolist(),
-                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
-                }
-            )
+            out.append((centre, size))
+    return out
+
+
+def thick_room(wall: float = 0.12) -> Scene:
+    """The room with six slabs `wall` thick outside it (the reference traces their inner
+    faces: nothing inside sees the rest)."""
+    material = {"color": [ALBEDO] * 3, "roughness": 1.0}
+    slabs = [
+        {"type": "box", "center": c.tolist(), "size": z.tolist(), "material": material}
+        for c, z in wall_slabs(ROOM_LO, ROOM_HI, wall)
+    ]
     return Scene("thick room", box_rects(ROOM_LO, ROOM_HI), ROOM_EYES, slabs)
 
 

@@ -17,9 +17,10 @@ from tests.lighting.geometry import (
     texel_directions,
 )
 from tests.lighting.probe import rgb
+from tests.lighting.scenes import SPHERE_CENTRE, SPHERE_RADIUS, sphere_on_ground
 
 EYE = np.array([-2.0, 2.5, 2.5])
-CENTRE, RADIUS = np.array([0.0, 1.0, 0.0]), 1.0  # touching the plane at the origin
+CENTRE, RADIUS = SPHERE_CENTRE, SPHERE_RADIUS
 HALF = 10.0
 TRAVEL = np.array([0.5, -1.0, 0.3]) / np.linalg.norm([0.5, -1.0, 0.3])
 AMBIENT, ALBEDO = 0.05, 0.8
@@ -31,32 +32,7 @@ def request(n: int, samples: int, shadows: bool) -> dict:
         "samples": samples,
         "layout": "faces",
         "position": EYE.tolist(),
-        "scene": {
-            "background": {"type": "color", "color": [0, 0, 0]},
-            "ambient": [AMBIENT] * 3,
-            "bounces": 0,  # direct light only: no light reflected off the other surfaces
-            "lights": [
-                {
-                    "type": "directional",
-                    "direction": TRAVEL.tolist(),
-                    "intensity": 2.0,
-                    "shadows": shadows,
-                }
-            ],
-            "objects": [
-                {
-                    "type": "sphere",
-                    "center": CENTRE.tolist(),
-                    "radius": RADIUS,
-                    "segments": [128, 64],
-                },
-                {
-                    "type": "plane",
-                    "size": [2 * HALF, 2 * HALF],
-                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
-                },
-            ],
-        },
+        "scene": sphere_on_ground(TRAVEL.tolist(), shadows, HALF, AMBIENT, ALBEDO),
     }
 
 

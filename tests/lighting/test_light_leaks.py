@@ -12,6 +12,7 @@ import pytest
 from tests.gltf.builder import GltfBuilder
 from tests.gltf.render_probe import MemoryScenes
 from tests.lighting.geometry import srgb8
+from tests.lighting.leak_scenes import wall_slabs
 from tests.lighting.probe import faces, rgb
 
 AMBIENT, ALBEDO, EMISSIVE = 0.04, 0.7, (0.6, 0.3, 0.1)
@@ -23,15 +24,7 @@ WALL = 0.2  # walls with a thickness; zero-thickness ones: test_zero_thickness_l
 def slabs() -> list[tuple[np.ndarray, np.ndarray]]:
     """(centre, size) of the six wall slabs of ROOM, each WALL thick, outside the room."""
     c, s = np.asarray(ROOM["center"], float), np.asarray(ROOM["size"], float)
-    out = []
-    for axis in range(3):
-        for sign in (-1, 1):
-            size = s + 2 * WALL
-            size[axis] = WALL
-            centre = c.copy()
-            centre[axis] += sign * (s[axis] + WALL) / 2
-            out.append((centre, size))
-    return out
+    return wall_slabs(c - s / 2, c + s / 2, WALL)
 
 
 BALL = {

@@ -17,10 +17,11 @@ import pytest
 
 from tests.lighting.geometry import hit_plane_y, hit_sphere, texel_directions
 from tests.lighting.probe import rgb
+from tests.lighting.scenes import SPHERE_CENTRE, SPHERE_RADIUS, sphere_on_ground
 
 MARGIN, DILATE = 4, 2  # map texels: the tile's empty margin, the casters' dilation
 VIEW, REACH = 3.0, 0.5  # the lookup's move towards the probe: texels, at most this share
-CENTRE, RADIUS = np.array([0.0, 1.0, 0.0]), 1.0
+CENTRE, RADIUS = SPHERE_CENTRE, SPHERE_RADIUS
 AMBIENT, ALBEDO, N = 0.05, 0.8, 64
 
 
@@ -35,31 +36,8 @@ def request(map_size: int, shadows: bool) -> dict:
         "layout": "faces",
         "position": eye,
         "scene": {
-            "background": {"type": "color", "color": [0, 0, 0]},
-            "ambient": [AMBIENT] * 3,
-            "bounces": 0,
+            **sphere_on_ground([0, -1, 0], shadows, 10.0, AMBIENT, ALBEDO),
             "shadow_map_size": map_size,
-            "lights": [
-                {
-                    "type": "directional",
-                    "direction": [0, -1, 0],
-                    "intensity": 2.0,
-                    "shadows": shadows,
-                }
-            ],  # fmt: skip
-            "objects": [
-                {
-                    "type": "sphere",
-                    "center": CENTRE.tolist(),
-                    "radius": RADIUS,
-                    "segments": [128, 64],
-                },
-                {
-                    "type": "plane",
-                    "size": [20, 20],
-                    "material": {"color": [ALBEDO] * 3, "roughness": 1.0},
-                },
-            ],  # fmt: skip
         },
     }
 
