@@ -1,8 +1,8 @@
 """compose.yaml, checked statically: there is no container engine here to `docker compose up`
-it, and the docker CLI on this machine has no compose plugin, so Compose's own validator
-(`docker compose config`) is not available either; test_docker_compose_config runs it where
-it is. The rest parses the file (merge keys and all) and checks what it says against the
-code: services, the settings the app reads, `cubeprobe` subcommands, ports, volumes."""
+it, and the docker CLI on this machine has no compose plugin, so Compose's validator runs
+from Debian's docker-compose instead (`config` needs no engine). The rest parses the file
+(merge keys and all) and checks what it says against the code: services, the settings the
+app reads, `cubeprobe` subcommands, ports, volumes."""
 
 from __future__ import annotations
 
@@ -210,14 +210,29 @@ def test_redis_command_starts_redis_server_and_keeps_the_queue_across_kill_9(
         proc.wait(timeout=10)
 
 
-def test_docker_compose_config(tmp_path: Path) -> None:
-    """Compose's own validation, where the docker CLI has its compose plugin."""
+def _compose_config(path: Path, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """Compose's own validation: `docker compose config` where the docker CLI has its
+    compose plugin, else Debian's docker-compose (make test-deps installs it), whose `config`
+    validates the file without a container engine."""
     docker = shutil.which("docker")
     plugin = docker and subprocess.run([docker, "compose", "version"], capture_output=True)
-    if docker is None or not plugin or plugin.returncode != 0:
-        pytest.skip("`docker compose` is not installed here; the checks above stand in for it")
-    result = subprocess.run(
-        [docker, "compose", "-f", str(ROOT / "compose.yaml"), "config", "--quiet"],
-        capture_output=True, text=True, cwd=tmp_path,
-    )  # fmt: skip
+    cmd = [docker, "compose"] if docker and plugin and plugin.returncode == 0 else []
+    cmd = cmd or [need_program("docker-compose")]
+    return subprocess.run(
+        [*cmd, "-f", str(path), "config", "--quiet"], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_compose_config_passes_composes_own_validator(tmp_path: Path) -> None:
+    result = _compose_config(ROOT / "compose.yaml", tmp_path)
     assert result.returncode == 0, result.stderr
+
+
+def test_the_compose_validator_refuses_a_misspelt_option(tmp_path: Path) -> None:
+    """The validator can fail: a copy of the file with one option misspelt is refused."""
+    text = (ROOT / "compose.yaml").read_text()
+    assert "    healthcheck:" in text
+    broken = tmp_path / "compose.yaml"
+    broken.write_text(text.replace("    healthcheck:", "    healthchek:", 1))
+    result = _compose_config(broken, tmp_path)
+    assert result.returncode != 0 and "healthchek" in result.stdout + result.stderr
