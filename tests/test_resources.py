@@ -34,9 +34,9 @@ def test_no_leak_over_thousands_of_renders() -> None:
         renderer.render(req)
     gc.collect()
     before = rss_mib()
-    for req in reqs * 500:  # 2,000 renders
+    for req in reqs * 250:  # 1,000 renders: a leak of 10 KiB a render shows
         renderer.render(req)
     gc.collect()
     grown = rss_mib() - before
     print(f"RSS grew {grown:.1f} MiB")
-    assert grown < 25, f"RSS grew {grown:.1f} MiB over 2,000 renders"
+    assert grown < 10, f"RSS grew {grown:.1f} MiB over 1,000 renders"

@@ -1,8 +1,8 @@
 """Renders per second through the queue grow with the worker processes (the queue path is
-not the bottleneck): with a 0.5 s render delay, 4 processes give >= 3.5x what 1 gives.
+not the bottleneck): with a 0.75 s render delay, 4 processes give >= 3.5x what 1 gives.
 The delay is long beside a render's own CPU time (size 2) and the replica's per-request work,
-so a loaded machine (the replica then serves 8 requests a second, not 20) leaves the ratio
-the queue's.
+so a loaded machine (the replica then serves 8 requests a second, not 20, where 4 processes
+need 5.3) leaves the ratio the queue's.
 
 The rate is the steady one: the slope of completed renders against time over the middle
 half of the completions (a least-squares line). The whole run's wall time would also count
@@ -27,8 +27,8 @@ from .conftest import run_redis, run_worker
 
 pytestmark = pytest.mark.slow
 
-DELAY_S = 0.5
-RENDERS_PER_PROCESS = 24  # 12 rounds of renders in the middle half, whatever the processes
+DELAY_S = 0.75
+RENDERS_PER_PROCESS = 12  # 6 rounds of renders in the middle half, whatever the processes
 CLIENTS = 64
 
 
