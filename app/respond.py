@@ -50,8 +50,8 @@ def file_response(
     key: str,
     result: StoredResult,
     cache: str,
-    range_header: str | None = None,
     *,
+    range_header: str | None = None,
     head: bool = False,
 ) -> Response:
     """200 with the file, or 206 with one byte range of it (RangeNotSatisfiable -> 416)."""

@@ -167,7 +167,7 @@ async def _stored(
     if if_range is not None and if_range.strip() != f'"{key}"':
         range_header = None  # the client's copy is stale: send it all
     note(request, cache="hit")
-    return file_response(key, result, "hit", range_header, head=head)
+    return file_response(key, result, "hit", range_header=range_header, head=head)
 
 
 @router.get(
