@@ -19,16 +19,16 @@ SUPPORTED = frozenset(
         "KHR_texture_basisu",  # KTX2 decoded (ktx2.py); a fallback source is used if it fails
         "EXT_mesh_gpu_instancing",
         "KHR_materials_variants",  # the request's scene.gltf.variant picks one
+        "KHR_materials_ior",  # layers.py; drawn by the glTF program (docs/gltf.md)
+        "KHR_materials_specular",
+        "KHR_materials_clearcoat",
+        "KHR_materials_sheen",
     }
 )
 APPROXIMATED = {
-    "KHR_materials_clearcoat": "clearcoat is ignored: the base layer is drawn alone",
-    "KHR_materials_sheen": "sheen is ignored",
     "KHR_materials_transmission": "transmission is ignored: the surface is drawn opaque "
     "(or with its alpha mode)",
     "KHR_materials_volume": "volume (thickness, attenuation) is ignored",
-    "KHR_materials_ior": "ior is ignored: F0 stays 0.04",
-    "KHR_materials_specular": "specular strength and colour are ignored",
     "KHR_materials_iridescence": "iridescence is ignored",
     "KHR_materials_anisotropy": "anisotropy is ignored: the lobe is isotropic",
     "KHR_materials_dispersion": "dispersion is ignored",

@@ -174,8 +174,9 @@ class Reader:
             else:
                 mat, material = self.n_materials, MaterialData()
             tangent_uv = None
-            if material.normal_texture is not None:
-                tangent_uv = material.normal_texture.texcoord
+            mapped = material.normal_texture or material.layers.clearcoat_normal_texture
+            if mapped is not None:
+                tangent_uv = mapped.texcoord
             key = (m, k, weights, tangent_uv)
             if key not in self._geometry:
                 raw_key = (m, k, weights, None)

@@ -23,6 +23,7 @@ from .jsonpath import (
     opt_obj,
     string,
 )
+from .layers import read_layers
 from .model import (
     CLAMP_TO_EDGE,
     LINEAR,
@@ -142,6 +143,7 @@ class Materials:
             alpha_cutoff=number(m, "alphaCutoff", where, 0.5, 0.0),
             double_sided=boolean(m, "doubleSided", where, False),
             unlit=extension(m, "KHR_materials_unlit", where) is not None,
+            layers=read_layers(m, where, self._texture),
         )
 
     def _unit(self, values: tuple[float, ...], path: str, key: str) -> tuple[float, ...]:

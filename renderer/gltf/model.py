@@ -58,6 +58,39 @@ class TextureRef:
 
 
 @dataclass(frozen=True)
+class Layers:
+    """The KHR_materials_* layers over the metallic-roughness base (renderer/gltf/layers.py
+    reads them; docs/gltf.md says how each is drawn). The defaults are the core material."""
+
+    ior: float = 1.5  # KHR_materials_ior
+    specular: float = 1.0  # KHR_materials_specular: weight (texture A)
+    specular_texture: TextureRef | None = None
+    specular_color: tuple[float, float, float] = (1.0, 1.0, 1.0)  # F0 tint (texture RGB, sRGB)
+    specular_color_texture: TextureRef | None = None
+    clearcoat: float = 0.0  # KHR_materials_clearcoat (texture R)
+    clearcoat_texture: TextureRef | None = None
+    clearcoat_roughness: float = 0.0  # (texture G)
+    clearcoat_roughness_texture: TextureRef | None = None
+    clearcoat_normal_texture: TextureRef | None = None
+    clearcoat_normal_scale: float = 1.0
+    sheen_color: tuple[float, float, float] = (0.0, 0.0, 0.0)  # KHR_materials_sheen (RGB, sRGB)
+    sheen_color_texture: TextureRef | None = None
+    sheen_roughness: float = 0.0  # (texture A)
+    sheen_roughness_texture: TextureRef | None = None
+    transmission: float = 0.0  # KHR_materials_transmission (texture R)
+    transmission_texture: TextureRef | None = None
+    thickness: float = 0.0  # KHR_materials_volume: 0 is thin-walled (texture G)
+    thickness_texture: TextureRef | None = None
+    attenuation_distance: float = float("inf")
+    attenuation_color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+    @property
+    def dielectric_f0(self) -> float:
+        """((ior - 1) / (ior + 1))^2, 0.04 for the default 1.5."""
+        return ((self.ior - 1.0) / (self.ior + 1.0)) ** 2
+
+
+@dataclass(frozen=True)
 class MaterialData:
     """glTF metallic-roughness material. Colour factors are linear; textures marked sRGB in
     the spec (baseColor, emissive) are decoded by the renderer, not here."""
@@ -77,6 +110,7 @@ class MaterialData:
     alpha_cutoff: float = 0.5
     double_sided: bool = False
     unlit: bool = False  # KHR_materials_unlit
+    layers: Layers = field(default_factory=Layers)
 
 
 @dataclass(frozen=True)

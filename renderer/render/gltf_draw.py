@@ -14,7 +14,17 @@ from ..gltf.model import MaterialData
 from . import lights as light_uniforms
 from .gl_samplers import GLSampler
 from .gltf_scene import DrawRange, GpuScene
-from .gltf_shaders import GLTF_VS, SLOTS, UNITS, VERTEX_FORMAT, Variant, gltf_fs, material_textures
+from .gltf_shaders import (
+    GLTF_VS,
+    SLOTS,
+    SRGB_SLOTS,
+    UNITS,
+    VERTEX_FORMAT,
+    Variant,
+    gltf_fs,
+    material_textures,
+)
+from .layer_shaders import SHEEN_UNIT
 
 
 def _set(prog: moderngl.Program, name: str, value: Any) -> None:
@@ -60,6 +70,7 @@ class GltfDraw:
             _set(prog, "u_exposure", exposure)
             for slot in SLOTS:
                 _set(prog, f"u_{slot}_tex", UNITS[slot])
+            _set(prog, "u_sheen_e", SHEEN_UNIT)
             light_uniforms.write_uniforms(prog, lights)
             self.vaos[v] = scope.add(
                 ctx.vertex_array(
@@ -106,6 +117,8 @@ class GltfDraw:
 
     def _draw(self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray) -> None:
         ctx = self.ctx
+        if self.gpu.sheen_table is not None:
+            self.gpu.sheen_table.use(SHEEN_UNIT)
         try:
             for r in ranges:
                 runs = r.runs(eye, planes)
@@ -132,9 +145,16 @@ class GltfDraw:
         _set(prog, "u_normal_scale", m.normal_scale)
         _set(prog, "u_occlusion_strength", m.occlusion_strength)
         _set(prog, "u_alpha_cutoff", m.alpha_cutoff)
+        lay = m.layers
+        _set(prog, "u_f0", lay.dielectric_f0)
+        _set(prog, "u_specular_color", tuple(lay.specular_color))
+        _set(prog, "u_specular", lay.specular)
+        _set(prog, "u_clearcoat", (lay.clearcoat, lay.clearcoat_roughness))
+        _set(prog, "u_clearcoat_normal_scale", lay.clearcoat_normal_scale)
+        _set(prog, "u_sheen", (*lay.sheen_color, lay.sheen_roughness))
         for slot, ref in material_textures(m).items():
             unit = UNITS[slot]
-            self.gpu.textures[(ref.image, slot in ("base", "emissive"))].use(unit)
+            self.gpu.textures[(ref.image, slot in SRGB_SLOTS)].use(unit)
             self.gpu.samplers[ref.sampler].use(unit)
             xf = np.asarray(ref.transform, dtype=np.float64).reshape(3, 3)
             _write(prog, f"u_{slot}_xf", np.ascontiguousarray(xf.T, dtype="f4").tobytes())

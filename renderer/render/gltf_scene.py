@@ -17,8 +17,9 @@ import numpy as np
 
 from ..gltf.bake import column_bounds
 from ..gltf.model import DrawItem, ImportedScene, MaterialData
+from ..ibl.sheen import sheen_lut
 from .gl_samplers import GLSampler
-from .gltf_shaders import FLOATS_PER_VERTEX, Variant, material_textures, variant
+from .gltf_shaders import FLOATS_PER_VERTEX, SRGB_SLOTS, Variant, material_textures, variant
 
 GL_SRGB8_ALPHA8 = 0x8C43
 GL_RGBA8 = 0x8058
@@ -75,8 +76,12 @@ class GpuScene:
     imported: ImportedScene
     nbytes: int
     upload_ms: float = 0.0
+    sheen_table: moderngl.Texture | None = None  # when a material has a sheen
 
     def release(self) -> None:
+        if self.sheen_table is not None:
+            self.sheen_table.release()
+            self.sheen_table = None
         for tex in self.textures.values():
             tex.release()
         for sampler in self.samplers.values():
@@ -169,15 +174,22 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
 
 
 def _upload_textures(ctx: moderngl.Context, gpu: GpuScene) -> None:
-    """Each image once per colour space it is used in (sRGB for baseColor and emissive),
+    """Each image once per colour space it is used in (sRGB for the colour slots),
     with mipmaps when any sampler that reads it asks for them; one sampler per kind."""
     wants: dict[tuple[int, bool], bool] = {}
     for m in gpu.materials:
         for slot, ref in material_textures(m).items():
-            key = (ref.image, slot in ("base", "emissive"))
+            key = (ref.image, slot in SRGB_SLOTS)
             wants[key] = wants.get(key, False) or ref.sampler.mipmaps
             if ref.sampler not in gpu.samplers:
                 gpu.samplers[ref.sampler] = GLSampler(ref.sampler)
+    if any(v.layers and "SHEEN" in v.layers for v in gpu.variants):
+        lut = np.ascontiguousarray(sheen_lut(), dtype=np.float32)
+        table = ctx.texture(lut.shape[::-1], 1, lut.tobytes(), dtype="f4")
+        table.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        table.repeat_x = table.repeat_y = False
+        gpu.sheen_table = table
+        gpu.nbytes += lut.nbytes
     for (image, srgb), mipmaps in wants.items():
         rgba = np.ascontiguousarray(gpu.imported.images[image], dtype=np.uint8)
         h, w = rgba.shape[:2]

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 from ..gltf.model import MaterialData, TextureRef
 from ..skylight.glsl import ENV_GLSL
-from .shaders import BRDF_GLSL, ENV_TERM, light_code
+from .layer_shaders import LAYER_SETUP, LAYERS_ENV_GLSL, LAYERS_GLSL, SHEEN_UNIT
+from .shaders import BRDF_GLSL, DIELECTRIC_GLSL, ENV_TERM, light_code
 
 VERTEX_FORMAT = (
     "3f 3f 4f 2f 2f 4f",
@@ -25,9 +26,22 @@ VERTEX_FORMAT = (
 )
 FLOATS_PER_VERTEX = 18
 
-# Texture units, one per texture slot of a material.
-SLOTS = ("base", "mr", "normal", "occlusion", "emissive")
-UNITS = {slot: unit for unit, slot in enumerate(SLOTS)}
+# Texture units, one per texture slot of a material: the core's 0..4, the layers' from 10
+# (5..8 are the environment, DFG table, shadow atlas and sky image, 9 the sheen table).
+CORE_SLOTS = ("base", "mr", "normal", "occlusion", "emissive")
+LAYER_SLOTS = (
+    "specular",  # A
+    "specular_color",  # RGB
+    "clearcoat",  # R
+    "clearcoat_roughness",  # G
+    "clearcoat_normal",
+    "sheen_color",  # RGB
+    "sheen_roughness",  # A
+)
+SLOTS = CORE_SLOTS + LAYER_SLOTS
+UNITS = {slot: unit for unit, slot in enumerate(CORE_SLOTS)}
+UNITS.update({slot: SHEEN_UNIT + 1 + unit for unit, slot in enumerate(LAYER_SLOTS)})
+SRGB_SLOTS = frozenset({"base", "emissive", "specular_color", "sheen_color"})  # colour data
 
 GLTF_VS = """
 #version 330
@@ -79,6 +93,14 @@ uniform mat3 u_mr_xf;
 uniform mat3 u_normal_xf;
 uniform mat3 u_occlusion_xf;
 uniform mat3 u_emissive_xf;
+uniform float u_f0;              // ((ior - 1) / (ior + 1))^2
+uniform vec3 u_specular_color;   // KHR_materials_specular
+uniform float u_specular;
+uniform vec2 u_clearcoat;        // factor, roughness
+uniform float u_clearcoat_normal_scale;
+uniform vec4 u_sheen;            // colour, roughness
+{layer_samplers}
+{dielectric}
 {uniforms}
 {env_glsl}
 in vec3 v_pos;
@@ -88,7 +110,9 @@ in vec2 v_uv0;
 in vec2 v_uv1;
 in vec4 v_color;
 out vec4 f_color;
+{layers_glsl}
 {brdf}
+{layers_env}
 void main() {{
     vec4 base = u_base_factor * v_color;
 #ifdef BASE_TEX
@@ -125,13 +149,23 @@ void main() {{
     rm *= texture(u_mr_tex, (u_mr_xf * vec3(MR_UV, 1.0)).xy).gb;
 #endif
     float metal = rm.y;
+    d_f0 = u_f0 * u_specular_color;
+#ifdef SPECULAR_COLOR_TEX
+    d_f0 *= texture(u_specular_color_tex,
+                    (u_specular_color_xf * vec3(SPECULAR_COLOR_UV, 1.0)).xy).rgb;
+#endif
+    d_f0 = min(d_f0, vec3(1.0));
+    d_w = u_specular;
+#ifdef SPECULAR_TEX
+    d_w *= texture(u_specular_tex, (u_specular_xf * vec3(SPECULAR_UV, 1.0)).xy).a;
+#endif
+{layer_setup}
     float a = max(rm.x * rm.x, 1e-3);
     float a2 = a * a;
     vec3 diffuse = base.rgb * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
-    vec3 s0, s1;
-    float cd;
+    vec3 s0, s1, cd;
     lobes(base.rgb, metal, NdotV, rm.x, s0, s1, cd);
     vec3 lo = u_ambient * base.rgb;
 {env}
@@ -158,6 +192,7 @@ class Variant:
     alpha_mode: str
     double_sided: bool
     unlit: bool
+    layers: tuple[str, ...] = ()  # "CLEARCOAT", "SHEEN": compiled in when present
 
 
 def material_textures(m: MaterialData) -> dict[str, TextureRef]:
@@ -167,10 +202,33 @@ def material_textures(m: MaterialData) -> dict[str, TextureRef]:
         "normal": m.normal_texture,
         "occlusion": m.occlusion_texture,
         "emissive": m.emissive_texture,
+        "specular": m.layers.specular_texture,
+        "specular_color": m.layers.specular_color_texture,
     }
+    lay = m.layers
+    if "CLEARCOAT" in layer_names(m):
+        refs["clearcoat"] = lay.clearcoat_texture
+        refs["clearcoat_roughness"] = lay.clearcoat_roughness_texture
+        refs["clearcoat_normal"] = lay.clearcoat_normal_texture
+    if "SHEEN" in layer_names(m):
+        refs["sheen_color"] = lay.sheen_color_texture
+        refs["sheen_roughness"] = lay.sheen_roughness_texture
     if m.unlit:  # KHR_materials_unlit: only the base colour counts
         refs = {"base": m.base_color_texture}
     return {slot: ref for slot, ref in refs.items() if ref is not None}
+
+
+def layer_names(m: MaterialData) -> tuple[str, ...]:
+    """The layers a material draws: a clearcoat of factor 0, or a sheen of colour 0, is
+    none (the specs: the layer is disabled)."""
+    if m.unlit:
+        return ()
+    names = []
+    if m.layers.clearcoat > 0.0:
+        names.append("CLEARCOAT")
+    if max(m.layers.sheen_color) > 0.0:
+        names.append("SHEEN")
+    return tuple(names)
 
 
 def variant(m: MaterialData) -> Variant:
@@ -179,6 +237,7 @@ def variant(m: MaterialData) -> Variant:
         m.alpha_mode,
         m.double_sided,
         m.unlit,
+        layer_names(m),
     )
 
 
@@ -197,6 +256,9 @@ def gltf_fs(
         defines.append(f"#define {v.alpha_mode}")
     if v.double_sided:
         defines.append("#define DOUBLE_SIDED")
+    defines += [f"#define {name}" for name in v.layers]
+    if v.layers:
+        defines.append("#define LAYERS")
     if v.unlit:
         defines.append("#define UNLIT")
         uniforms, body = "", ""
@@ -208,6 +270,23 @@ def gltf_fs(
         uniforms=uniforms,
         body=body,
         brdf=BRDF_GLSL,
+        dielectric=DIELECTRIC_GLSL,
         env_glsl=ENV_GLSL if env else "",
-        env=ENV_TERM.format(roughness="rm.x") if env else "",
+        env=_env_term(v, env),
+        layer_samplers="\n".join(
+            f"uniform sampler2D u_{t}_tex;\nuniform mat3 u_{t}_xf;" for t in LAYER_SLOTS
+        ),
+        layers_glsl=LAYERS_GLSL if v.layers else "",
+        layers_env=LAYERS_ENV_GLSL if v.layers and env else "",
+        layer_setup=LAYER_SETUP if v.layers else "",
     )
+
+
+def _env_term(v: Variant, env: bool) -> str:
+    if not env:
+        return ""
+    term = ENV_TERM.format(roughness="rm.x")
+    if v.layers:  # the clearcoat and sheen over the base's environment light
+        term = term.replace("lo += env_light(", "lo += layered_env(env_light(")
+        term = term.replace(");", "), N, V);")
+    return term

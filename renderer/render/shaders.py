@@ -47,6 +47,15 @@ void main() {
 # specular part is (s0 + s1 * (1 - v.h)^5) * D * Vis, the two lobes' Schlick Fresnel mixed
 # (see lobes), the diffuse (1 - m) * base / pi under the dielectric layer's own Fresnel
 # F(0.04), not 1 - F(mix(0.04, base, m)).
+# Declared ahead of the environment and BRDF code of both scene programs.
+DIELECTRIC_GLSL = """
+// The dielectric layer's F0 and weight (its F90): ((ior - 1) / (ior + 1))^2 times the
+// specular colour, and the specular factor (KHR_materials_ior, _specular); the glTF
+// program sets them per fragment, the request program keeps the core 0.04 and 1.
+vec3 d_f0 = vec3(0.04);
+float d_w = 1.0;
+"""
+
 BRDF_GLSL = """
 vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 s0, vec3 s1,
           vec3 diffuse) {
@@ -61,21 +70,26 @@ vec3 brdf(vec3 N, vec3 V, vec3 L, float NdotV, float gv, float a2, vec3 s0, vec3
     float x2 = x * x;
     float x5 = x2 * x2 * x;
     vec3 F = s0 + s1 * x5;
-    float Fd = 0.04 + 0.96 * x5;
-    return ((1.0 - Fd) * diffuse + F * d_vis) * NdotL;
+    vec3 fd = d_f0 + (1.0 - d_f0) * x5;
+    float Fd = d_w * max(max(fd.r, fd.g), fd.b);  // fresnel_mix: weight * max_value(fr)
+    vec3 f = ((1.0 - Fd) * diffuse + F * d_vis) * NdotL;
+#ifdef LAYERS
+    f = layered(f, N, V, L);  // clearcoat and sheen over the base (layer_shaders.py)
+#endif
+    return f;
 }
 // Multiple-scattering energy compensation (Turquin 2019, as Filament and three.js): each
 // lobe times 1 + F0 (1 / Ess - 1), Ess = A + B its single-scattering albedo at n.v (the DFG
 // table). With it, F = s0 + s1 * (1 - v.h)^5 is mix(dielectric, metal, metallic)'s Fresnel,
-// each lobe compensated with its own F0 (0.04, base); cd is the dielectric's factor.
+// each lobe compensated with its own F0 (d_f0, base); cd is the dielectric's factor.
 void lobes(vec3 base, float metal, float NdotV, float roughness,
-           out vec3 s0, out vec3 s1, out float cd) {
+           out vec3 s0, out vec3 s1, out vec3 cd) {
     vec2 ab = texture(u_dfg, vec2(NdotV, roughness)).rg;
     float k = 1.0 / max(ab.x + ab.y, 1e-3) - 1.0;
-    cd = 1.0 + 0.04 * k;
+    cd = 1.0 + d_f0 * k;
     vec3 cm = 1.0 + base * k;
-    s0 = (1.0 - metal) * cd * 0.04 + metal * cm * base;
-    s1 = (1.0 - metal) * cd * 0.96 + metal * cm * (1.0 - base);
+    s0 = (1.0 - metal) * d_w * cd * d_f0 + metal * cm * base;
+    s1 = (1.0 - metal) * d_w * cd * (1.0 - d_f0) + metal * cm * (1.0 - base);
 }
 """
 
@@ -86,6 +100,7 @@ uniform float u_exposure;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
 uniform sampler2D u_dfg;   // the split-sum table, x: NdotV, y: roughness
+{dielectric}
 {uniforms}
 {env_glsl}
 in vec3 v_pos;
@@ -105,8 +120,7 @@ void main() {{
     vec3 diffuse = v_color * (1.0 - metal) / PI;
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
-    vec3 s0, s1;
-    float cd;
+    vec3 s0, s1, cd;
     lobes(v_color, metal, NdotV, v_rm.x, s0, s1, cd);
     vec3 lo = u_ambient * v_color;
 {env}
@@ -199,6 +213,7 @@ def scene_fs(
 ) -> str:
     uniforms, body = light_code(n_directional, n_point, n_spot, shadows)
     return _SCENE_FS_HEAD.format(
+        dielectric=DIELECTRIC_GLSL,
         uniforms=uniforms,
         body=body,
         brdf=BRDF_GLSL,

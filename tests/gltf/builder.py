@@ -199,7 +199,9 @@ class GltfBuilder:
         alpha_cutoff: float | None = None,
         double_sided: bool | None = None,
         unlit: bool = False,
+        extensions: dict[str, dict[str, Any]] | None = None,
     ) -> int:
+        """`extensions`: more material extensions by name (each marked used)."""
         pbr: dict[str, Any] = {}
         for key, val in (
             ("baseColorFactor", base_color),
@@ -229,6 +231,9 @@ class GltfBuilder:
         if emissive_strength is not None:
             self.use_extension("KHR_materials_emissive_strength")
             ext["KHR_materials_emissive_strength"] = {"emissiveStrength": emissive_strength}
+        for name, value in (extensions or {}).items():
+            self.use_extension(name)
+            ext[name] = value
         if ext:
             m["extensions"] = ext
         return self._add("materials", m)

@@ -448,11 +448,11 @@ def test_unknown_required_extension_is_named() -> None:
 
 def test_extension_only_used_is_a_warning_saying_what_is_approximated() -> None:
     b = quad()
-    for name in ("KHR_materials_clearcoat", "KHR_materials_sheen", "EXT_future_thing"):
+    for name in ("KHR_materials_iridescence", "KHR_materials_transmission", "EXT_future_thing"):
         b.use_extension(name)
     warnings = import_gltf(b.glb()).warnings
-    assert any("clearcoat" in w and "ignored" in w for w in warnings)
-    assert any("sheen" in w for w in warnings)
+    assert any("iridescence" in w and "ignored" in w for w in warnings)
+    assert any("transmission" in w for w in warnings)
     assert any("EXT_future_thing" in w for w in warnings)
 
 

@@ -111,8 +111,12 @@ def test_stained_glass_lamp_ktx2_textures_are_decoded() -> None:
         assert (img.shape[1], img.shape[0]) in sizes and img.dtype == np.uint8
         assert img[..., :3].std() > 1.0
     assert not [w for w in scene.warnings if "basisu" in w.lower()]
-    for ext in ("clearcoat", "transmission", "volume", "ior"):  # not drawn yet: warned
+    for ext in ("transmission", "volume"):  # not drawn yet: warned
         assert any(f"KHR_materials_{ext}" in w for w in scene.warnings), ext
+    for ext in ("clearcoat", "ior"):  # drawn (tests/gltf/test_render_layers.py)
+        assert not [w for w in scene.warnings if f"KHR_materials_{ext}" in w], ext
+    coated = [m for m in scene.materials if m.layers.clearcoat > 0]
+    assert coated and any(m.layers.ior != 1.5 for m in scene.materials)
     # KHR_materials_variants is read (scene.gltf.variant): no warning, its names listed.
     assert not [w for w in scene.warnings if "KHR_materials_variants" in w]
     names = [v["name"] for v in doc["extensions"]["KHR_materials_variants"]["variants"]]
