@@ -13,8 +13,9 @@ from typing import Literal
 import numpy as np
 
 # Bump when any output byte for the same request may change.
-CONVENTIONS_VERSION = "cubeprobe-conventions/4"  # 2: shadows, 3: sky light, bounces,
-# 4: KHR_texture_transform as T * R * S, the glTF spec's complete BRDF, energy compensation
+CONVENTIONS_VERSION = "cubeprobe-conventions/5"  # 2: shadows, 3: sky light, bounces,
+# 4: KHR_texture_transform as T * R * S, the glTF spec's complete BRDF, energy compensation,
+# 5: KHR_materials_ior, _specular, _clearcoat and _sheen drawn (files using them change)
 
 SeamMode = Literal["fov", "none"]
 FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
