@@ -26,9 +26,11 @@ SUPPORTED = frozenset(
     }
 )
 APPROXIMATED = {
-    "KHR_materials_transmission": "transmission is ignored: the surface is drawn opaque "
-    "(or with its alpha mode)",
-    "KHR_materials_volume": "volume (thickness, attenuation) is ignored",
+    "KHR_materials_transmission": "approximated: thin-walled, what is behind is seen straight "
+    "through (no refraction, no roughness blur); punctual lights are not transmitted and the "
+    "surface casts a full shadow",
+    "KHR_materials_volume": "approximated: absorption over the thickness (times its texture, "
+    "without the node's scale), no refraction",
     "KHR_materials_iridescence": "iridescence is ignored",
     "KHR_materials_anisotropy": "anisotropy is ignored: the lobe is isotropic",
     "KHR_materials_dispersion": "dispersion is ignored",

@@ -26,6 +26,11 @@ from .gltf_shaders import (
 )
 from .layer_shaders import SHEEN_UNIT
 
+# Alpha stays 1 in every face texel: blend colour only.
+BLEND_FUNC = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
+ONE, ZERO = moderngl.ONE, moderngl.ZERO
+SRC1_COLOR = 0x88F9  # GL_SRC1_COLOR (dual-source blending, core in OpenGL 3.3)
+
 
 def _set(prog: moderngl.Program, name: str, value: Any) -> None:
     if name in prog:  # the GLSL compiler drops uniforms a program does not use
@@ -101,21 +106,16 @@ class GltfDraw:
         ranges = sorted(self.gpu.blend, key=lambda r: -float(np.dot(r.centre - eye, fwd)))
         ctx = self.ctx
         ctx.enable(moderngl.BLEND)
-        # Alpha stays 1 in every face texel: blend colour only.
-        ctx.blend_func = (  # type: ignore[assignment]  # the stub knows only the 2-tuple
-            moderngl.SRC_ALPHA,
-            moderngl.ONE_MINUS_SRC_ALPHA,
-            moderngl.ZERO,
-            moderngl.ONE,
-        )
         fbo.depth_mask = False
         try:
-            self._draw(ranges, eye, planes)
+            self._draw(ranges, eye, planes, blend=True)
         finally:
             fbo.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
-    def _draw(self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray) -> None:
+    def _draw(
+        self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray, blend: bool = False
+    ) -> None:
         ctx = self.ctx
         if self.gpu.sheen_table is not None:
             self.gpu.sheen_table.use(SHEEN_UNIT)
@@ -125,7 +125,12 @@ class GltfDraw:
                 if not runs:
                     continue
                 m = self.gpu.materials[r.material]
-                vao = self.vaos[self.gpu.variants[r.material]]
+                v = self.gpu.variants[r.material]
+                vao = self.vaos[v]
+                if "TRANSMISSION" in v.layers:  # dst * f_trans: what is behind, filtered
+                    ctx.blend_func = (ONE, SRC1_COLOR, ZERO, ONE)  # type: ignore[assignment]
+                elif blend:
+                    ctx.blend_func = BLEND_FUNC  # type: ignore[assignment]
                 self._bind_material(vao.program, m)
                 if m.double_sided:
                     ctx.disable(moderngl.CULL_FACE)
@@ -152,6 +157,9 @@ class GltfDraw:
         _set(prog, "u_clearcoat", (lay.clearcoat, lay.clearcoat_roughness))
         _set(prog, "u_clearcoat_normal_scale", lay.clearcoat_normal_scale)
         _set(prog, "u_sheen", (*lay.sheen_color, lay.sheen_roughness))
+        _set(prog, "u_transmission", lay.transmission)
+        depth = lay.thickness / lay.attenuation_distance  # 0 for an infinite distance
+        _set(prog, "u_attenuation", (*lay.attenuation_color, depth))
         for slot, ref in material_textures(m).items():
             unit = UNITS[slot]
             self.gpu.textures[(ref.image, slot in SRGB_SLOTS)].use(unit)

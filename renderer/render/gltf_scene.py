@@ -111,12 +111,17 @@ def _box_corners(lo: np.ndarray, hi: np.ndarray) -> list[list[float]]:
     return [[float((lo, hi)[k >> b & 1][b]) for b in range(3)] for k in range(8)]
 
 
+def _blended(m: MaterialData) -> bool:
+    """BLEND, or transmissive (drawn over what is behind it, gltf_draw.py)."""
+    return m.alpha_mode == "BLEND" or "TRANSMISSION" in variant(m).layers
+
+
 def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
     t0 = time.perf_counter()
     items = [it for it in scene.items if it.triangle_count]
     mats = scene.materials
-    solid = [it for it in items if mats[it.material].alpha_mode != "BLEND"]
-    blended = [it for it in items if mats[it.material].alpha_mode == "BLEND"]
+    solid = [it for it in items if not _blended(mats[it.material])]
+    blended = [it for it in items if _blended(mats[it.material])]
     by_material: dict[int, list[DrawItem]] = {}
     for it in solid:
         by_material.setdefault(it.material, []).append(it)

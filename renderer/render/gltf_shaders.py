@@ -12,7 +12,13 @@ from dataclasses import dataclass
 
 from ..gltf.model import MaterialData, TextureRef
 from ..skylight.glsl import ENV_GLSL
-from .layer_shaders import LAYER_SETUP, LAYERS_ENV_GLSL, LAYERS_GLSL, SHEEN_UNIT
+from .layer_shaders import (
+    LAYER_SETUP,
+    LAYERS_ENV_GLSL,
+    LAYERS_GLSL,
+    SHEEN_UNIT,
+    TRANSMISSION_OUTPUTS,
+)
 from .shaders import BRDF_GLSL, DIELECTRIC_GLSL, ENV_TERM, light_code
 
 VERTEX_FORMAT = (
@@ -37,6 +43,8 @@ LAYER_SLOTS = (
     "clearcoat_normal",
     "sheen_color",  # RGB
     "sheen_roughness",  # A
+    "transmission",  # R
+    "thickness",  # G
 )
 SLOTS = CORE_SLOTS + LAYER_SLOTS
 UNITS = {slot: unit for unit, slot in enumerate(CORE_SLOTS)}
@@ -99,6 +107,8 @@ uniform float u_specular;
 uniform vec2 u_clearcoat;        // factor, roughness
 uniform float u_clearcoat_normal_scale;
 uniform vec4 u_sheen;            // colour, roughness
+uniform float u_transmission;
+uniform vec4 u_attenuation;      // colour, thickness / attenuation distance
 {layer_samplers}
 {dielectric}
 {uniforms}
@@ -109,7 +119,7 @@ in vec4 v_tangent;
 in vec2 v_uv0;
 in vec2 v_uv1;
 in vec4 v_color;
-out vec4 f_color;
+{outputs}
 {layers_glsl}
 {brdf}
 {layers_env}
@@ -163,6 +173,13 @@ void main() {{
     float a = max(rm.x * rm.x, 1e-3);
     float a2 = a * a;
     vec3 diffuse = base.rgb * (1.0 - metal) / PI;
+#ifdef TRANSMISSION
+    float tr = u_transmission;
+#ifdef TRANSMISSION_TEX
+    tr *= texture(u_transmission_tex, (u_transmission_xf * vec3(TRANSMISSION_UV, 1.0)).xy).r;
+#endif
+    diffuse *= 1.0 - tr;  // mix(diffuse, specular_btdf, transmission)
+#endif
     float NdotV = max(dot(N, V), 1e-4);
     float gv = sqrt(NdotV * NdotV * (1.0 - a2) + a2);
     vec3 s0, s1, cd;
@@ -178,7 +195,12 @@ void main() {{
 #ifdef EMISSIVE_TEX
     emissive *= texture(u_emissive_tex, (u_emissive_xf * vec3(EMISSIVE_UV, 1.0)).xy).rgb;
 #endif
+#ifdef TRANSMISSION
+    f_color = vec4(u_exposure * (lo + emissive) * alpha, alpha);  // premultiplied
+    f_trans = vec4(1.0 - alpha + alpha * transmittance(base.rgb, metal, tr, NdotV, rm.x), 1.0);
+#else
     f_color = vec4(u_exposure * (lo + emissive), alpha);
+#endif
 #endif
 }}
 """
@@ -213,6 +235,10 @@ def material_textures(m: MaterialData) -> dict[str, TextureRef]:
     if "SHEEN" in layer_names(m):
         refs["sheen_color"] = lay.sheen_color_texture
         refs["sheen_roughness"] = lay.sheen_roughness_texture
+    if "TRANSMISSION" in layer_names(m):
+        refs["transmission"] = lay.transmission_texture
+    if "VOLUME" in layer_names(m):
+        refs["thickness"] = lay.thickness_texture
     if m.unlit:  # KHR_materials_unlit: only the base colour counts
         refs = {"base": m.base_color_texture}
     return {slot: ref for slot, ref in refs.items() if ref is not None}
@@ -228,6 +254,10 @@ def layer_names(m: MaterialData) -> tuple[str, ...]:
         names.append("CLEARCOAT")
     if max(m.layers.sheen_color) > 0.0:
         names.append("SHEEN")
+    if m.layers.transmission > 0.0:
+        names.append("TRANSMISSION")
+        if m.layers.thickness > 0.0 and m.layers.attenuation_distance < float("inf"):
+            names.append("VOLUME")
     return tuple(names)
 
 
@@ -277,6 +307,7 @@ def gltf_fs(
             f"uniform sampler2D u_{t}_tex;\nuniform mat3 u_{t}_xf;" for t in LAYER_SLOTS
         ),
         layers_glsl=LAYERS_GLSL if v.layers else "",
+        outputs=TRANSMISSION_OUTPUTS if "TRANSMISSION" in v.layers else "out vec4 f_color;",
         layers_env=LAYERS_ENV_GLSL if v.layers and env else "",
         layer_setup=LAYER_SETUP if v.layers else "",
     )

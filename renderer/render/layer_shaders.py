@@ -10,6 +10,10 @@ from __future__ import annotations
 
 SHEEN_UNIT = 9  # texture unit of the sheen albedo table (renderer/ibl/sheen.py)
 
+# A transmissive material's two outputs, for dual-source blending (ONE, SRC1_COLOR).
+TRANSMISSION_OUTPUTS = """layout(location = 0, index = 0) out vec4 f_color;
+layout(location = 0, index = 1) out vec4 f_trans;"""
+
 LAYERS_GLSL = """
 vec3 g_cc_n;         // the clearcoat's normal
 float g_cc_a2;       // its alpha^2
@@ -30,6 +34,30 @@ float sheen_lambda(float c) {
 }
 float sheen_e(float c) {
     return texture(u_sheen_e, vec2(c, g_sheen_r)).r;
+}
+// KHR_materials_transmission, thin-walled: the fraction of what is behind (already drawn:
+// the opaque scene and the sky) that comes straight through, blended as dst * f_trans.
+// The btdf is tinted by the base colour, under the dielectric's Fresnel (split-sum at n.v),
+// the sheen's scaling and the coat's weight; KHR_materials_volume adds Beer-Lambert
+// absorption over the thickness, attenuationColor^(thickness / attenuationDistance).
+vec3 transmittance(vec3 base, float metal, float tr, float NdotV, float roughness) {
+    vec2 ab = texture(u_dfg, vec2(NdotV, roughness)).rg;
+    vec3 fd = d_f0 * ab.x + ab.y;
+    vec3 t = base * ((1.0 - metal) * tr * (1.0 - d_w * max(max(fd.r, fd.g), fd.b)));
+#ifdef VOLUME
+    float thickness = u_attenuation.a;
+#ifdef THICKNESS_TEX
+    thickness *= texture(u_thickness_tex, (u_thickness_xf * vec3(THICKNESS_UV, 1.0)).xy).g;
+#endif
+    t *= pow(u_attenuation.rgb, vec3(thickness));
+#endif
+#ifdef SHEEN
+    t *= max(1.0 - g_sheen_ev, 0.0);
+#endif
+#ifdef CLEARCOAT
+    t *= 1.0 - g_cc_w;
+#endif
+    return t;
 }
 vec3 layered(vec3 f, vec3 N, vec3 V, vec3 L) {
 #ifdef SHEEN

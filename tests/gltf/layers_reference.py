@@ -63,6 +63,16 @@ def _ess_grid(rough: float) -> tuple[np.ndarray, np.ndarray]:
     return cosv, np.array(out)
 
 
+def split_sum(cos: float, rough: float) -> tuple[float, float]:
+    """(A, B) of the split sum at n.v = cos: F0 * A + B is the lobe's albedo with Schlick."""
+    dirs, c, dw = _hemisphere()
+    v = np.array([math.sqrt(1 - cos * cos), 0.0, cos])
+    h = (dirs + v) / np.linalg.norm(dirs + v, axis=-1, keepdims=True)
+    w = ggx(c, np.array(cos), h[..., 2], rough) * c * dw
+    fc = (1 - np.clip(np.sum(h * v, axis=-1), 0, 1)) ** 5
+    return float(np.sum(w * (1 - fc))), float(np.sum(w * fc))
+
+
 def ess(cos: np.ndarray, rough: float) -> np.ndarray:
     grid, e = _ess_grid(rough)
     return np.asarray(np.interp(cos, grid, e))

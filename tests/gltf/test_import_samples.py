@@ -111,8 +111,10 @@ def test_stained_glass_lamp_ktx2_textures_are_decoded() -> None:
         assert (img.shape[1], img.shape[0]) in sizes and img.dtype == np.uint8
         assert img[..., :3].std() > 1.0
     assert not [w for w in scene.warnings if "basisu" in w.lower()]
-    for ext in ("transmission", "volume"):  # not drawn yet: warned
-        assert any(f"KHR_materials_{ext}" in w for w in scene.warnings), ext
+    for ext in ("transmission", "volume"):  # drawn, approximated: the warning says how
+        assert any(f"KHR_materials_{ext}: approximated" in w for w in scene.warnings), ext
+    assert not [w for w in scene.warnings if "ignored" in w]
+    assert any(m.layers.transmission > 0 and m.layers.thickness > 0 for m in scene.materials)
     for ext in ("clearcoat", "ior"):  # drawn (tests/gltf/test_render_layers.py)
         assert not [w for w in scene.warnings if f"KHR_materials_{ext}" in w], ext
     coated = [m for m in scene.materials if m.layers.clearcoat > 0]
@@ -133,7 +135,8 @@ def test_lights_punctual_lamp_has_five_point_lights() -> None:
     scene = load("LightsPunctualLamp")
     assert [light.type for light in scene.lights] == ["point"] * 5
     assert all(light.intensity > 0 for light in scene.lights)
-    assert any("KHR_materials_transmission" in w for w in scene.warnings)
+    assert any("KHR_materials_transmission: approximated" in w for w in scene.warnings)
+    assert not [w for w in scene.warnings if "ignored" in w]
     # Each light sits at its node's translation (the matrices' last column in the file) and
     # shines along its node's -Z, which these matrices (a -90 degree turn about X) send to -Y.
     assert scene.lights[1].position == pytest.approx((0.17545623, -0.76421988, -0.00570408))

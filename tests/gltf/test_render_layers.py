@@ -15,7 +15,7 @@ import pytest
 from renderer.gltf import import_gltf
 from tests.analytic import srgb8, texel_directions
 from tests.gltf.builder import GltfBuilder, quad_arrays
-from tests.gltf.layers_reference import Mat, radiance
+from tests.gltf.layers_reference import Mat, radiance, split_sum
 from tests.gltf.render_probe import render_levels
 
 N = 24
@@ -125,3 +125,49 @@ def test_layered_plane_is_the_spec_model(name: str) -> None:
         core = {k: v for k, v in asdict(m).items() if k in ("base", "metallic", "roughness")}
         plain, _ = expected(Mat(**core))
         assert np.abs(plain - want)[hit].max() >= 10
+
+
+def _glass_over_backdrop(glass: dict[str, Any], behind: tuple[float, float, float]) -> bytes:
+    """An unlit backdrop of colour `behind` at z = -4 seen through a quad at z = -2."""
+    b = GltfBuilder()
+    pos, uv, idx = quad_arrays(2.0, 2.0)
+    normals = np.tile([0.0, 0.0, 1.0], (4, 1)).astype(np.float32)
+    back = b.add_material(base_color=(*behind, 1.0), unlit=True)
+    for mat, z, size in ((b.add_material(**glass), -2.0, 1.0), (back, -4.0, 4.0)):
+        prim = b.primitive(pos * size, idx, normals=normals, uv0=uv, material=mat)
+        b.add_node(mesh=b.add_mesh([prim]), translation=(0.0, 0.0, z), root=True)
+    return b.glb()
+
+
+@pytest.mark.parametrize("volume", [False, True])
+def test_transmission_filters_what_is_behind(volume: bool) -> None:
+    """Straight ahead (n.v = 1, no light, black sky) the glass shows only the backdrop,
+    times base * (1 - metallic) * transmission * (1 - (F0 A + B)) (the spec's btdf under
+    fresnel_mix, split-sum at n.v), and with KHR_materials_volume times
+    attenuationColor^(thickness / attenuationDistance)."""
+    base, behind, tr, rough, ior = (0.9, 0.6, 0.3), (0.5, 0.8, 1.0), 0.8, 0.3, 1.7
+    exts: dict[str, dict[str, Any]] = {
+        "KHR_materials_transmission": {"transmissionFactor": tr},
+        "KHR_materials_ior": {"ior": ior},
+    }
+    colour, thickness, distance = np.array([0.4, 0.9, 0.7]), 0.5, 0.8
+    if volume:
+        exts["KHR_materials_volume"] = {
+            "thicknessFactor": thickness,
+            "attenuationDistance": distance,
+            "attenuationColor": colour.tolist(),
+        }
+    glass = {"base_color": (*base, 1.0), "metallic": 0.0, "roughness": rough, "extensions": exts}
+    data = _glass_over_backdrop(glass, behind)
+    levels, _ = render_levels(data, N, "fov", scene={"bounces": 0, "sky_light": 0.0})
+    got = levels[0][5, N // 2 - 2 : N // 2 + 2, N // 2 - 2 : N // 2 + 2, :3].astype(np.int64)
+    a, b_ = split_sum(0.999, rough)
+    f0 = ((ior - 1) / (ior + 1)) ** 2
+    t = np.asarray(base) * tr * (1 - (f0 * a + b_))
+    if volume:
+        t = t * colour ** (thickness / distance)
+    want = srgb8(t * np.asarray(behind))
+    assert np.abs(got - want).max() <= 2, (got[0, 0], want)
+    assert not [w for w in import_gltf(data).warnings if "ignored" in w]
+    # Not vacuous: an opaque quad (or no filtering) is far from it.
+    assert np.abs(srgb8(np.asarray(behind)) - want).min() >= 20
