@@ -18,8 +18,10 @@ from .layer_shaders import (
     LAYERS_GLSL,
     SHEEN_UNIT,
     TRANSMISSION_OUTPUTS,
+    env_term,
+    layer_names,
 )
-from .shaders import BRDF_GLSL, DIELECTRIC_GLSL, ENV_TERM, light_code
+from .shaders import BRDF_GLSL, DIELECTRIC_GLSL, light_code
 
 VERTEX_FORMAT = (
     "3f 3f 4f 2f 2f 4f",
@@ -244,23 +246,6 @@ def material_textures(m: MaterialData) -> dict[str, TextureRef]:
     return {slot: ref for slot, ref in refs.items() if ref is not None}
 
 
-def layer_names(m: MaterialData) -> tuple[str, ...]:
-    """The layers a material draws: a clearcoat of factor 0, or a sheen of colour 0, is
-    none (the specs: the layer is disabled)."""
-    if m.unlit:
-        return ()
-    names = []
-    if m.layers.clearcoat > 0.0:
-        names.append("CLEARCOAT")
-    if max(m.layers.sheen_color) > 0.0:
-        names.append("SHEEN")
-    if m.layers.transmission > 0.0:
-        names.append("TRANSMISSION")
-        if m.layers.thickness > 0.0 and m.layers.attenuation_distance < float("inf"):
-            names.append("VOLUME")
-    return tuple(names)
-
-
 def variant(m: MaterialData) -> Variant:
     return Variant(
         tuple((slot, ref.texcoord) for slot, ref in material_textures(m).items()),
@@ -302,7 +287,7 @@ def gltf_fs(
         brdf=BRDF_GLSL,
         dielectric=DIELECTRIC_GLSL,
         env_glsl=ENV_GLSL if env else "",
-        env=_env_term(v, env),
+        env=env_term(v.layers, env),
         layer_samplers="\n".join(
             f"uniform sampler2D u_{t}_tex;\nuniform mat3 u_{t}_xf;" for t in LAYER_SLOTS
         ),
@@ -311,13 +296,3 @@ def gltf_fs(
         layers_env=LAYERS_ENV_GLSL if v.layers and env else "",
         layer_setup=LAYER_SETUP if v.layers else "",
     )
-
-
-def _env_term(v: Variant, env: bool) -> str:
-    if not env:
-        return ""
-    term = ENV_TERM.format(roughness="rm.x")
-    if v.layers:  # the clearcoat and sheen over the base's environment light
-        term = term.replace("lo += env_light(", "lo += layered_env(env_light(")
-        term = term.replace(");", "), N, V);")
-    return term

@@ -8,6 +8,9 @@ clearcoat * Fc) with Fc = F(0.04) on the coat normal's n.v and coat = D Vis n.l 
 
 from __future__ import annotations
 
+from ..gltf.model import MaterialData
+from .shaders import ENV_TERM
+
 SHEEN_UNIT = 9  # texture unit of the sheen albedo table (renderer/ibl/sheen.py)
 
 # A transmissive material's two outputs, for dual-source blending (ONE, SRC1_COLOR).
@@ -157,3 +160,31 @@ LAYER_SETUP = """
     g_sheen_ev = max(max(g_sheen.r, g_sheen.g), g_sheen.b) * sheen_e(max(dot(N, V), 1e-4));
 #endif
 """
+
+
+def layer_names(m: MaterialData) -> tuple[str, ...]:
+    """The layers a material draws: a clearcoat of factor 0, or a sheen of colour 0, is
+    none (the specs: the layer is disabled)."""
+    if m.unlit:
+        return ()
+    names = []
+    if m.layers.clearcoat > 0.0:
+        names.append("CLEARCOAT")
+    if max(m.layers.sheen_color) > 0.0:
+        names.append("SHEEN")
+    if m.layers.transmission > 0.0:
+        names.append("TRANSMISSION")
+        if m.layers.thickness > 0.0 and m.layers.attenuation_distance < float("inf"):
+            names.append("VOLUME")
+    return tuple(names)
+
+
+def env_term(layers: tuple[str, ...], env: bool) -> str:
+    """The environment line of the glTF program, the layers over it when there are any."""
+    if not env:
+        return ""
+    term = ENV_TERM.format(roughness="rm.x")
+    if layers:  # the clearcoat and sheen over the base's environment light
+        term = term.replace("lo += env_light(", "lo += layered_env(env_light(")
+        term = term.replace(");", "), N, V);")
+    return term
