@@ -68,6 +68,7 @@ class GltfDraw:
         self.ctx, self.gpu = ctx, gpu
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
+        self.dual: set[Variant] = set()  # programs with a transmittance output (f_trans)
         for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
             prog = program(gltf_fs(v, *counts, shadows=shadows, env=env), GLTF_VS)
             _set(prog, "u_eye", tuple(eye))
@@ -77,6 +78,8 @@ class GltfDraw:
                 _set(prog, f"u_{slot}_tex", UNITS[slot])
             _set(prog, "u_sheen_e", SHEEN_UNIT)
             light_uniforms.write_uniforms(prog, lights)
+            if "TRANSMISSION" in v.layers and "u_transmission" in prog:  # not the sky mask's
+                self.dual.add(v)
             self.vaos[v] = scope.add(
                 ctx.vertex_array(
                     prog,
@@ -127,7 +130,7 @@ class GltfDraw:
                 m = self.gpu.materials[r.material]
                 v = self.gpu.variants[r.material]
                 vao = self.vaos[v]
-                if "TRANSMISSION" in v.layers:  # dst * f_trans: what is behind, filtered
+                if v in self.dual:  # dst * f_trans: what is behind, filtered
                     ctx.blend_func = (ONE, SRC1_COLOR, ZERO, ONE)  # type: ignore[assignment]
                 elif blend:
                     ctx.blend_func = BLEND_FUNC  # type: ignore[assignment]
