@@ -17,6 +17,7 @@ from tests.analytic import srgb8, texel_directions
 from tests.gltf.builder import GltfBuilder, quad_arrays
 from tests.gltf.layers_reference import Mat, radiance, split_sum
 from tests.gltf.render_probe import render_levels
+from tests.readers import gltf_validator
 
 N = 24
 TO_LIGHT = np.array([0.5, 1.0, 0.3]) / np.linalg.norm([0.5, 1.0, 0.3])
@@ -171,3 +172,23 @@ def test_transmission_filters_what_is_behind(volume: bool) -> None:
     assert not [w for w in import_gltf(data).warnings if "ignored" in w]
     # Not vacuous: an opaque quad (or no filtering) is far from it.
     assert np.abs(srgb8(np.asarray(behind)) - want).min() >= 20
+
+
+def test_the_generated_assets_pass_the_khronos_validator() -> None:
+    """One file per extension these tests render (each node start costs a second)."""
+    glass = {
+        "base_color": (0.9, 0.6, 0.3, 1.0),
+        "extensions": {
+            "KHR_materials_transmission": {"transmissionFactor": 0.8},
+            "KHR_materials_volume": {
+                "thicknessFactor": 0.5,
+                "attenuationDistance": 0.8,
+                "attenuationColor": [0.4, 0.9, 0.7],
+            },
+        },
+    }
+    files = [plane_glb(CASES[k]) for k in ("specular-colour", "clearcoat", "sheen")]
+    files.append(_glass_over_backdrop(glass, (0.5, 0.8, 1.0)))
+    for data in files:
+        report = gltf_validator(data)
+        assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
