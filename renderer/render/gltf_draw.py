@@ -14,7 +14,22 @@ from ..gltf.model import MaterialData
 from . import lights as light_uniforms
 from .gl_samplers import GLSampler
 from .gltf_scene import DrawRange, GpuScene
-from .gltf_shaders import GLTF_VS, SLOTS, UNITS, VERTEX_FORMAT, Variant, gltf_fs, material_textures
+from .gltf_shaders import (
+    GLTF_VS,
+    SLOTS,
+    SRGB_SLOTS,
+    UNITS,
+    VERTEX_FORMAT,
+    Variant,
+    gltf_fs,
+    material_textures,
+)
+from .layer_shaders import SHEEN_UNIT
+
+# Alpha stays 1 in every face texel: blend colour only.
+BLEND_FUNC = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
+ONE, ZERO = moderngl.ONE, moderngl.ZERO
+SRC1_COLOR = 0x88F9  # GL_SRC1_COLOR (dual-source blending, core in OpenGL 3.3)
 
 
 def _set(prog: moderngl.Program, name: str, value: Any) -> None:
@@ -53,6 +68,7 @@ class GltfDraw:
         self.ctx, self.gpu = ctx, gpu
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
+        self.dual: set[Variant] = set()  # programs with a transmittance output (f_trans)
         for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
             prog = program(gltf_fs(v, counts, shadows=shadows, env=env), GLTF_VS)
             _set(prog, "u_eye", tuple(eye))
@@ -60,7 +76,10 @@ class GltfDraw:
             _set(prog, "u_exposure", exposure)
             for slot in SLOTS:
                 _set(prog, f"u_{slot}_tex", UNITS[slot])
+            _set(prog, "u_sheen_e", SHEEN_UNIT)
             light_uniforms.write_uniforms(prog, lights)
+            if "TRANSMISSION" in v.layers and "u_transmission" in prog:  # not the sky mask's
+                self.dual.add(v)
             self.vaos[v] = scope.add(
                 ctx.vertex_array(
                     prog,
@@ -90,29 +109,31 @@ class GltfDraw:
         ranges = sorted(self.gpu.blend, key=lambda r: -float(np.dot(r.centre - eye, fwd)))
         ctx = self.ctx
         ctx.enable(moderngl.BLEND)
-        # Alpha stays 1 in every face texel: blend colour only.
-        ctx.blend_func = (  # type: ignore[assignment]  # the stub knows only the 2-tuple
-            moderngl.SRC_ALPHA,
-            moderngl.ONE_MINUS_SRC_ALPHA,
-            moderngl.ZERO,
-            moderngl.ONE,
-        )
         fbo.depth_mask = False
         try:
-            self._draw(ranges, eye, planes)
+            self._draw(ranges, eye, planes, blend=True)
         finally:
             fbo.depth_mask = True
             ctx.disable(moderngl.BLEND)
 
-    def _draw(self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray) -> None:
+    def _draw(
+        self, ranges: list[DrawRange], eye: np.ndarray, planes: np.ndarray, blend: bool = False
+    ) -> None:
         ctx = self.ctx
+        if self.gpu.sheen_table is not None:
+            self.gpu.sheen_table.use(SHEEN_UNIT)
         try:
             for r in ranges:
                 runs = r.runs(eye, planes)
                 if not runs:
                     continue
                 m = self.gpu.materials[r.material]
-                vao = self.vaos[self.gpu.variants[r.material]]
+                v = self.gpu.variants[r.material]
+                vao = self.vaos[v]
+                if v in self.dual:  # dst * f_trans: what is behind, filtered
+                    ctx.blend_func = (ONE, SRC1_COLOR, ZERO, ONE)  # type: ignore[assignment]
+                elif blend:
+                    ctx.blend_func = BLEND_FUNC  # type: ignore[assignment]
                 self._bind_material(vao.program, m)
                 if m.double_sided:
                     ctx.disable(moderngl.CULL_FACE)
@@ -132,9 +153,19 @@ class GltfDraw:
         _set(prog, "u_normal_scale", m.normal_scale)
         _set(prog, "u_occlusion_strength", m.occlusion_strength)
         _set(prog, "u_alpha_cutoff", m.alpha_cutoff)
+        lay = m.layers
+        _set(prog, "u_f0", lay.dielectric_f0)
+        _set(prog, "u_specular_color", tuple(lay.specular_color))
+        _set(prog, "u_specular", lay.specular)
+        _set(prog, "u_clearcoat", (lay.clearcoat, lay.clearcoat_roughness))
+        _set(prog, "u_clearcoat_normal_scale", lay.clearcoat_normal_scale)
+        _set(prog, "u_sheen", (*lay.sheen_color, lay.sheen_roughness))
+        _set(prog, "u_transmission", lay.transmission)
+        depth = lay.thickness / lay.attenuation_distance  # 0 for an infinite distance
+        _set(prog, "u_attenuation", (*lay.attenuation_color, depth))
         for slot, ref in material_textures(m).items():
             unit = UNITS[slot]
-            self.gpu.textures[(ref.image, slot in ("base", "emissive"))].use(unit)
+            self.gpu.textures[(ref.image, slot in SRGB_SLOTS)].use(unit)
             self.gpu.samplers[ref.sampler].use(unit)
             xf = np.asarray(ref.transform, dtype=np.float64).reshape(3, 3)
             _write(prog, f"u_{slot}_xf", np.ascontiguousarray(xf.T, dtype="f4").tobytes())
