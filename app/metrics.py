@@ -180,6 +180,13 @@ class _StateCollector(Collector):
             for outcome in ("hit", "staged", "restaged", "missing"):
                 inputs.add_metric([outcome], counts.get(f"input_{outcome}", 0))
             yield inputs
+        if "requeued_lost" in counts:  # a remote executor's reaper (app/scaleout/reaper.py)
+            yield CounterMetricFamily(
+                "cubeprobe_remote_tasks_requeued",
+                "Tasks this replica put back on their queue because the worker holding them "
+                "stopped renewing its task lease (its machine died or stopped).",
+                value=counts["requeued_lost"],
+            )
         yield CounterMetricFamily(
             "cubeprobe_scene_affinity",
             "glTF renders taken by a worker that had rendered their scene recently.",

@@ -178,6 +178,12 @@ class ServiceSettings(RenderLimits):
     lease_s: float = Field(
         10.0, gt=0, description="Lease on a key being rendered; renewed every third of it."
     )
+    task_lease_s: float = Field(
+        4.0,
+        gt=0,
+        description="Lease a worker holds on each task it has taken, renewed every quarter of "
+        "it; a task whose lease expired (its machine died or stopped) is put back on its queue.",
+    )
     input_ttl_s: float = Field(
         1800.0,
         gt=0,

@@ -49,6 +49,7 @@ from .health import ClusterHealth
 from .inputs import FIELDS, InputStager, InputUnknown, inputs_of
 from .promotion import Promotions, QueuedJob
 from .publish import task_envelope
+from .reaper import Reaper
 from .results import ResultListener, missing_input, task_failure
 
 if TYPE_CHECKING:
@@ -73,6 +74,7 @@ class CeleryExecutor:
         on_remote: Callable[[float], None] | None = None,
         readers: Mapping[str, Callable[[str], bytes]] | None = None,
         input_ttl_s: float = 1800.0,
+        task_lease_s: float = 4.0,
     ) -> None:
         import redis.asyncio
 
@@ -92,6 +94,7 @@ class CeleryExecutor:
         )
         self.health = ClusterHealth(self.redis, broker_url, self.capacity)
         self.results = ResultListener(self.redis, self.health.down)
+        self.reaper = Reaper(self.redis, task_lease_s)  # a lost worker's tasks put back
         self.promotions = Promotions(tier.client, self.results, self._publish, self._may_send)
         # inputs go to the shared tier's Redis, where the workers read results and inputs
         self.inputs = InputStager(tier.client, input_ttl_s, readers or {}, self.wait_s + 60)
@@ -131,7 +134,8 @@ class CeleryExecutor:
 
     def status(self) -> ExecutorStatus:
         local = self.fallback.status() if self.fallback is not None else None
-        return self.health.status({**self._counts, **self.inputs.counts}, local)
+        counts = {**self._counts, **self.inputs.counts, "requeued_lost": self.reaper.requeued}
+        return self.health.status(counts, local)
 
     def stage_upload(self, kind: str, ident: str) -> None:
         """After POST /scenes or /images: put the file into Redis for the workers now, so the
@@ -281,6 +285,7 @@ class CeleryExecutor:
 
         try:
             await self.results.sweep()
+            await self.reaper.reap(_REFRESH_S)
         except (RedisError, OSError) as exc:
             self.health.down(exc)
         await self.health.refresh()

@@ -67,6 +67,7 @@ def remote_executor(
         on_remote=metrics.observe_remote,
         readers=readers,
         input_ttl_s=settings.input_ttl_s,
+        task_lease_s=settings.task_lease_s,
     )
 
 

@@ -17,8 +17,8 @@ def add_worker_parser(sub: Any) -> None:
         help="run render workers for remote `cubeprobe serve` replicas (Celery + Redis)",
         description="A Celery worker: --concurrency processes, each with its own GL context, "
         "taking interactive renders before batch ones. Also reads CUBEPROBE_RENDER_DEADLINE_S, "
-        "CUBEPROBE_RECYCLE_AFTER, CUBEPROBE_SHARED_CACHE_BYTES, CUBEPROBE_INPUT_TTL_S and the "
-        "worker scene and image cache sizes (docs/scaleout.md).",
+        "CUBEPROBE_RECYCLE_AFTER, CUBEPROBE_TASK_LEASE_S, CUBEPROBE_SHARED_CACHE_BYTES, "
+        "CUBEPROBE_INPUT_TTL_S and the worker scene and image cache sizes (docs/scaleout.md).",
     )
     worker.add_argument("--broker", help="redis://host:port/db (CUBEPROBE_BROKER_URL)")
     worker.add_argument(
@@ -63,6 +63,7 @@ def run_worker(args: argparse.Namespace) -> int:
         from .celery_app import QUEUES, make_celery
         from .process import WorkerConfig
         from .task import install_worker
+        from .task_lease import install_leases
     except ImportError as exc:
         print(f"cubeprobe worker: {exc}; install the 'scale' extra", file=sys.stderr)
         return 2
@@ -77,6 +78,7 @@ def run_worker(args: argparse.Namespace) -> int:
     )
     app = make_celery(settings.broker_url, settings.render_deadline_s, settings.recycle_after)
     install_worker(app, config)
+    install_leases(app, settings.broker_url, settings.task_lease_s)
     name = args.name or f"cubeprobe@{socket.gethostname()}-{os.getpid()}"
     argv = [
         "worker",

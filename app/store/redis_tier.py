@@ -34,11 +34,16 @@ _CLOCK = "cubeprobe:result-clock"
 _KEYS = (_SIZES, _TOTAL, _LRU, _CLOCK)
 _SKIP_AFTER_ERROR_S = 1.0
 
-# ARGV: key, entry, budget, prefix. Returns {evicted, total bytes, entries}.
+# ARGV: key, entry, budget, prefix. Returns {evicted, total bytes, entries}. An entry
+# already stored is kept (results are idempotent under their content key).
 PUT_LUA = """
 local key, blob, budget, prefix = ARGV[1], ARGV[2], tonumber(ARGV[3]), ARGV[4]
 local size = string.len(blob)
 if size > budget then return {0, tonumber(redis.call('GET', KEYS[2]) or 0), 0} end
+if redis.call('EXISTS', prefix .. key) == 1 then  -- written once: a late or second put
+  redis.call('ZADD', KEYS[3], redis.call('INCR', KEYS[4]), key)  -- only marks it used
+  return {0, tonumber(redis.call('GET', KEYS[2]) or 0), redis.call('HLEN', KEYS[1])}
+end
 local old = redis.call('HGET', KEYS[1], key)
 if old then redis.call('DECRBY', KEYS[2], old) end
 redis.call('SET', prefix .. key, blob)

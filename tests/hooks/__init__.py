@@ -11,7 +11,13 @@ from pathlib import Path
 from typing import Any
 
 HOOKS_DIR = str(Path(__file__).resolve().parent)
-NAMES = ("render_delay_s", "render_delay_min_size", "kill_on_exposure", "broken_after")
+NAMES = (
+    "render_delay_s",
+    "render_delay_min_size",
+    "render_hold_file",
+    "kill_on_exposure",
+    "broken_after",
+)
 
 
 def split_hooks(settings: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:

@@ -4,6 +4,8 @@ workers and pools the tests start; their render processes inherit both):
 
 - CPTEST_RENDER_DELAY_S: each render sleeps this long first, so renders overlap or can be
   killed midway;
+- CPTEST_RENDER_HOLD_FILE: each render first waits until this file exists (the test that
+  created the process releases it), so a render lasts until the test has done its part;
 - CPTEST_RENDER_DELAY_MIN_SIZE: only renders of at least this face size are delayed;
 - CPTEST_KILL_ON_EXPOSURE: a render of a request with this exposure SIGKILLs its process;
 - CPTEST_BROKEN_AFTER: every render after this many in a process raises (a GL context gone bad).
@@ -40,6 +42,7 @@ def _wrap(module: ModuleType) -> None:
     min_size = _number("CPTEST_RENDER_DELAY_MIN_SIZE") or 0
     kill_on = _number("CPTEST_KILL_ON_EXPOSURE")
     broken_after = int(_number("CPTEST_BROKEN_AFTER") or 0)
+    hold_file = os.environ.get("CPTEST_RENDER_HOLD_FILE")
     served = -1  # the warm-up is not counted
 
     @functools.wraps(render)
@@ -47,6 +50,8 @@ def _wrap(module: ModuleType) -> None:
         nonlocal served
         served += 1
         if served:
+            while hold_file and not os.path.exists(hold_file):
+                time.sleep(0.01)
             if delay_s and req.size >= min_size:
                 time.sleep(delay_s)
             if kill_on is not None and req.exposure == kill_on:
