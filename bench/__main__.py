@@ -19,6 +19,7 @@ SECTIONS = [
     ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
     ("Skip and share: the defaults against the plain probe", "bench.share_bench"),
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
+    ("Failover: a stopped worker's task redelivered; the remote miss", "bench.failover_bench"),
     ("Lighting against Mitsuba 3: error and cost per scene and light", "bench.lighting_reference"),
 ]
 
