@@ -58,8 +58,9 @@ def make_celery(
         task_publish_retry=False,
         broker_transport_options={
             "queue_order_strategy": "priority",
-            # a task unacknowledged this long (its whole worker host died) is delivered again;
-            # longer than any render can run, as it is killed at the deadline
+            # a task unacknowledged this long is delivered again; longer than any render can
+            # run, as it is killed at the deadline. Only a backstop: a lost machine's tasks are
+            # put back by the replicas' reaper once their task leases expire (reaper.py)
             "visibility_timeout": int(deadline_s * 2 + 60),
             "socket_connect_timeout": 2,
         },
