@@ -194,11 +194,11 @@ def run(quick: bool = False, against: Path | None = None) -> str:
         lines.append("")
         lines.append(f"miss N=64, {n} in turns                  p50 ms   added ms  goal")
         lines.append(f"  local pool (L)                     {_p50(t_local):8.2f}")
-        lines.append(f"  remote worker, leases on (R)       {_p50(t_remote):8.2f}   "
-                     f"{_p50(t_remote) - _p50(t_local):8.2f}")  # fmt: skip
+        total = _p50(t_remote) - _p50(t_local)  # the goal, as bench/scaleout_bench.py's
+        lines.append(f"  remote worker, leases on (R)       {_p50(t_remote):8.2f}   {total:8.2f}"
+                     f"  <= {GOAL_MS:g} {'met' if total <= GOAL_MS else 'NOT met'}")  # fmt: skip
         lines.append(f"  in the server less render, L       {_p50(spent_l):8.2f}")
-        lines.append(f"  in the server less render, R       {_p50(spent_r):8.2f}   {added:8.2f}"
-                     f"  <= {GOAL_MS:g} {'met' if added <= GOAL_MS else 'NOT met'}")  # fmt: skip
+        lines.append(f"  in the server less render, R       {_p50(spent_r):8.2f}   {added:8.2f}")
         if t_base:
             spent_b, _ = _logged(tmp / "baseline.log", n)
             lines.append(f"  remote, --against tree (no leases) {_p50(t_base[0]):8.2f}   "
