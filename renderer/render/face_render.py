@@ -22,6 +22,7 @@ from ..skylight import EnvironmentCache
 from ..skylight.glsl import DFG_UNIT
 from . import lights as light_uniforms
 from . import shaders, shadow_cache, shadow_pass
+from .chunks import DEFAULT_CHUNK_TRIANGLES
 from .environment import SkyImageCache
 from .face_passes import FacePasses, finish_level
 from .geometry import SceneGeometry, build_geometry
@@ -47,6 +48,7 @@ class CubeRenderer(FacePasses):
         self,
         ctx: moderngl.Context | None = None,
         scene_cache_bytes: int = DEFAULT_SCENE_CACHE_BYTES,
+        chunk_triangles: int = DEFAULT_CHUNK_TRIANGLES,
     ) -> None:
         self.ctx = ctx or get_context()
         self.max_samples = int(self.ctx.info["GL_MAX_SAMPLES"])
@@ -57,7 +59,7 @@ class CubeRenderer(FacePasses):
         self.programs = GLCache(capacity=16)
         # Every program one render uses stays until it ends (nbytes 1 each: trim() bounds them).
         self.gltf_programs = GLCache(capacity=1 << 30, max_bytes=MAX_GLTF_PROGRAMS, keep=1 << 30)
-        self.scenes = SceneCache(self.ctx, scene_cache_bytes)
+        self.scenes = SceneCache(self.ctx, scene_cache_bytes, chunk_triangles)
         self.sky_images = SkyImageCache(self.ctx)  # image backgrounds (pipeline loads)
         # A pass uses up to three targets (draw, resolve, filtered); they stay while it runs.
         self.targets = GLCache(capacity=6, max_bytes=MAX_CACHED_TARGET_BYTES, keep=3)

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..gltf.model import MaterialData
 from . import lights as light_uniforms
+from .chunks import MultiDraw
 from .gl_samplers import GLSampler
 from .gltf_scene import DrawRange, GpuScene
 from .gltf_shaders import GLTF_VS, SLOTS, UNITS, VERTEX_FORMAT, Variant, gltf_fs, material_textures
@@ -51,6 +52,7 @@ class GltfDraw:
         env: bool = False,
     ) -> None:
         self.ctx, self.gpu = ctx, gpu
+        self.multi = MultiDraw(ctx, scope)
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
         for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
@@ -118,8 +120,7 @@ class GltfDraw:
                     ctx.disable(moderngl.CULL_FACE)
                 else:
                     ctx.enable(moderngl.CULL_FACE)
-                for first, count in runs:
-                    vao.render(moderngl.TRIANGLES, vertices=count, first=first)
+                self.multi.draw(vao, runs)
         finally:  # the context outlives this render: leave no culling or sampler behind
             ctx.disable(moderngl.CULL_FACE)
             for unit in UNITS.values():

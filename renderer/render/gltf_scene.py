@@ -17,6 +17,7 @@ import numpy as np
 
 from ..gltf.bake import column_bounds
 from ..gltf.model import DrawItem, ImportedScene, MaterialData
+from .chunks import DEFAULT_CHUNK_TRIANGLES, Chunks, split
 from .gl_samplers import GLSampler
 from .gltf_shaders import FLOATS_PER_VERTEX, Variant, material_textures, variant
 
@@ -31,27 +32,18 @@ class DrawRange:
     material: int
     lo: np.ndarray  # world bounds of what the range draws
     hi: np.ndarray
-    # The items it is made of, back to back: (first, count) and their corners (k, 8, 3),
-    # so that a face draws only the runs of items inside its frustum.
+    # The items it is made of, back to back: (first, count) and their corners (k, 8, 3)
+    # (shadow_gltf groups casters by item).
     parts: tuple[tuple[int, int], ...] = ()
     corners: np.ndarray = field(default_factory=lambda: np.zeros((0, 8, 3)))
+    chunks: Chunks | None = None  # the items' chunks (chunks.py), what a face culls
 
     def runs(self, eye: np.ndarray, planes: np.ndarray) -> list[tuple[int, int]]:
-        """(first, count) of the runs of consecutive items not wholly outside one of the
+        """(first, count) of the runs of consecutive chunks not wholly outside one of the
         frustum's side `planes` (4, 3: inward normals through the eye)."""
-        if len(self.parts) <= 1:
+        if self.chunks is None:
             return [(self.first, self.count)]
-        d = (self.corners - eye) @ planes.T  # (k, 8, 4)
-        visible = ~np.any(np.all(d < 0, axis=1), axis=1)
-        out: list[tuple[int, int]] = []
-        for (first, count), seen in zip(self.parts, visible, strict=True):
-            if not seen:
-                continue
-            if out and out[-1][0] + out[-1][1] == first:
-                out[-1] = (out[-1][0], out[-1][1] + count)
-            else:
-                out.append((first, count))
-        return out
+        return self.chunks.runs(eye, planes)
 
     @property
     def centre(self) -> np.ndarray:
@@ -106,7 +98,11 @@ def _box_corners(lo: np.ndarray, hi: np.ndarray) -> list[list[float]]:
     return [[float((lo, hi)[k >> b & 1][b]) for b in range(3)] for k in range(8)]
 
 
-def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
+def upload(
+    ctx: moderngl.Context, scene: ImportedScene, chunk_triangles: int = DEFAULT_CHUNK_TRIANGLES
+) -> GpuScene:
+    """`chunk_triangles`: the most triangles of one item a face or shadow tile culls as one
+    (0: none culled, chunks.DEFAULT_CHUNK_TRIANGLES)."""
     t0 = time.perf_counter()
     items = [it for it in scene.items if it.triangle_count]
     mats = scene.materials
@@ -120,13 +116,16 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
     base = first = 0
     for group in groups:
         start = first
-        parts, corners = [], []
+        parts, corners, chunks = [], [], []
         for it in group:
             block = _vertices(it)
             verts.append(block)
             idx.append(it.indices.astype(np.uint32) + np.uint32(base))
             parts.append((first, len(it.indices)))
-            corners.append(_box_corners(*column_bounds(it.positions)))
+            lo, hi = column_bounds(it.positions)
+            corners.append(_box_corners(lo, hi))
+            if chunk_triangles > 0:
+                chunks.append(split(it.positions, it.indices, first, chunk_triangles, lo, hi))
             base += len(it.positions)
             first += len(it.indices)
         box = np.asarray(corners, dtype=np.float64)
@@ -140,6 +139,7 @@ def upload(ctx: moderngl.Context, scene: ImportedScene) -> GpuScene:
                 hi,
                 tuple(parts),
                 box,
+                Chunks.join(chunks) if chunks else None,
             )
         )
     vertex_data = np.concatenate(verts) if verts else np.zeros((1, FLOATS_PER_VERTEX), "f4")
@@ -201,8 +201,11 @@ class SceneCache:
 
     WORKING_SET_S = 300.0
 
-    def __init__(self, ctx: moderngl.Context, max_bytes: int) -> None:
+    def __init__(
+        self, ctx: moderngl.Context, max_bytes: int, chunk_triangles: int = DEFAULT_CHUNK_TRIANGLES
+    ) -> None:
         self.ctx, self.max_bytes = ctx, max_bytes
+        self.chunk_triangles = chunk_triangles  # gltf_scene.upload
         # Not cachetools: eviction skips the working set and releases GL objects.
         self.items: OrderedDict[Hashable, GpuScene] = OrderedDict()
         self.rendered: dict[Hashable, float] = {}  # key -> when a render last used it
@@ -226,7 +229,7 @@ class SceneCache:
         t0 = time.perf_counter()
         imported = load()
         load_ms = (time.perf_counter() - t0) * 1e3
-        gpu = upload(self.ctx, imported)
+        gpu = upload(self.ctx, imported, self.chunk_triangles)
         gpu.upload_ms += load_ms
         self.items[key] = gpu
         self.rendered[key] = time.monotonic()
@@ -249,7 +252,7 @@ class SceneCache:
         room = self.max_bytes - sum(self.items[k].nbytes for k in busy)
         if room <= 0:
             return "no_room"  # known before importing anything
-        gpu = upload(self.ctx, load())
+        gpu = upload(self.ctx, load(), self.chunk_triangles)
         if gpu.nbytes > room:
             gpu.release()
             return "too_big" if gpu.nbytes > self.max_bytes else "no_room"

@@ -17,14 +17,18 @@ import moderngl
 import numpy as np
 
 from ..gltf.model import MaterialData
+from .chunks import MultiDraw
 from .gl_cache import Scope
 from .gl_samplers import GLSampler
 from .gltf_scene import GpuScene
 from .gltf_shaders import FLOATS_PER_VERTEX
 from .shadow_casters import INTERIOR
-from .shadow_shaders import CUTOUT_FS, CUTOUT_VS
+from .shadow_shaders import CUTOUT_FS, CUTOUT_VS, DILATE
+from .shadows import Tile
 
 BLEND_CUTOFF = 0.5
+# A dilated corner moves at most 2 x DILATE texels out (DILATE_GS clamps it); one more.
+CULL_MARGIN_TEXELS = 2.0 * DILATE + 1.0
 BASE_UNIT = 0
 # Position (3f), then normal and tangent skipped, uv0, uv1, colour's alpha.
 _CUTOUT_FORMAT = ("3f 28x 2f 2f 12x 1f", "in_pos", "in_uv0", "in_uv1", "in_alpha")
@@ -63,6 +67,14 @@ class GltfGroups:
                 face = face[:1] if len(face) else np.array([INTERIOR])
             self.faces.append(face)
         self._cache: dict[frozenset[int], tuple[Any, list[list[tuple[int, int]]]]] = {}
+        # Per range: the item each chunk belongs to (a chunk casts where its item does).
+        self.chunk_items: list[np.ndarray | None] = []
+        for r in self.ranges:
+            if r.chunks is None:
+                self.chunk_items.append(None)
+                continue
+            firsts = np.array([f for f, _ in r.parts] if len(r.parts) > 1 else [r.first])
+            self.chunk_items.append(np.searchsorted(firsts, r.chunks.firsts, side="right") - 1)
 
     def _keep(self, skip: frozenset[int]) -> tuple[Any, list[list[tuple[int, int]]]]:
         if skip not in self._cache:
@@ -94,14 +106,29 @@ class GltfGroups:
         """Per range (opaque, then blend), its (first, count) runs to draw."""
         return self._keep(skip)[1]
 
+    def tile_runs(self, tile: Tile) -> list[list[tuple[int, int]]]:
+        """`runs(tile.skip)` less the chunks wholly outside the tile, dilation included."""
+        skip = np.array(sorted(tile.skip), dtype=np.int64)
+        margin = CULL_MARGIN_TEXELS * 2.0 / tile.size
+        out = []
+        for r, face, items, kept in zip(
+            self.ranges, self.faces, self.chunk_items, self.runs(tile.skip), strict=True
+        ):
+            if r.chunks is None or items is None:
+                out.append(kept)
+                continue
+            mask = ~np.isin(face[items], skip) & r.chunks.clip_visible(tile.viewproj, margin)
+            out.append(r.chunks.runs_of(mask))
+        return out
+
 
 def _box(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.array([[(lo, hi)[k >> b & 1][b] for b in range(3)] for k in range(8)], float)
 
 
 class GltfCasters:
-    """Draws the scene's casters into the bound tile (`draw(viewproj bytes, faces left
-    out)`)."""
+    """Draws the scene's casters into the bound tile (`draw(viewproj bytes, tile)`): the
+    chunks of the items the tile's light can shadow with that are not wholly outside it."""
 
     def __init__(
         self,
@@ -112,6 +139,7 @@ class GltfCasters:
         scope: Scope,
     ) -> None:
         self.ctx, self.gpu, self.groups = ctx, gpu, groups
+        self.multi = MultiDraw(ctx, scope)
         self.depth_vp = cast(moderngl.Uniform, depth["u_viewproj"])
         stride = 4 * FLOATS_PER_VERTEX
         self.depth = scope.add(
@@ -139,8 +167,8 @@ class GltfCasters:
                 )
             )
 
-    def draw(self, vp: bytes, skip: frozenset[int]) -> None:
-        runs = self.groups.runs(skip)
+    def draw(self, vp: bytes, tile: Tile) -> None:
+        runs = self.groups.tile_runs(tile)
         self.depth_vp.write(vp)
         solid: list[tuple[int, int]] = []  # back to back opaque runs in one draw
         for out, c in zip(runs, self.cutouts, strict=True):
@@ -150,8 +178,7 @@ class GltfCasters:
                         solid[-1] = (solid[-1][0], solid[-1][1] + count)
                     else:
                         solid.append((first, count))
-        for first, count in solid:
-            self.depth.render(moderngl.TRIANGLES, vertices=count, first=first)
+        self.multi.draw(self.depth, solid)
         if self.masked is None:
             return
         prog = self.masked.program
@@ -161,8 +188,7 @@ class GltfCasters:
                 if c is None or not out:
                     continue
                 self._bind(prog, *c)
-                for first, count in out:
-                    self.masked.render(moderngl.TRIANGLES, vertices=count, first=first)
+                self.multi.draw(self.masked, out)
         finally:  # the context outlives this render: leave no sampler behind
             GLSampler.unbind(BASE_UNIT)
 

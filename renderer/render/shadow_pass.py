@@ -92,7 +92,7 @@ def draw_atlas(
         draws.append(draw)
     if gltf is not None and p.gltf_groups is not None:
         items = shadow_gltf.GltfCasters(ctx, prog, gltf, p.gltf_groups, scope)
-        draws.append(lambda vp, tile: items.draw(vp, tile.skip))
+        draws.append(items.draw)
     # A target of its own (pooled, else new): the atlas outlives this render in `maps`.
     target = maps.target(p.size, lambda: shadows.make_target(ctx, p.size))
     try:

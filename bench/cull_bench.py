@@ -1,0 +1,163 @@
+"""Per-face culling of large meshes (renderer/render/chunks.py): the six-face cost per
+triangle of a probe at N = 256, with uploads cut into chunks of the default size against
+uploads culled by whole items (`chunk_triangles=0`, the draw before chunks), in turns.
+
+Scenes: a bumpy sphere of 1.2M triangles written row by row around the probe (one item,
+so only chunks can cull it), and DamagedHelmet on the 8 x 8 grid of gltf_bench.py (64
+items of 15,452 triangles, the probe in the middle). Requests: plain (ambient only, no sky
+light) and lit (a shadowed directional and point light, the maps drawn for every probe: the shadow
+tiles cull too).
+Per triangle: (render - the same request with an empty scene) / triangles; `faces/tri` is
+how many of the six faces draw a triangle on average.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from bench.costly_scenes_bench import _glb
+from bench.gltf_bench import grid_glb
+from renderer.conventions import FACE_BASIS
+from renderer.gltf import import_gltf
+from renderer.gltf.model import ImportedScene
+from renderer.render.chunks import DEFAULT_CHUNK_TRIANGLES
+from renderer.render.face_render import CubeRenderer, get_renderer
+from renderer.render.gltf_draw import frustum_planes
+from renderer.render.gltf_scene import GpuScene
+from renderer.validate import validate_request
+
+N = 256
+EYE = [0.0, 0.3, 0.0]
+
+
+def sphere_glb(rows: int = 600, cols: int = 1000) -> bytes:
+    """2 * rows * cols triangles of a bumpy sphere of radius ~3 about the origin."""
+    th = np.linspace(0.0, math.pi, rows + 1)
+    ph = np.linspace(0.0, 2.0 * math.pi, cols + 1)
+    t, p = np.meshgrid(th, ph, indexing="ij")
+    r = 3.0 + 0.2 * np.sin(7 * t) * np.cos(5 * p)
+    pos = np.stack([r * np.sin(t) * np.cos(p), r * np.cos(t), r * np.sin(t) * np.sin(p)], -1)
+    pos = pos.reshape(-1, 3).astype(np.float32)
+    v = np.arange((rows + 1) * (cols + 1), dtype=np.uint32).reshape(rows + 1, cols + 1)
+    idx = np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[:-1, 1:], v[1:, :-1], v[1:, 1:]], -1)
+    idx = idx.reshape(-1)
+    nrm = (pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)
+    body = pos.tobytes() + nrm.tobytes() + idx.tobytes()
+    doc = {
+        "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2}]}],
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": len(pos), "type": "VEC3",
+             "min": pos.min(0).tolist(), "max": pos.max(0).tolist()},
+            {"bufferView": 1, "componentType": 5126, "count": len(pos), "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5125, "count": len(idx), "type": "SCALAR"},
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": pos.nbytes},
+            {"buffer": 0, "byteOffset": pos.nbytes, "byteLength": nrm.nbytes},
+            {"buffer": 0, "byteOffset": 2 * pos.nbytes, "byteLength": idx.nbytes},
+        ],
+    }  # fmt: skip
+    return _glb(doc, body)
+
+
+def _request(gltf: bool, lit: bool) -> Any:
+    scene: dict[str, Any] = {
+        "background": {"type": "color", "color": [0.2, 0.3, 0.5]},
+        "ambient": [0.5, 0.5, 0.5], "sky_light": 0.0, "bounces": 0,
+    }  # fmt: skip
+    if gltf:
+        scene["gltf"] = "0" * 64
+    if lit:
+        scene["lights"] = [
+            {"type": "directional", "direction": [-0.3, -1, -0.2], "intensity": 2.0},
+            {"type": "point", "position": [0.4, 0.8, 0.3], "intensity": 5.0},
+        ]
+    return validate_request({"size": N, "position": EYE, "layout": "faces", "scene": scene})
+
+
+def faces_per_triangle(gpu: GpuScene, triangles: int) -> float:
+    eye = np.asarray(EYE)
+    tan = (N / 2) / (N / 2 - 0.5)  # seam "fov"
+    drawn = 0
+    for face in range(6):
+        fwd, right, down = FACE_BASIS[face]
+        planes = frustum_planes(fwd, right, down, tan)
+        for r in (*gpu.opaque, *gpu.blend):
+            drawn += sum(count for _, count in r.runs(eye, planes))
+    return drawn / 3 / triangles
+
+
+def _const(scene: ImportedScene) -> Callable[[], ImportedScene]:
+    return lambda: scene
+
+
+def _cold(r: CubeRenderer) -> CubeRenderer:
+    r.shadow_maps.clear()
+    return r
+
+
+def _ms(fn: Callable[[], Any]) -> float:
+    t = time.perf_counter()
+    fn()
+    return (time.perf_counter() - t) * 1e3
+
+
+def _times(
+    whole: CubeRenderer, chunked: CubeRenderer, gw: GpuScene, gc: GpuScene, lit: bool, repeats: int
+) -> tuple[float, float, float]:
+    """Best ms of the empty scene, whole items and chunks, in turns."""
+    req, empty = _request(True, lit), _request(False, lit)
+    whole.render(req, gltf=gw)  # warm: programs and targets
+    chunked.render(req, gltf=gc)
+    whole.render(empty)
+    t: dict[str, list[float]] = {"empty": [], "whole": [], "chunked": []}
+    for _ in range(repeats):  # shadow maps drawn each time (cold), as for a new scene
+        t["empty"].append(_ms(lambda: _cold(whole).render(empty)))
+        t["whole"].append(_ms(lambda: _cold(whole).render(req, gltf=gw)))
+        t["chunked"].append(_ms(lambda: _cold(chunked).render(req, gltf=gc)))
+    return min(t["empty"]), min(t["whole"]), min(t["chunked"])
+
+
+def run(quick: bool = False) -> str:
+    repeats = 3 if quick else 5
+    ctx = get_renderer().ctx
+    whole = CubeRenderer(ctx, chunk_triangles=0)
+    chunked = CubeRenderer(ctx, chunk_triangles=DEFAULT_CHUNK_TRIANGLES)
+    lines = [
+        f"N = {N}, ms best of {repeats} in turns; chunks of {DEFAULT_CHUNK_TRIANGLES} "
+        "triangles against whole items; us per triangle = (render - empty scene) / triangles",
+        f"{'scene':34} {'request':6} {'empty':>7} {'whole':>8} {'chunked':>8} "
+        f"{'us/tri whole':>13} {'us/tri chunked':>15} {'faces/tri':>10}",
+    ]
+    scenes: list[tuple[str, Callable[[], bytes]]] = [
+        ("sphere, 1 item, row by row", sphere_glb),
+        ("DamagedHelmet x 64 (64 items)", grid_glb),
+    ]
+    try:
+        for label, make in scenes:
+            imported = import_gltf(make())
+            tris = sum(it.triangle_count for it in imported.items)
+            gw, _ = whole.scenes.get(label, _const(imported))
+            gc, _ = chunked.scenes.get(label, _const(imported))
+            for lit in (False, True):
+                e, w, c = _times(whole, chunked, gw, gc, lit, repeats)
+                lines.append(
+                    f"{label + f' ({tris:,})':34} {'lit' if lit else 'plain':6} {e:7.1f} "
+                    f"{w:8.1f} {c:8.1f} {1e3 * (w - e) / tris:13.3f} "
+                    f"{1e3 * (c - e) / tris:15.3f} {faces_per_triangle(gc, tris):10.2f}"
+                )
+    finally:
+        whole.release()
+        chunked.release()
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(run())
