@@ -16,6 +16,8 @@ SECTIONS = [
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
     ("glTF upload: validate and import against trimesh's load", "bench.upload_bench"),
+    ("Culling: six-face cost per triangle of large meshes", "bench.cull_bench"),
+    ("three.js peer: CubeCamera on the shared glTF assets", "bench.three_bench"),
     ("Shadows: the cost of shadow maps against the same probe unshadowed", "bench.shadow_bench"),
     ("Skip and share: the defaults against the plain probe", "bench.share_bench"),
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),

@@ -1,6 +1,7 @@
 """Per-face culling of large meshes (renderer/render/chunks.py): the six-face cost per
 triangle of a probe at N = 256, with uploads cut into chunks of the default size against
-uploads culled by whole items (`chunk_triangles=0`, the draw before chunks), in turns.
+uploads culled by whole items only (the culling before chunks) and against no culling at
+all (`chunk_triangles=0`: every face draws every triangle), in turns.
 
 Scenes: a bumpy sphere of 1.2M triangles written row by row around the probe (one item,
 so only chunks can cull it), and DamagedHelmet on the 8 x 8 grid of gltf_bench.py (64
@@ -98,6 +99,10 @@ def _const(scene: ImportedScene) -> Callable[[], ImportedScene]:
     return lambda: scene
 
 
+def _probe(r: CubeRenderer, gpu: GpuScene, req: Any) -> Callable[[], Any]:
+    return lambda: _cold(r).render(req, gltf=gpu)
+
+
 def _cold(r: CubeRenderer) -> CubeRenderer:
     r.shadow_maps.clear()
     return r
@@ -110,31 +115,35 @@ def _ms(fn: Callable[[], Any]) -> float:
 
 
 def _times(
-    whole: CubeRenderer, chunked: CubeRenderer, gw: GpuScene, gc: GpuScene, lit: bool, repeats: int
-) -> tuple[float, float, float]:
-    """Best ms of the empty scene, whole items and chunks, in turns."""
+    renderers: list[CubeRenderer], gpus: list[GpuScene], lit: bool, repeats: int
+) -> list[float]:
+    """Best ms of the empty scene, then of each renderer, in turns."""
     req, empty = _request(True, lit), _request(False, lit)
-    whole.render(req, gltf=gw)  # warm: programs and targets
-    chunked.render(req, gltf=gc)
-    whole.render(empty)
-    t: dict[str, list[float]] = {"empty": [], "whole": [], "chunked": []}
+    for r, g in zip(renderers, gpus, strict=True):  # warm: programs and targets
+        r.render(req, gltf=g)
+    renderers[0].render(empty)
+    t: list[list[float]] = [[] for _ in range(len(renderers) + 1)]
     for _ in range(repeats):  # shadow maps drawn each time (cold), as for a new scene
-        t["empty"].append(_ms(lambda: _cold(whole).render(empty)))
-        t["whole"].append(_ms(lambda: _cold(whole).render(req, gltf=gw)))
-        t["chunked"].append(_ms(lambda: _cold(chunked).render(req, gltf=gc)))
-    return min(t["empty"]), min(t["whole"]), min(t["chunked"])
+        t[0].append(_ms(lambda: _cold(renderers[0]).render(empty)))
+        for i, (r, g) in enumerate(zip(renderers, gpus, strict=True)):
+            t[i + 1].append(_ms(_probe(r, g, req)))
+    return [min(x) for x in t]
+
+
+KINDS = [("none", 0), ("items", 1 << 30), ("chunks", DEFAULT_CHUNK_TRIANGLES)]
 
 
 def run(quick: bool = False) -> str:
     repeats = 3 if quick else 5
     ctx = get_renderer().ctx
-    whole = CubeRenderer(ctx, chunk_triangles=0)
-    chunked = CubeRenderer(ctx, chunk_triangles=DEFAULT_CHUNK_TRIANGLES)
+    renderers = [CubeRenderer(ctx, chunk_triangles=size) for _, size in KINDS]
     lines = [
-        f"N = {N}, ms best of {repeats} in turns; chunks of {DEFAULT_CHUNK_TRIANGLES} "
-        "triangles against whole items; us per triangle = (render - empty scene) / triangles",
-        f"{'scene':34} {'request':6} {'empty':>7} {'whole':>8} {'chunked':>8} "
-        f"{'us/tri whole':>13} {'us/tri chunked':>15} {'faces/tri':>10}",
+        f"N = {N}, ms, best of {repeats} in turns. Culled by: none (every face draws every "
+        f"triangle), items (whole items), chunks ({DEFAULT_CHUNK_TRIANGLES} triangles, the "
+        "default). us/tri = (render - empty scene) / triangles; faces/tri: faces drawing a "
+        "triangle, on average (chunks)",
+        f"{'scene':38} {'request':7} {'empty':>6} {'none':>7} {'items':>7} {'chunks':>7} "
+        f"{'us/tri none':>12} {'items':>6} {'chunks':>6} {'faces/tri':>9}",
     ]
     scenes: list[tuple[str, Callable[[], bytes]]] = [
         ("sphere, 1 item, row by row", sphere_glb),
@@ -144,18 +153,20 @@ def run(quick: bool = False) -> str:
         for label, make in scenes:
             imported = import_gltf(make())
             tris = sum(it.triangle_count for it in imported.items)
-            gw, _ = whole.scenes.get(label, _const(imported))
-            gc, _ = chunked.scenes.get(label, _const(imported))
+            gpus = [r.scenes.get(label, _const(imported))[0] for r in renderers]
             for lit in (False, True):
-                e, w, c = _times(whole, chunked, gw, gc, lit, repeats)
+                e, *ms = _times(renderers, gpus, lit, repeats)
+                per = " ".join(
+                    f"{1e3 * (m - e) / tris:{w}.3f}" for m, w in zip(ms, (12, 6, 6), strict=True)
+                )
                 lines.append(
-                    f"{label + f' ({tris:,})':34} {'lit' if lit else 'plain':6} {e:7.1f} "
-                    f"{w:8.1f} {c:8.1f} {1e3 * (w - e) / tris:13.3f} "
-                    f"{1e3 * (c - e) / tris:15.3f} {faces_per_triangle(gc, tris):10.2f}"
+                    f"{label + f' ({tris:,})':38} {'lit' if lit else 'plain':7} {e:6.1f} "
+                    + " ".join(f"{m:7.1f}" for m in ms)
+                    + f" {per} {faces_per_triangle(gpus[-1], tris):9.2f}"
                 )
     finally:
-        whole.release()
-        chunked.release()
+        for r in renderers:
+            r.release()
     return "\n".join(lines)
 
 
