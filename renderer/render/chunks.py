@@ -95,10 +95,12 @@ def split(
         return Chunks(
             np.array([first], np.int64), np.array([n], np.int64), box_corners(lo[None], hi[None])
         )
-    pts = positions[indices]  # (3T, 3): the corners of the triangles, in draw order
     starts = np.arange(0, n, 3 * per)
-    clo = np.minimum.reduceat(pts, starts, axis=0)
-    chi = np.maximum.reduceat(pts, starts, axis=0)
+    # Per column: a gather and reduction of a C-ordered (V, 3) array along axis 0 run
+    # several times slower in numpy (bake.column_bounds).
+    cols = [np.ascontiguousarray(positions[:, k])[indices] for k in range(3)]
+    clo = np.stack([np.minimum.reduceat(c, starts) for c in cols], axis=1)
+    chi = np.stack([np.maximum.reduceat(c, starts) for c in cols], axis=1)
     counts = np.diff(np.append(starts, n))
     return Chunks(starts + first, counts, box_corners(clo, chi))
 
