@@ -124,11 +124,15 @@ def _sphere(rows: int, cols: int) -> bytes:
     idx = np.stack([a, c, b, b, c, d], -1).reshape(-1, 3)
     builder = GltfBuilder()
     mat = builder.add_material(base_color=(0.8, 0.6, 0.4, 1.0))
-    normals = (pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)
+    normals = (-pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)  # inward
     prim = builder.primitive(pos.astype(np.float32), idx, normals=normals, material=mat)
     mesh = builder.add_mesh([prim])
     builder.add_node(mesh=mesh, root=True)
     return builder.glb()
+
+
+# Unshadowed: a shadow map of a million triangles costs more than this test may.
+LAMP = {"type": "point", "position": [0.5, 0.3, 0.2], "intensity": 4.0, "shadows": False}
 
 
 def test_a_million_triangles_render_the_same_bytes_and_each_is_drawn_about_once(
@@ -136,9 +140,10 @@ def test_a_million_triangles_render_the_same_bytes_and_each_is_drawn_about_once(
 ) -> None:
     rows, cols = 500, 1000  # 1,000,000 triangles
     whole, chunked, gpu, eye = _both(
-        renderers, _sphere(rows, cols), size=8, sky_light=0.0, bounces=0, lights=[]
+        renderers, _sphere(rows, cols), size=8, sky_light=0.0, bounces=0, lights=[LAMP]
     )
     _same(whole, chunked)
+    assert len(np.unique(whole[0].reshape(-1, 4), axis=0)) > 8  # the sphere is seen, and lit
     # The six faces draw each triangle about once (a chunk on an edge: twice), not 6 times.
     faces_per_triangle = _drawn(gpu, eye, 8) / (3 * 2 * rows * cols)
     assert faces_per_triangle < 1.3
