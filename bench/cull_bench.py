@@ -47,7 +47,7 @@ def sphere_glb(rows: int = 600, cols: int = 1000) -> bytes:
     v = np.arange((rows + 1) * (cols + 1), dtype=np.uint32).reshape(rows + 1, cols + 1)
     idx = np.stack([v[:-1, :-1], v[1:, :-1], v[:-1, 1:], v[:-1, 1:], v[1:, :-1], v[1:, 1:]], -1)
     idx = idx.reshape(-1)
-    nrm = (pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)
+    nrm = (-pos / np.linalg.norm(pos, axis=1, keepdims=True)).astype(np.float32)  # inward
     body = pos.tobytes() + nrm.tobytes() + idx.tobytes()
     doc = {
         "asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
