@@ -32,10 +32,21 @@ def _busy(server: LiveServer) -> float:
 @pytest.fixture(scope="module")
 def slow_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     tmp: Path = tmp_path_factory.mktemp("slow")
+    released = _released(tmp)  # a test that removes it holds every render until it is back
+    released.touch()
     with run_server(
-        tmp, workers=1, queue_size=2, test_render_delay_s=DELAY_S, retry_after_s=3
+        tmp,
+        workers=1,
+        queue_size=2,
+        test_render_delay_s=DELAY_S,
+        test_render_hold_file=released,
+        retry_after_s=3,
     ) as s:
         yield s
+
+
+def _released(tmp: Path) -> Path:
+    return tmp / "released"
 
 
 def _post_all(url: str, bodies: list[dict], timeout: float = 30.0) -> list[httpx.Response]:
@@ -121,6 +132,8 @@ def test_full_queue_answers_503_with_retry_after(slow_server: LiveServer) -> Non
         return slow_server.metric("cubeprobe_queue_depth", priority="interactive")
 
     _wait_for(lambda: _busy(slow_server) == 0 and queued() == 0, "an idle pool")
+    released = _released(slow_server.data_dir.parent)
+    released.unlink()  # the renders wait until the refusals are in, however slow the machine
     watcher = threading.Thread(target=watch_health)
     watcher.start()
     try:
@@ -131,8 +144,10 @@ def test_full_queue_answers_503_with_retry_after(slow_server: LiveServer) -> Non
                 assert http.get("/readyz").status_code == 503, "/readyz must report it"
             refused = _post_all(slow_server.url, refused_bodies, timeout=20)
             assert queued() == 2 and _busy(slow_server) == 1, "the queue drained meanwhile"
+            released.touch()
             ok = [f.result(timeout=60)[0] for f in accepted]
     finally:
+        released.touch()
         stop.set()
         watcher.join(timeout=10)
     if errors:
