@@ -27,7 +27,8 @@ from tests.analytic import shared_texels
 from tests.readers import ktx_parse
 
 DXGI = {"bc7": 99, "bc6h": 95}  # BC7_UNORM_SRGB, BC6H_UF16 (DXGI_FORMAT enumeration)
-VK = {"bc7": 146, "bc6h": 131}  # VK_FORMAT_BC7_SRGB_BLOCK, VK_FORMAT_BC6H_UFLOAT_BLOCK
+# VkFormat values from the Vulkan spec (131 is BC1_RGB_UNORM_BLOCK, not BC6H).
+VK = {"bc7": 146, "bc6h": 143}  # VK_FORMAT_BC7_SRGB_BLOCK, VK_FORMAT_BC6H_UFLOAT_BLOCK
 SOURCE = {"bc7": "rgba8", "bc6h": "rgba16f"}
 DIRECTION = {"background": {"type": "direction"}}
 LIT = {  # the OpenAPI example scene: a lit sphere on a plane, with shadows and sky light

@@ -25,7 +25,9 @@ export const SUPPORTED_THREE = 'r163 - r187 (tested with 0.187.0)';
 const KTX2_MAGIC = [0xab, 0x4b, 0x54, 0x58, 0x20, 0x32, 0x30, 0xbb];
 const VK_R8G8B8A8_SRGB = 43;
 const VK_R16G16B16A16_SFLOAT = 97;
+const VK_BLOCK = { 146: 'bc7', 143: 'bc6h' }; // VK_FORMAT_BC7_SRGB_BLOCK, _BC6H_UFLOAT_BLOCK
 const DXGI_R16G16B16A16_FLOAT = 10;
+const BLOCK_PIXELS = { bc7: true, bc6h: true };
 const SEAM_KEY = 'cubeprobe.seam';
 
 async function bytesOf(source) {
@@ -55,9 +57,9 @@ function isDds(bytes) {
 async function readKtx2(bytes, options) {
   const ktx = options.ktxParse ?? (await import(options.ktxParseUrl ?? moduleUrl('./vendor/ktx-parse/ktx-parse.js')));
   const container = ktx.read(bytes);
-  const pixel = { [VK_R8G8B8A8_SRGB]: 'rgba8', [VK_R16G16B16A16_SFLOAT]: 'rgba16f' }[container.vkFormat];
+  const pixel = { [VK_R8G8B8A8_SRGB]: 'rgba8', [VK_R16G16B16A16_SFLOAT]: 'rgba16f', ...VK_BLOCK }[container.vkFormat];
   if (!pixel || container.faceCount !== 6) {
-    throw new Error('cubeprobe: not a cubeprobe cube map (RGBA8 sRGB or RGBA16F, six faces)');
+    throw new Error('cubeprobe: not a cubeprobe cube map (RGBA8 sRGB, RGBA16F, BC7 or BC6H; six faces)');
   }
   let unzstd = null;
   if (container.supercompressionScheme === 2) {
@@ -69,7 +71,7 @@ async function readKtx2(bytes, options) {
   const levels = container.levels.map((level) => {
     const raw = unzstd ? unzstd(level.levelData) : level.levelData;
     const copy = raw.slice(); // own, aligned buffer
-    return pixel === 'rgba8' ? copy : new Uint16Array(copy.buffer);
+    return pixel === 'rgba16f' ? new Uint16Array(copy.buffer) : copy;
   });
   return { size: container.pixelWidth, pixel, seam: ktx2Seam(bytes), levels, leftHanded: false };
 }
@@ -185,6 +187,34 @@ function cubeTexture(THREE, probe) {
   return texture;
 }
 
+// Block-compressed faces (bc7, bc6h) cannot be mirrored without re-encoding them, and no
+// relabelling of the six faces undoes a mirror (it would be a rotation). So the cube keeps the
+// file's right-handed faces, is uploaded once, and is then flagged the way three.js flags the
+// cubes it renders itself (isRenderTargetTexture: sampled without the x flip, never uploaded
+// again). That flag needs the upload first, hence options.renderer.
+function compressedCubeTexture(THREE, probe, renderer) {
+  if (!renderer?.initTexture) {
+    throw new Error(`cubeprobe: a ${probe.pixel} probe needs { renderer } (a WebGLRenderer with EXT_texture_compression_bptc)`);
+  }
+  const hdr = probe.pixel === 'bc6h';
+  const faces = [0, 1, 2, 3, 4, 5].map((f) => ({ width: probe.size, height: probe.size,
+    mipmaps: probe.levels.map((data, i) => {
+      const n = Math.max(1, probe.size >> i);
+      const bytes = Math.ceil(n / 4) ** 2 * 16;
+      return { data: data.subarray(f * bytes, (f + 1) * bytes), width: n, height: n };
+    }) }));
+  const format = hdr ? THREE.RGB_BPTC_UNSIGNED_Format : THREE.RGBA_BPTC_Format;
+  const texture = new THREE.CompressedCubeTexture(faces, format, hdr ? THREE.HalfFloatType : THREE.UnsignedByteType);
+  texture.colorSpace = hdr ? THREE.LinearSRGBColorSpace : THREE.SRGBColorSpace;
+  texture.generateMipmaps = false;
+  texture.minFilter = probe.levels.length > 1 ? THREE.LinearMipmapLinearFilter : THREE.LinearFilter;
+  texture.magFilter = THREE.LinearFilter;
+  texture.needsUpdate = true;
+  renderer.initTexture(texture);
+  texture.isRenderTargetTexture = true;
+  return texture;
+}
+
 async function viaKtx2Loader(THREE, loader, bytes) {
   // three's KTX2Loader builds cube textures only for compressed formats (0.187 returns a 2D
   // DataTexture for our uncompressed cubes): use its parse only when it gives a cube, and
@@ -218,7 +248,10 @@ async function viaKtx2Loader(THREE, loader, bytes) {
  * Load a cubeprobe KTX2 or DDS cube map as a THREE.CubeTexture with every mip level.
  * source: URL, ArrayBuffer or typed array. options: { three (required), ktx2Loader (a
  * configured KTX2Loader to try first), ktxParse / ktxParseUrl, zstdDecompress / zstdUrl,
- * seam ('fov' | 'none': for DDS files, which do not record it; KTX2 files do) }.
+ * seam ('fov' | 'none': for DDS files, which do not record it; KTX2 files do), renderer (a
+ * WebGLRenderer: needed for block-compressed KTX2 probes, bc7 and bc6h, see
+ * compressedCubeTexture) }. Uncompressed probes give a THREE.CubeTexture, compressed ones a
+ * THREE.CompressedCubeTexture.
  * texture.userData.cubeprobe = { size, pixel, levels, seam, lookupScales, loader }.
  */
 export async function loadProbe(source, options = {}) {
@@ -237,7 +270,9 @@ export async function loadProbe(source, options = {}) {
   } else {
     throw new Error('cubeprobe: neither a KTX2 nor a DDS file');
   }
-  return describe(cubeTexture(THREE, probe), probe, via, options.seam);
+  const texture = probe.pixel in BLOCK_PIXELS
+    ? compressedCubeTexture(THREE, probe, options.renderer) : cubeTexture(THREE, probe);
+  return describe(texture, probe, via, options.seam);
 }
 
 function describe(texture, probe, via, seam) {

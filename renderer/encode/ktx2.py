@@ -9,7 +9,7 @@ Specification 1.4 it references.
 File produced
 -------------
 - vkFormat 43 (R8G8B8A8_SRGB, sRGB-encoded uint8), 97 (R16G16B16A16_SFLOAT, linear),
-  146 (BC7_SRGB_BLOCK) or 131 (BC6H_UFLOAT_BLOCK; blocks from renderer.encode.bcn),
+  146 (BC7_SRGB_BLOCK) or 143 (BC6H_UFLOAT_BLOCK; blocks from renderer.encode.bcn),
   faceCount 6, layerCount 0, pixelDepth 0, levelCount = number of levels given.
 - Faces +X, -X, +Y, -Y, +Z, -Z, rows top first, exactly as given: that is KTX2's
   orientation "rd", which we also write explicitly as `KTXorientation` so that no
@@ -60,7 +60,7 @@ SEAM_KEY = "cubeprobe.seam"
 # 9 123 ms / 0.80 MB. 6 keeps encoding under the render time for most of the size gain.
 ZSTD_LEVEL = 6
 
-VK_FORMAT = {"rgba8": 43, "rgba16f": 97, "bc7": 146, "bc6h": 131}
+VK_FORMAT = {"rgba8": 43, "rgba16f": 97, "bc7": 146, "bc6h": 143}
 TYPE_SIZE = {"rgba8": 1, "rgba16f": 2, "bc7": 1, "bc6h": 1}  # 1 for block formats (spec)
 DTYPE: dict[str, np.dtype[Any]] = {"rgba8": np.dtype(np.uint8), "rgba16f": np.dtype("<f2")}
 SCHEME = {"none": 0, "zstd": 2}

@@ -143,6 +143,67 @@ async function ddsAxes({ url, dirs }) {
   return { pixels: base64(px), background, info };
 }
 
+// Raw samplerCube lookups (OpenGL semantics, no three.js flip) of `texture`'s level 0 along
+// each of `dirs`, written unconverted (linear) into an 8-bit target: one pixel per direction.
+function rawLookups(renderer, texture, dirs) {
+  const target = new THREE.WebGLRenderTarget(dirs.length, 1, { type: THREE.UnsignedByteType });
+  const material = new THREE.ShaderMaterial({
+    glslVersion: THREE.GLSL3,
+    uniforms: { map: { value: texture }, dirs: { value: dirs.map((d) => new THREE.Vector3().fromArray(d)) } },
+    vertexShader: 'void main() { gl_Position = vec4(position.xy * 2.0, 0.0, 1.0); }',
+    fragmentShader: `uniform samplerCube map; uniform vec3 dirs[${dirs.length}]; out vec4 color;
+      void main() { color = textureLod(map, dirs[int(gl_FragCoord.x)], 0.0); }`,
+  });
+  const quad = new THREE.Scene();
+  quad.add(new THREE.Mesh(new THREE.PlaneGeometry(1, 1), material));
+  renderer.setRenderTarget(target);
+  renderer.render(quad, new THREE.Camera());
+  const px = new Uint8Array(dirs.length * 4);
+  renderer.readRenderTargetPixels(target, 0, 0, dirs.length, 1, px);
+  renderer.setRenderTarget(null);
+  target.dispose();
+  return Array.from(px);
+}
+
+// A block-compressed KTX2 probe: (1) three's stock KTX2Loader (what it returns, or its
+// error) and raw lookups of its texture; (2) cubeprobe-three.js's loadProbe as
+// scene.background, seen from the centre along each direction, and raw lookups of its texture.
+async function compressedCube({ url, dirs }) {
+  const renderer = makeRenderer(16);
+  const gl = renderer.getContext();
+  const extensions = gl.getSupportedExtensions().filter((e) => /compress/i.test(e));
+  const buffer = await (await fetch(url)).arrayBuffer();
+  const loader = await ktx2Loader(renderer);
+  const stock = {};
+  try {
+    const texture = await new Promise((resolve, reject) => loader.parse(buffer.slice(0), resolve, reject));
+    Object.assign(stock, { className: texture.constructor.name,
+      isCompressedCubeTexture: texture.isCompressedCubeTexture === true, format: texture.format,
+      colorSpace: texture.colorSpace, faces: texture.image.length, levels: texture.image[0].mipmaps.length,
+      raw: rawLookups(renderer, texture, dirs) });
+    texture.dispose();
+  } catch (error) {
+    stock.error = String(error?.message ?? error);
+  }
+  const probe = await loadProbe(url, { three: THREE, ktx2Loader: loader, renderer });
+  const raw = rawLookups(renderer, probe, dirs);
+  const scene = new THREE.Scene();
+  scene.background = probe;
+  const background = [];
+  for (const d of dirs) {
+    renderer.render(scene, camera({ fov: 10, position: [0, 0, 0], target: d }));
+    const canvas = readCanvas(renderer);
+    background.push(Array.from(canvas.subarray((8 * 16 + 8) * 4, (8 * 16 + 8) * 4 + 3)));
+  }
+  const ours = { ...probe.userData.cubeprobe, className: probe.constructor.name,
+    format: probe.format, colorSpace: probe.colorSpace, levels: probe.image[0].mipmaps.length, raw };
+  renderer.dispose();
+  renderer.domElement.remove();
+  const formats = { RGBA_BPTC_Format: THREE.RGBA_BPTC_Format, RGB_BPTC_UNSIGNED_Format: THREE.RGB_BPTC_UNSIGNED_Format,
+    SRGBColorSpace: THREE.SRGBColorSpace, LinearSRGBColorSpace: THREE.LinearSRGBColorSpace };
+  return { extensions, stock, ours, background, formats };
+}
+
 // A white Lambert sphere lit only by the LightProbe from the SH JSON at `url`, and three's
 // SphericalHarmonics3.getIrradianceAt for each of `normals` (the reference).
 async function lightProbeScene({ url, size, view, normals, sphere }) {
@@ -223,5 +284,5 @@ async function fromACopy({ url }) {
   return { info: probe.userData.cubeprobe, isCubeTexture: probe.isCubeTexture, missing };
 }
 
-window.harness = { fromACopy, mirrorScene, ggxScene, ddsAxes, lightProbeScene, directEnvScene, revision: THREE.REVISION, SUPPORTED_THREE };
+window.harness = { compressedCube, fromACopy, mirrorScene, ggxScene, ddsAxes, lightProbeScene, directEnvScene, revision: THREE.REVISION, SUPPORTED_THREE };
 document.body.dataset.ready = 'true';
