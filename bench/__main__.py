@@ -13,6 +13,7 @@ SECTIONS = [
     ("Hostile bodies: /healthz latency and server memory under 16 x 30 MiB", "bench.hostile_bench"),
     ("Costly scenes: upload, N=16 probe, memory", "bench.costly_scenes_bench"),
     ("DDS encoding: cube maps for the engines", "bench.engines_bench"),
+    ("Block-compressed probes: quality, seams, size and encode cost", "bench.bcn_bench"),
     ("Image-based lighting: prefilter cost and error against quadrature", "bench.ibl_bench"),
     ("glTF scenes: upload, cold and warm probes against a pyrender script", "bench.gltf_bench"),
     ("glTF upload: validate and import against trimesh's load", "bench.upload_bench"),

@@ -48,6 +48,16 @@ def test_dds_table_has_both_pixels_per_size() -> None:
     assert all(float(c) >= 0 for row in table[1:] for c in row.split()[2:])
 
 
+def test_bcn_table_has_both_pixels_per_scene() -> None:
+    from bench import bcn_bench
+
+    table = bcn_bench.run(sizes=(8,)).splitlines()
+    assert [row.split()[0] for row in table[1:]] == [
+        s for s in ("sky", "lit", "hdr-image", "helmet") for _ in (0, 1)
+    ]
+    assert [row.split()[2] for row in table[1:]] == ["bc7", "bc6h"] * 4
+
+
 def test_ibl_tables_run() -> None:
     from bench import ibl_bench
 

@@ -20,10 +20,21 @@ BlockPixel = Literal["bc7", "bc6h"]
 BLOCK_BYTES = 16  # both formats: 128 bits per 4x4 block
 # The uncompressed texels each format is encoded from (what the renderer is asked for).
 SOURCE_PIXEL: dict[str, Literal["rgba8", "rgba16f"]] = {"bc7": "rgba8", "bc6h": "rgba16f"}
-# "fast": 2.6x (BC7) and 2.6x (BC6H) quicker than "basic" on the 256 direction sky, for
-# at most 1.5 dB (BC7) and 0.1 dB (BC6H) less; "slow" gained nothing (docs/outputs.md).
-BC7_PROFILE: Final = "fast"
-BC6H_PROFILE: Final = "fast"
+# Profiles by level edge. From QUICK_FROM texels up (where the time goes: at N = 256 the
+# levels 256 and 128 are 94% of the texels) the quickest ones: on 256 probes (direction sky,
+# lit example) BC7 "ultrafast" is 20 to 35x quicker than "fast" for 0.2 to 2.3 dB less (still
+# above 52 dB), BC6H "veryfast" 5x quicker for 0.6 dB less. Smaller levels keep "fast":
+# there "ultrafast" costs 5 dB on the sky at 32 (39.8 against 45.6) and the small levels are
+# cheap. "basic" gained at most 1.5 dB over "fast", "slow" nothing (docs/bench.md).
+QUICK_FROM: Final = 128
+
+
+def bc7_profile(m: int) -> Literal["ultrafast", "fast"]:
+    return "ultrafast" if m >= QUICK_FROM else "fast"
+
+
+def bc6h_profile(m: int) -> Literal["veryfast", "fast"]:
+    return "veryfast" if m >= QUICK_FROM else "fast"
 
 
 def is_block_compressed(pixel: str) -> bool:
@@ -55,15 +66,16 @@ def compress_face(face: np.ndarray, pixel: BlockPixel) -> bytes:
         src = np.ascontiguousarray(_pad(np.asarray(face, np.uint8)))
         m = src.shape[0]
         surface = ispc_texcomp.RGBASurface(src.tobytes(), m, m, m * 4)
-        settings = ispc_texcomp.BC7EncSettings.from_profile(BC7_PROFILE)
+        settings = ispc_texcomp.BC7EncSettings.from_profile(bc7_profile(m))
         data = ispc_texcomp.compress_blocks_bc7(surface, settings)
     else:
         # Unsigned format: negative values (and NaN) become 0, infinities the largest half.
-        half = np.nan_to_num(np.asarray(face, np.float32), nan=0.0, posinf=65504.0)
-        src = np.ascontiguousarray(_pad(np.clip(half, 0.0, 65504.0).astype("<f2")))
+        # In half floats throughout: the renderer's texels already are (no float32 copy).
+        half = np.nan_to_num(np.asarray(face, "<f2"), nan=0.0, posinf=65504.0)
+        src = np.ascontiguousarray(_pad(np.clip(half, 0.0, 65504.0, dtype="<f2")))
         m = src.shape[0]
         surface = ispc_texcomp.RGBASurface(src.tobytes(), m, m, m * 8)  # RGBA half floats
-        settings6 = ispc_texcomp.BC6HEncSettings.from_profile(BC6H_PROFILE)
+        settings6 = ispc_texcomp.BC6HEncSettings.from_profile(bc6h_profile(m))
         data = ispc_texcomp.compress_blocks_bc6h(surface, settings6)
     if len(data) != level_bytes(face.shape[0]):
         raise RuntimeError(f"{pixel} encoder returned {len(data)} bytes for a {m}px face")
