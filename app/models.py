@@ -78,7 +78,7 @@ class RenderInfo(_Model):
         description="Output container.", examples=["png"]
     )
     layout: str = Field(description="Face arrangement (PNG).", examples=["cross-horizontal"])
-    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h"] = Field(
+    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h", "astc-4x4"] = Field(
         description="Texel format.", examples=["rgba8"]
     )
 

@@ -83,7 +83,7 @@ def add_render_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--layout", help=fields["layout"].description)
     p.add_argument(
         "--pixel",
-        choices=["rgba8", "rgba16f", "bc7", "bc6h"],
+        choices=["rgba8", "rgba16f", "bc7", "bc6h", "astc-4x4"],
         help=fields["pixel"].description,
     )
     p.add_argument(

@@ -86,6 +86,8 @@ def encode_levels(
     if req.format == "dds":
         from .encode.dds import encode_dds
 
+        if req.pixel == "astc-4x4":  # validate_request refuses it (no DDS format for ASTC)
+            raise ValueError("astc-4x4 has no DDS format")
         return encode_dds(levels, pixel=req.pixel, left_handed=True)
     from .encode.layouts import arrange, faces_zip
     from .encode.png_encode import encode_png
@@ -192,8 +194,9 @@ def render_request(
     t0 = time.perf_counter()
     renderer = _renderer()
     out_req = req
-    if req.pixel in ("bc7", "bc6h"):  # render the texels the blocks are encoded from
-        from .encode.bcn import SOURCE_PIXEL
+    from .encode.bcn import SOURCE_PIXEL
+
+    if req.pixel in SOURCE_PIXEL:  # render the texels the blocks are encoded from
 
         req = req.model_copy(update={"pixel": SOURCE_PIXEL[req.pixel]})
     if isinstance(req.scene.background, ImageBackground):

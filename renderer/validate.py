@@ -106,7 +106,9 @@ def _format_errors(req: RenderRequest) -> list[InitErrorDetails]:
         for name in names:
             if getattr(req, name) != defaults[name].default:
                 errors.append(_err((name,), f"applies to format {where} only", getattr(req, name)))
-    if req.pixel != "rgba8" and req.format in ("png", "sh"):
+    if req.pixel == "astc-4x4" and req.format != "ktx2":  # DDS has no standard ASTC format
+        errors.append(_err(("pixel",), "'astc-4x4' needs format 'ktx2'", req.pixel))
+    elif req.pixel != "rgba8" and req.format in ("png", "sh"):
         errors.append(_err(("pixel",), f"'{req.pixel}' needs format 'ktx2' or 'dds'", req.pixel))
     return errors
 

@@ -25,9 +25,10 @@ export const SUPPORTED_THREE = 'r163 - r187 (tested with 0.187.0)';
 const KTX2_MAGIC = [0xab, 0x4b, 0x54, 0x58, 0x20, 0x32, 0x30, 0xbb];
 const VK_R8G8B8A8_SRGB = 43;
 const VK_R16G16B16A16_SFLOAT = 97;
-const VK_BLOCK = { 146: 'bc7', 143: 'bc6h' }; // VK_FORMAT_BC7_SRGB_BLOCK, _BC6H_UFLOAT_BLOCK
+// VK_FORMAT_BC7_SRGB_BLOCK, _BC6H_UFLOAT_BLOCK, _ASTC_4x4_SRGB_BLOCK
+const VK_BLOCK = { 146: 'bc7', 143: 'bc6h', 158: 'astc-4x4' };
 const DXGI_R16G16B16A16_FLOAT = 10;
-const BLOCK_PIXELS = { bc7: true, bc6h: true };
+const BLOCK_PIXELS = { bc7: true, bc6h: true, 'astc-4x4': true };
 const SEAM_KEY = 'cubeprobe.seam';
 
 async function bytesOf(source) {
@@ -59,7 +60,7 @@ async function readKtx2(bytes, options) {
   const container = ktx.read(bytes);
   const pixel = { [VK_R8G8B8A8_SRGB]: 'rgba8', [VK_R16G16B16A16_SFLOAT]: 'rgba16f', ...VK_BLOCK }[container.vkFormat];
   if (!pixel || container.faceCount !== 6) {
-    throw new Error('cubeprobe: not a cubeprobe cube map (RGBA8 sRGB, RGBA16F, BC7 or BC6H; six faces)');
+    throw new Error('cubeprobe: not a cubeprobe cube map (RGBA8 sRGB, RGBA16F, BC7, BC6H or ASTC 4x4; six faces)');
   }
   let unzstd = null;
   if (container.supercompressionScheme === 2) {
@@ -187,14 +188,14 @@ function cubeTexture(THREE, probe) {
   return texture;
 }
 
-// Block-compressed faces (bc7, bc6h) cannot be mirrored without re-encoding them, and no
+// Block-compressed faces (bc7, bc6h, astc-4x4) cannot be mirrored without re-encoding them, and no
 // relabelling of the six faces undoes a mirror (it would be a rotation). So the cube keeps the
 // file's right-handed faces, is uploaded once, and is then flagged the way three.js flags the
 // cubes it renders itself (isRenderTargetTexture: sampled without the x flip, never uploaded
 // again). That flag needs the upload first, hence options.renderer.
 function compressedCubeTexture(THREE, probe, renderer) {
   if (!renderer?.initTexture) {
-    throw new Error(`cubeprobe: a ${probe.pixel} probe needs { renderer } (a WebGLRenderer with EXT_texture_compression_bptc)`);
+    throw new Error(`cubeprobe: a ${probe.pixel} probe needs { renderer } (a WebGLRenderer that can sample it)`);
   }
   const hdr = probe.pixel === 'bc6h';
   const faces = [0, 1, 2, 3, 4, 5].map((f) => ({ width: probe.size, height: probe.size,
@@ -203,7 +204,8 @@ function compressedCubeTexture(THREE, probe, renderer) {
       const bytes = Math.ceil(n / 4) ** 2 * 16;
       return { data: data.subarray(f * bytes, (f + 1) * bytes), width: n, height: n };
     }) }));
-  const format = hdr ? THREE.RGB_BPTC_UNSIGNED_Format : THREE.RGBA_BPTC_Format;
+  const format = { bc7: THREE.RGBA_BPTC_Format, bc6h: THREE.RGB_BPTC_UNSIGNED_Format,
+    'astc-4x4': THREE.RGBA_ASTC_4x4_Format }[probe.pixel];
   const texture = new THREE.CompressedCubeTexture(faces, format, hdr ? THREE.HalfFloatType : THREE.UnsignedByteType);
   texture.colorSpace = hdr ? THREE.LinearSRGBColorSpace : THREE.SRGBColorSpace;
   texture.generateMipmaps = false;
@@ -249,7 +251,7 @@ async function viaKtx2Loader(THREE, loader, bytes) {
  * source: URL, ArrayBuffer or typed array. options: { three (required), ktx2Loader (a
  * configured KTX2Loader to try first), ktxParse / ktxParseUrl, zstdDecompress / zstdUrl,
  * seam ('fov' | 'none': for DDS files, which do not record it; KTX2 files do), renderer (a
- * WebGLRenderer: needed for block-compressed KTX2 probes, bc7 and bc6h, see
+ * WebGLRenderer: needed for block-compressed KTX2 probes, bc7, bc6h and astc-4x4, see
  * compressedCubeTexture) }. Uncompressed probes give a THREE.CubeTexture, compressed ones a
  * THREE.CompressedCubeTexture.
  * texture.userData.cubeprobe = { size, pixel, levels, seam, lookupScales, loader }.

@@ -15,11 +15,18 @@ from typing import Final, Literal
 
 import ispc_texcomp
 import numpy as np
+from astc_encoder import ASTCContext
 
-BlockPixel = Literal["bc7", "bc6h"]
-BLOCK_BYTES = 16  # both formats: 128 bits per 4x4 block
+from renderer.encode.astc import compress_face_astc, context
+
+BlockPixel = Literal["bc7", "bc6h", "astc-4x4"]
+BLOCK_BYTES = 16  # every format here: 128 bits per 4x4 block
 # The uncompressed texels each format is encoded from (what the renderer is asked for).
-SOURCE_PIXEL: dict[str, Literal["rgba8", "rgba16f"]] = {"bc7": "rgba8", "bc6h": "rgba16f"}
+SOURCE_PIXEL: dict[str, Literal["rgba8", "rgba16f"]] = {
+    "bc7": "rgba8",
+    "bc6h": "rgba16f",
+    "astc-4x4": "rgba8",
+}
 # Profiles by level edge. From QUICK_FROM texels up (where the time goes: at N = 256 the
 # levels 256 and 128 are 94% of the texels) the quickest ones: on 256 probes (direction sky,
 # lit example) BC7 "ultrafast" is 20 to 35x quicker than "fast" for 0.2 to 2.3 dB less (still
@@ -59,10 +66,13 @@ def _pad(face: np.ndarray) -> np.ndarray:
     return np.pad(face, ((0, m - n), (0, m - n), (0, 0)), mode="edge")
 
 
-def compress_face(face: np.ndarray, pixel: BlockPixel) -> bytes:
-    """One (n, n, 4) face, uint8 sRGB (bc7) or float16 linear (bc6h), as BCn blocks in row
-    order of blocks, top first."""
-    if pixel == "bc7":
+def compress_face(face: np.ndarray, pixel: BlockPixel, astc: ASTCContext | None = None) -> bytes:
+    """One (n, n, 4) face, uint8 sRGB (bc7, astc-4x4) or float16 linear (bc6h), as blocks in
+    row order of blocks, top first. `astc`: the level's astcenc context."""
+    m = 4 * blocks_across(face.shape[0])
+    if pixel == "astc-4x4":
+        data = compress_face_astc(_pad(np.asarray(face, np.uint8)), astc or context())
+    elif pixel == "bc7":
         src = np.ascontiguousarray(_pad(np.asarray(face, np.uint8)))
         m = src.shape[0]
         surface = ispc_texcomp.RGBASurface(src.tobytes(), m, m, m * 4)
@@ -83,5 +93,6 @@ def compress_face(face: np.ndarray, pixel: BlockPixel) -> bytes:
 
 
 def compress_level(level: np.ndarray, pixel: BlockPixel) -> list[bytes]:
-    """The six faces of a (6, n, n, 4) level, each as BCn blocks."""
-    return [compress_face(level[f], pixel) for f in range(6)]
+    """The six faces of a (6, n, n, 4) level, each as blocks."""
+    ctx = context() if pixel == "astc-4x4" else None
+    return [compress_face(level[f], pixel, ctx) for f in range(6)]

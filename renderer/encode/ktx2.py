@@ -9,7 +9,8 @@ Specification 1.4 it references.
 File produced
 -------------
 - vkFormat 43 (R8G8B8A8_SRGB, sRGB-encoded uint8), 97 (R16G16B16A16_SFLOAT, linear),
-  146 (BC7_SRGB_BLOCK) or 143 (BC6H_UFLOAT_BLOCK; blocks from renderer.encode.bcn),
+  146 (BC7_SRGB_BLOCK), 143 (BC6H_UFLOAT_BLOCK) or 158 (ASTC_4x4_SRGB_BLOCK; blocks from
+  renderer.encode.bcn),
   faceCount 6, layerCount 0, pixelDepth 0, levelCount = number of levels given.
 - Faces +X, -X, +Y, -Y, +Z, -Z, rows top first, exactly as given: that is KTX2's
   orientation "rd", which we also write explicitly as `KTXorientation` so that no
@@ -49,7 +50,7 @@ import zstandard
 from renderer.conventions import CONVENTIONS_VERSION
 from renderer.encode.bcn import BLOCK_BYTES, SOURCE_PIXEL, compress_level, is_block_compressed
 
-Pixel = Literal["rgba8", "rgba16f", "bc7", "bc6h"]
+Pixel = Literal["rgba8", "rgba16f", "bc7", "bc6h", "astc-4x4"]
 Supercompression = Literal["none", "zstd"]
 Seam = Literal["fov", "none"]
 
@@ -60,8 +61,9 @@ SEAM_KEY = "cubeprobe.seam"
 # 9 123 ms / 0.80 MB. 6 keeps encoding under the render time for most of the size gain.
 ZSTD_LEVEL = 6
 
-VK_FORMAT = {"rgba8": 43, "rgba16f": 97, "bc7": 146, "bc6h": 143}
-TYPE_SIZE = {"rgba8": 1, "rgba16f": 2, "bc7": 1, "bc6h": 1}  # 1 for block formats (spec)
+VK_FORMAT = {"rgba8": 43, "rgba16f": 97, "bc7": 146, "bc6h": 143, "astc-4x4": 158}
+# 1 for block formats (spec)
+TYPE_SIZE = {"rgba8": 1, "rgba16f": 2, "bc7": 1, "bc6h": 1, "astc-4x4": 1}
 DTYPE: dict[str, np.dtype[Any]] = {"rgba8": np.dtype(np.uint8), "rgba16f": np.dtype("<f2")}
 SCHEME = {"none": 0, "zstd": 2}
 
@@ -75,7 +77,7 @@ _TRANSFER_LINEAR, _TRANSFER_SRGB = 1, 2
 _CHANNELS = (0, 1, 2, 15)  # red, green, blue, alpha
 _Q_LINEAR, _Q_SIGNED, _Q_FLOAT = 0x10, 0x40, 0x80  # qualifier bits of the channelType byte
 _FLOAT_M1, _FLOAT_P1 = 0xBF800000, 0x3F800000  # -1.0f and 1.0f: the nominal float range
-_MODEL = {"bc7": 134, "bc6h": 133}  # KHR_DF_MODEL_BC7, KHR_DF_MODEL_BC6H
+_MODEL = {"bc7": 134, "bc6h": 133, "astc-4x4": 162}  # KHR_DF_MODEL_BC7, _BC6H, _ASTC
 
 
 def texel_size(pixel: Pixel) -> int:
@@ -86,7 +88,7 @@ def texel_size(pixel: Pixel) -> int:
 def _dfd_block(pixel: Pixel) -> bytes:
     """The DFD of BC7_SRGB / BC6H_UFLOAT: one 128-bit sample per 4x4 block (KDF 1.4,
     section 5.6 and the BC7/BC6H format descriptors of its section 14)."""
-    if pixel == "bc7":
+    if pixel == "bc7" or pixel == "astc-4x4":  # ASTC_4x4_SRGB: the same sample (KDF 5.6)
         transfer, channel, lower, upper = _TRANSFER_SRGB, 0, 0, 0xFFFFFFFF
     else:  # BC6H_COLOR with the FLOAT qualifier, unsigned: nominal range 0.0f..1.0f
         transfer, channel, lower, upper = _TRANSFER_LINEAR, _Q_FLOAT, 0, _FLOAT_P1
@@ -203,7 +205,7 @@ def encode_ktx2(
     For bc7/bc6h the levels are the rgba8/rgba16f texels to compress.
     `key_values` adds entries (NUL-terminated UTF-8), e.g. `cubeprobe.filter`."""
     size = _check_levels(levels, pixel)
-    if pixel == "bc7" or pixel == "bc6h":
+    if pixel == "bc7" or pixel == "bc6h" or pixel == "astc-4x4":
         raw = [b"".join(compress_level(level, pixel)) for level in levels]
     else:
         raw = [np.ascontiguousarray(level, dtype=DTYPE[pixel]).tobytes() for level in levels]

@@ -75,10 +75,11 @@ class RenderRequest(Strict):
         description="PNG only: how the six faces are arranged.",
         examples=["cross-horizontal"],
     )
-    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h"] = Field(
+    pixel: Literal["rgba8", "rgba16f", "bc7", "bc6h", "astc-4x4"] = Field(
         "rgba8",
         description="'rgba8' sRGB-encoded; 'rgba16f' linear half floats; 'bc7' sRGB and "
-        "'bc6h' unsigned linear HDR, block-compressed (ktx2, dds).",
+        "'bc6h' unsigned linear HDR, block-compressed (ktx2, dds); 'astc-4x4' sRGB, "
+        "ASTC 4x4 blocks (ktx2).",
         examples=["rgba8"],
     )
     mipmaps: Bool = Field(

@@ -1,5 +1,5 @@
 """Issue 24 in Chromium (SwiftShader) with the real `three` npm package: the block-compressed
-KTX2 probes (bc7, bc6h) through three's stock KTX2Loader and through cubeprobe-three.js.
+KTX2 probes (bc7, bc6h, astc-4x4) through three's stock KTX2Loader and through cubeprobe-three.js.
 
 Reference: the direction sky's radiance along unit d is 0.5 d + 0.5 (linear). Raw lookups
 are written linear into an 8-bit target; the background canvas is sRGB-encoded and decoded
@@ -29,7 +29,10 @@ FILES = {
     "bc7.ktx2": {"pixel": "bc7"},
     "bc7-zstd.ktx2": {"pixel": "bc7", "supercompression": "zstd"},
     "bc6h.ktx2": {"pixel": "bc6h"},
+    "astc-4x4.ktx2": {"pixel": "astc-4x4"},
 }
+FORMAT = {"bc7": "RGBA_BPTC_Format", "bc6h": "RGB_BPTC_UNSIGNED_Format",
+          "astc-4x4": "RGBA_ASTC_4x4_Format"}  # fmt: skip
 
 
 def unit_dirs() -> list[list[float]]:
@@ -73,11 +76,12 @@ def test_stock_ktx2loader_and_our_loader(page: Any, name: str) -> None:
     want = np.stack([sky(d) for d in dirs])
     fmt = out["formats"]
     stock = out["stock"]
-    if name.startswith("bc7"):
+    pixel = name.removesuffix(".ktx2").removesuffix("-zstd")
+    if pixel != "bc6h":
         assert stock.get("error") is None, stock
         assert stock["isCompressedCubeTexture"] and stock["className"] == "CompressedCubeTexture"
         assert (stock["faces"], stock["levels"]) == (6, 7)
-        assert stock["format"] == fmt["RGBA_BPTC_Format"]
+        assert stock["format"] == fmt[FORMAT[pixel]]
         assert stock["colorSpace"] == fmt["SRGBColorSpace"]
         # Raw GL lookups of the stock loader's cube: the file's right-handed faces.
         err = np.abs(lookups(stock["raw"]) - want).max()
@@ -88,9 +92,9 @@ def test_stock_ktx2loader_and_our_loader(page: Any, name: str) -> None:
         assert stock == {"error": "THREE.KTX2Loader: Unsupported vkFormat: 143"}
     ours = out["ours"]
     assert ours["className"] == "CompressedCubeTexture" and ours["levels"] == 7
-    assert ours["pixel"] == name.split(".")[0].split("-")[0] and ours["loader"] == "ktx-parse"
-    hdr = ours["pixel"] == "bc6h"
-    assert ours["format"] == fmt["RGB_BPTC_UNSIGNED_Format" if hdr else "RGBA_BPTC_Format"]
+    assert ours["pixel"] == pixel and ours["loader"] == "ktx-parse"
+    hdr = pixel == "bc6h"
+    assert ours["format"] == fmt[FORMAT[pixel]]
     assert ours["colorSpace"] == fmt["LinearSRGBColorSpace" if hdr else "SRGBColorSpace"]
     err = np.abs(lookups(ours["raw"]) - want).max()
     assert err <= TOLERANCE, (name, "our raw", err)

@@ -200,6 +200,7 @@ async function compressedCube({ url, dirs }) {
   renderer.dispose();
   renderer.domElement.remove();
   const formats = { RGBA_BPTC_Format: THREE.RGBA_BPTC_Format, RGB_BPTC_UNSIGNED_Format: THREE.RGB_BPTC_UNSIGNED_Format,
+    RGBA_ASTC_4x4_Format: THREE.RGBA_ASTC_4x4_Format,
     SRGBColorSpace: THREE.SRGBColorSpace, LinearSRGBColorSpace: THREE.LinearSRGBColorSpace };
   return { extensions, stock, ours, background, formats };
 }
