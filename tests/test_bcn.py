@@ -135,7 +135,7 @@ def source(pixel: str, size: int, lit: bool, fmt: str) -> list[np.ndarray]:
     else:
         levels = levels_of(parse_dds(data))
     if pixel == "bc7":
-        return [lv[..., :3] / 255.0 for lv in levels]
+        return [lv[..., :3].astype(np.float64) / 255.0 for lv in levels]
     # What Pillow's 8-bit BC6H output can show: linear values clamped to [0, 1].
     return [np.clip(lv[..., :3].astype(np.float64), 0, 1) for lv in levels]
 

@@ -56,6 +56,7 @@ def parse_dds(data: bytes) -> Dds:
         keys = ["dxgiFormat", "resourceDimension", "miscFlag", "arraySize", "miscFlags2"]
         dx10 = dict(zip(keys, struct.unpack_from("<5I", data, offset), strict=True))
         offset += 20
+    dtype: np.dtype[Any]
     if dx10 is not None:
         assert dx10["dxgiFormat"] == DXGI_R16G16B16A16_FLOAT
         texel, dtype, order = 8, np.dtype("<f2"), [0, 1, 2, 3]
