@@ -1,4 +1,5 @@
-"""BC6H and BC7 block compression of cube-map levels, for the KTX2 and DDS writers.
+"""BC6H and BC7 block compression of cube-map levels, for the KTX2 and DDS writers (and the
+dispatch to ASTC 4x4, renderer/encode/astc.py, for KTX2).
 
 The blocks come from `ispc-texcomp` (Python bindings of Intel's ISPC Texture Compressor);
 no block coder is written here. Chosen over etcpak (BC7 only, no BC6H): one package for
