@@ -49,8 +49,10 @@ class GltfDraw:
         lights: Sequence[Any],
         shadows: bool = False,
         env: bool = False,
+        sky_mask: bool = False,
     ) -> None:
         self.ctx, self.gpu = ctx, gpu
+        self.sky_mask = sky_mask  # blended items drawn solid black, the alpha kept
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
         for v in {gpu.variants[r.material] for r in (*gpu.opaque, *gpu.blend)}:
@@ -91,9 +93,15 @@ class GltfDraw:
         ctx = self.ctx
         ctx.enable(moderngl.BLEND)
         # Alpha stays 1 in every face texel: blend colour only.
+        # The sky mask's alpha is a distance (shaders.BLACK_FS): no blend factor there.
+        src, dst = (
+            (moderngl.ONE, moderngl.ZERO)
+            if self.sky_mask
+            else (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA)
+        )
         ctx.blend_func = (  # type: ignore[assignment]  # the stub knows only the 2-tuple
-            moderngl.SRC_ALPHA,
-            moderngl.ONE_MINUS_SRC_ALPHA,
+            src,
+            dst,
             moderngl.ZERO,
             moderngl.ONE,
         )

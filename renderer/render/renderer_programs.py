@@ -62,6 +62,7 @@ class RendererPrograms:
             lights,
             shadows=shadows,
             env=env is not None,
+            sky_mask=sky_mask,
         )
 
     # -- programs -----------------------------------------------------------------------
@@ -87,7 +88,9 @@ class RendererPrograms:
         sky_mask: bool = False,
     ) -> moderngl.Program:
         if sky_mask:
-            return self._program(shaders.BLACK_FS, shaders.SCENE_VS)
+            prog = self._program(shaders.BLACK_FS, shaders.SCENE_VS)
+            set_uniform(prog, "u_eye", tuple(req.position))
+            return prog
         fs = shaders.scene_fs(*light_uniforms.counts(lights), shadows=shadows, env=env is not None)
         prog = self._program(fs, shaders.SCENE_VS)
         set_uniform(prog, "u_eye", tuple(req.position))

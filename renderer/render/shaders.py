@@ -191,7 +191,7 @@ def light_code(
 
 
 # The environment term (renderer/skylight), where the scene has one.
-ENV_TERM = "    lo += env_light(N, V, NdotV, {roughness}, s0, s1, cd, diffuse);"
+ENV_TERM = "    lo += env_light(v_pos, N, V, NdotV, {roughness}, s0, s1, cd, diffuse);"
 
 
 def scene_fs(
@@ -341,11 +341,14 @@ out vec4 f_color;
 void main() { f_color = vec4(0.8, 0.8, 0.8, 1.0); }
 """
 
-# The sky mask of bounce 0 (renderer/skylight): every surface black in front of the sky.
+# The sky mask of bounce 0 (renderer/skylight): every surface black in front of the sky,
+# its alpha 2 + the distance to the eye (the sky's is 1), for the irradiance volume.
 BLACK_FS = """
 #version 330
+uniform vec3 u_eye;
+in vec3 v_pos;
 out vec4 f_color;
-void main() { f_color = vec4(0.0, 0.0, 0.0, 1.0); }
+void main() { f_color = vec4(0.0, 0.0, 0.0, 2.0 + distance(v_pos, u_eye)); }
 """
 
 # Shadow maps: depth only.

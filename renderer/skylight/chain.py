@@ -32,6 +32,7 @@ from ..ibl.prefilter import prefilter_ggx
 from ..ibl.sh import sh9
 from ..request import RenderRequest
 from .environment import Environment, EnvironmentCache
+from .volume import irradiance_volume
 
 if TYPE_CHECKING:
     import moderngl
@@ -116,21 +117,25 @@ def environment(
     if req.scene.sky_light == 0.0 or not has_surfaces(geometry, gltf):
         return None
     k = req.scene.bounces
+    b0, _ = _bounce(req, 0)
+    mask = renderer.environments.get(
+        SKY_MASK + _bounce(req, 0)[1], lambda: _filtered(renderer, b0, gltf, None)
+    )
     if k == 0:
-        b, _ = _bounce(req, 0)
-        build = lambda: _filtered(renderer, b, gltf, sky_mask=True)  # noqa: E731
-        return renderer.environments.get(environment_key(req), build)
+        return mask
     b, key = _bounce(req, k - 1)
-    return renderer.environments.get(key, lambda: _filtered(renderer, b, gltf, sky_mask=False))
+    return renderer.environments.get(key, lambda: _filtered(renderer, b, gltf, mask.alpha))
 
 
 def _filtered(
-    renderer: BounceRenderer, b: RenderRequest, gltf: GpuScene | None, sky_mask: bool
+    renderer: BounceRenderer, b: RenderRequest, gltf: GpuScene | None, alpha: np.ndarray | None
 ) -> Environment:
-    """Render `b`'s radiance once (level 0), then renderer/ibl's GGX prefilter (levels 1..)
-    and SH9 of it: one render per bounce (render_ibl would draw a 64-texel source too)."""
+    """Render `b`'s radiance once (level 0), then renderer/ibl's GGX prefilter (levels 1..),
+    SH9 and the irradiance volume of it: one render per bounce (render_ibl would draw a
+    64-texel source too). `alpha`: the sky mask's distances at the same position, None to
+    render the sky mask itself."""
     plain = b.model_copy(update={"mipmaps": False, "filter": "none"})
-    faces = renderer.render(plain, gltf, sky_mask).astype(np.float32)
+    faces = renderer.render(plain, gltf, alpha is None).astype(np.float32)
     cube = RadianceCube(renderer.ctx, faces)
     try:
         rest = prefilter_ggx(cube, ENV_SIZE, "none")
@@ -138,4 +143,8 @@ def _filtered(
         cube.release()
     levels = [faces, *(np.asarray(level, dtype=np.float32) for level in rest)]
     assert len(levels) == len(level_sizes(ENV_SIZE, True))
-    return Environment(renderer.ctx, levels, sh9(faces))
+    sh = sh9(faces)
+    if alpha is None:
+        alpha = faces[..., 3].astype(np.float64)
+    volume = irradiance_volume(faces, alpha, np.asarray(b.position), sh)
+    return Environment(renderer.ctx, levels, sh, volume, alpha)

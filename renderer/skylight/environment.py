@@ -18,7 +18,8 @@ import numpy as np
 from ..ibl.dfg import dfg_lut
 from ..ibl.sh import C0, C1, C2, C20, C22
 from ..render.gl_cache import GLCache
-from .glsl import DFG_UNIT, ENV_UNIT
+from .glsl import DFG_UNIT, ENV_UNIT, VOLUME_UNIT
+from .volume import Volume
 
 DFG_SIZE = 64
 MAX_ENVIRONMENTS = 32  # a 32-texel chain is about 64 KiB
@@ -53,8 +54,16 @@ def irradiance_coefficients(sh: np.ndarray) -> np.ndarray:
 class Environment:
     """Linear (6, n, n, 4) levels of a seam-"none" GGX chain and their radiance SH9."""
 
-    def __init__(self, ctx: moderngl.Context, levels: list[np.ndarray], sh: np.ndarray) -> None:
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        levels: list[np.ndarray],
+        sh: np.ndarray,
+        volume: Volume | None = None,
+        alpha: np.ndarray | None = None,
+    ) -> None:
         n = int(levels[0].shape[1])
+        self.alpha = alpha  # a sky mask's distances (volume.py), for the chain above it
         if len(levels) != int(math.log2(n)) + 1:
             raise ValueError("an environment needs the whole chain down to 1x1")
         self.texture = ctx.texture_cube((n, n), 4, dtype="f4")
@@ -76,10 +85,28 @@ class Environment:
             raise
         self.lod_max = float(len(levels) - 1)
         self.sh = irradiance_coefficients(sh)
-        self.nbytes = sum(int(level[..., :4].size) * 4 for level in levels)
+        if volume is None:  # the probe's own irradiance everywhere
+            volume = Volume(np.broadcast_to(sh, (2, 2, 2, 9, 3)), np.zeros(3), np.ones(3))
+        coeffs = irradiance_coefficients(volume.sh.reshape(-1, 9, 3))
+        dims = volume.sh.shape[:3]
+        # (9 * nz, ny, nx, 3): x fastest, one slab of nz layers per coefficient
+        slabs = coeffs.reshape(*dims, 9, 3).transpose(3, 2, 1, 0, 4)
+        data = np.ascontiguousarray(slabs.reshape(9 * dims[2], dims[1], dims[0], 3))
+        self.volume = ctx.texture3d((dims[0], dims[1], 9 * dims[2]), 3, data.tobytes(), dtype="f4")
+        self.volume.filter = (moderngl.LINEAR, moderngl.LINEAR)
+        self.volume.repeat_x = self.volume.repeat_y = self.volume.repeat_z = False
+        span = np.maximum(volume.hi - volume.lo, 1e-6)
+        self.volume_uniforms = {
+            "u_vol_lo": tuple(float(x) for x in volume.lo),
+            "u_vol_scale": tuple(float(x) for x in (np.array(dims) - 1) / span),
+            "u_vol_dims": tuple(float(x) for x in dims),
+            "u_vol_bias": volume.bias,
+        }
+        self.nbytes = sum(int(level[..., :4].size) * 4 for level in levels) + data.nbytes
 
     def release(self) -> None:
         self.texture.release()
+        self.volume.release()
 
 
 class EnvironmentCache:
@@ -109,16 +136,15 @@ class EnvironmentCache:
 
     def bind(self, env: Environment) -> None:
         env.texture.use(ENV_UNIT)
+        env.volume.use(VOLUME_UNIT)
         self.dfg().use(DFG_UNIT)
 
     def write_uniforms(self, prog: moderngl.Program, env: Environment, sky_light: float) -> None:
-        values = {"u_env": ENV_UNIT, "u_dfg": DFG_UNIT, "u_env_lod": env.lod_max}
-        values["u_sky_light"] = sky_light
+        values: dict[str, Any] = {"u_env": ENV_UNIT, "u_dfg": DFG_UNIT, "u_env_lod": env.lod_max}
+        values.update(u_sky_light=sky_light, u_vol=VOLUME_UNIT, **env.volume_uniforms)
         for name, value in values.items():
             if name in prog:
                 cast(moderngl.Uniform, prog[name]).value = value
-        if "u_env_sh" in prog:
-            cast(moderngl.Uniform, prog["u_env_sh"]).write(env.sh.tobytes())
 
     def clear(self) -> None:
         self.items.clear()

@@ -14,6 +14,7 @@ from pydantic import ValidationError
 
 from renderer.pipeline import render_request
 from renderer.render.face_render import get_renderer
+from renderer.skylight.chain import SKY_MASK
 from renderer.validate import error_lines, validate_request
 from tests.lighting.test_sky_light import linear_faces
 from tests.readers import levels_from_output
@@ -77,18 +78,21 @@ def test_more_bounces_reuse_the_earlier_ones() -> None:
     body["scene"]["ambient"] = [0.0123, 0, 0]  # a scene no other test renders
     linear_faces(body)
     first = list(history)
-    # bounce 1's environment (the bounce-0 probe), then the sky mask that probe is lit by
+    # the sky mask (its distances place the irradiance volume), then bounce 1's environment
+    # (the bounce-0 probe, lit by that sky mask)
     built = [key for key, h in first if h == "miss"]
     assert len(built) == 2 and built[0] == first[0][0]
+    assert built[0].startswith(SKY_MASK) and not built[1].startswith(SKY_MASK)
     history.clear()
     body["scene"]["bounces"] = 2
     linear_faces(body)
     # Only bounce 2's environment (the bounce-1 probe) is new: the chain under it is cached.
-    assert [key for key, h in history if h == "miss"] == [history[0][0]]
-    assert (built[0], "hit") in history and history[0][0] not in built
+    new = [key for key, h in history if h == "miss"]
+    assert len(new) == 1 and new[0] not in built
+    assert all((key, "hit") in history for key in built)
     history.clear()
-    linear_faces(body)  # the same request again: one lookup, a hit
-    assert list(history) == [(history[0][0], "hit")]
+    linear_faces(body)  # the same request again: the sky mask and the environment, hits
+    assert [h for _, h in history] == ["hit", "hit"] and history[1][0] == new[0]
 
 
 def test_nothing_to_light_builds_no_environment() -> None:

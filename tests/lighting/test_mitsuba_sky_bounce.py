@@ -2,10 +2,12 @@
 at the texel centres of a subset of texels, two independent seeds each (their difference
 states the reference's noise).
 
-These pin what holds today, with margin, not the issue's targets (sky within 2%, bounce
-within 10% and every surface within 1.3x: the next step's). Today's figures are the bench's
-(`python -m bench --only lighting-ref`, docs/lighting.md): the sky a few percent off, the
-Cornell box's bounce light 2.4x too bright on the floor and 0.6x on the ceiling.
+They pin the issue's targets for the irradiance volume (renderer/skylight/volume.py): direct
++ sky within 2% and direct + one bounce within 10% mean relative error over lit texels off
+edges (edge texels printed separately), every surface's bounce light within 1.3x. The
+reference noise is stated and bounded (under 6% a texel, about 2% for the sky and 4% for
+the bounce here, of which the mean relative error carries part). Before the volume: sky
+4.7%, bounce 16.1%, the floor 2.44x and the ceiling 0.54x.
 """
 
 from __future__ import annotations
@@ -73,21 +75,23 @@ def test_sky_light_error_is_bounded(sky: Case) -> None:
     total = sky.ref.rgb + sky.traced
     e = errors(sky.ours, total, sky.ref.hit, sky.ref.edge)
     print(f"sky: {e.row()}")
-    assert e.mre < 0.10, f"direct + sky: {100 * e.mre:.2f}% mean relative error"
+    assert e.mre < 0.02, f"direct + sky: {100 * e.mre:.2f}% mean relative error"
     # each object's sky light in total (the noise averages out over its texels)
     traced = np.isfinite(sky.traced)
     ours_sky = per_object(
         np.where(traced, sky.ours - sky.ours_direct, np.nan), sky.ref.obj, sky.scene.names
     )
     ref_sky = per_object(sky.traced, sky.ref.obj, sky.scene.names)
-    for name, value in ref_sky.items():
-        assert 0.7 < ours_sky[name] / value < 1.4, (name, ours_sky[name] / value)
+    ratios = {k: ours_sky[k] / v for k, v in ref_sky.items()}
+    print("sky light per object, ours / Mitsuba:", {k: round(r, 3) for k, r in ratios.items()})
+    for name, r in ratios.items():
+        assert 1 / 1.1 < r < 1.1, (name, r)
 
 
 def test_bounce_light_error_is_bounded(bounce: Case) -> None:
     e = errors(bounce.ours, bounce.traced, bounce.ref.hit, bounce.ref.edge)
     print(f"bounce: {e.row()}")
-    assert e.mre < 0.30, f"direct + one bounce: {100 * e.mre:.2f}% mean relative error"
+    assert e.mre < 0.10, f"direct + one bounce: {100 * e.mre:.2f}% mean relative error"
     traced = np.isfinite(bounce.traced)
     ours_b = per_object(
         np.where(traced, bounce.ours - bounce.ours_direct, np.nan),
@@ -98,5 +102,5 @@ def test_bounce_light_error_is_bounded(bounce: Case) -> None:
     ratios = {k: ours_b[k] / v for k, v in ref_b.items() if v > 0}
     print("bounce light per surface, ours / Mitsuba:", {k: round(r, 2) for k, r in ratios.items()})
     assert len(ratios) >= 6
-    for name, r in ratios.items():  # today 0.57 (ceiling) to 2.4 (floor); target 1/1.3..1.3
-        assert 1 / 3 < r < 3, (name, r)
+    for name, r in ratios.items():  # before the volume 0.54 (ceiling) to 2.44 (floor)
+        assert 1 / 1.3 < r < 1.3, (name, r)

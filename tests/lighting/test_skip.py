@@ -159,7 +159,8 @@ def test_black_sky_with_a_source_still_bounces(
     source: dict[str, Any], history: tuple[Any, Any], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The bounce probe is lit by the source: its environment is built (and changes the
-    probe), but its own bounce-0 environment, the black sky, is skipped."""
+    probe), after the black sky's mask, rendered for its distances (the irradiance
+    volume's); the bounce probe finds that mask cached."""
     objects = lit_objects()
     if "emissive" in source:
         objects[0]["material"] = {"color": [0, 0, 0], "emissive": source["emissive"]}
@@ -167,8 +168,9 @@ def test_black_sky_with_a_source_still_bounces(
     scene.update({k: v for k, v in source.items() if k != "emissive"})
     body = {"scene": scene}
     data = render(body)
-    keys = [key for key, _ in history[0]]
-    assert len(keys) == 1 and not keys[0].startswith(skylight.chain.SKY_MASK)
+    keys = [key for key, h in history[0] if h == "miss"]
+    assert len(keys) == 2 and keys[0].startswith(skylight.chain.SKY_MASK)
+    assert not keys[1].startswith(skylight.chain.SKY_MASK)
     assert data == forced(monkeypatch, body)
     assert data != render({"scene": {**scene, "bounces": 0}})  # the bounce changed pixels
 

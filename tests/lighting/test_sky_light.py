@@ -194,7 +194,10 @@ def test_partly_metallic_sphere_under_a_uniform_sky_is_the_spec_mix() -> None:
     expected = SKY * (diffuse + (1 - metallic) * dielectric + metallic * metal)
     assert on.sum() > 100
     err = np.abs(faces[on] / expected - 1.0)
-    assert err.max() < 0.02, err.max()
+    # The diffuse part reads the irradiance volume (renderer/skylight/volume.py), whose
+    # cells are about the sphere's size here: its grid points near the sphere see it dark
+    # (5% at most); the shortcut above is 10 to 20 percent off.
+    assert err.max() < 0.06, err.max()
 
 
 def test_glTF_occlusion_texture_darkens_the_sky_light() -> None:
