@@ -13,8 +13,9 @@ from typing import Literal
 import numpy as np
 
 # Bump when any output byte for the same request may change.
-CONVENTIONS_VERSION = "cubeprobe-conventions/4"  # 2: shadows, 3: sky light, bounces,
+CONVENTIONS_VERSION = "cubeprobe-conventions/5"  # 2: shadows, 3: sky light, bounces,
 # 4: KHR_texture_transform as T * R * S, the glTF spec's complete BRDF, energy compensation
+# 5: sky light and bounces read the irradiance volume (skylight/volume.py)
 
 SeamMode = Literal["fov", "none"]
 FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")

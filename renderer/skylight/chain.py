@@ -32,7 +32,7 @@ from ..ibl.prefilter import prefilter_ggx
 from ..ibl.sh import sh9
 from ..request import RenderRequest
 from .environment import Environment, EnvironmentCache
-from .volume import irradiance_volume
+from .volume import Sight, irradiance_volume, sight
 
 if TYPE_CHECKING:
     import moderngl
@@ -119,23 +119,28 @@ def environment(
     k = req.scene.bounces
     b0, _ = _bounce(req, 0)
     mask = renderer.environments.get(
-        SKY_MASK + _bounce(req, 0)[1], lambda: _filtered(renderer, b0, gltf, None)
+        SKY_MASK + _bounce(req, 0)[1], lambda: _filtered(renderer, b0, gltf, None, mask=True)
     )
     if k == 0:
         return mask
     b, key = _bounce(req, k - 1)
-    return renderer.environments.get(key, lambda: _filtered(renderer, b, gltf, mask.alpha))
+    build = lambda: _filtered(renderer, b, gltf, mask.sight, mask=False)  # noqa: E731
+    return renderer.environments.get(key, build)
 
 
 def _filtered(
-    renderer: BounceRenderer, b: RenderRequest, gltf: GpuScene | None, alpha: np.ndarray | None
+    renderer: BounceRenderer,
+    b: RenderRequest,
+    gltf: GpuScene | None,
+    at: Sight | None,
+    mask: bool,
 ) -> Environment:
     """Render `b`'s radiance once (level 0), then renderer/ibl's GGX prefilter (levels 1..),
     SH9 and the irradiance volume of it: one render per bounce (render_ibl would draw a
-    64-texel source too). `alpha`: the sky mask's distances at the same position, None to
-    render the sky mask itself."""
+    64-texel source too). `at`: what the volume's rays see at this position (the sky
+    mask's), found from the sky mask itself when `mask`."""
     plain = b.model_copy(update={"mipmaps": False, "filter": "none"})
-    faces = renderer.render(plain, gltf, alpha is None).astype(np.float32)
+    faces = renderer.render(plain, gltf, mask).astype(np.float32)
     cube = RadianceCube(renderer.ctx, faces)
     try:
         rest = prefilter_ggx(cube, ENV_SIZE, "none")
@@ -144,7 +149,7 @@ def _filtered(
     levels = [faces, *(np.asarray(level, dtype=np.float32) for level in rest)]
     assert len(levels) == len(level_sizes(ENV_SIZE, True))
     sh = sh9(faces)
-    if alpha is None:
-        alpha = faces[..., 3].astype(np.float64)
-    volume = irradiance_volume(faces, alpha, np.asarray(b.position), sh)
-    return Environment(renderer.ctx, levels, sh, volume, alpha)
+    if mask:
+        at = sight(renderer.ctx, faces[..., 3].astype(np.float64), np.asarray(b.position))
+    volume = None if at is None else irradiance_volume(faces, at, sh)
+    return Environment(renderer.ctx, levels, sh, volume, at)

@@ -19,7 +19,7 @@ from ..ibl.dfg import dfg_lut
 from ..ibl.sh import C0, C1, C2, C20, C22
 from ..render.gl_cache import GLCache
 from .glsl import DFG_UNIT, ENV_UNIT, VOLUME_UNIT
-from .volume import Volume
+from .volume import Sight, Volume
 
 DFG_SIZE = 64
 MAX_ENVIRONMENTS = 32  # a 32-texel chain is about 64 KiB
@@ -60,10 +60,10 @@ class Environment:
         levels: list[np.ndarray],
         sh: np.ndarray,
         volume: Volume | None = None,
-        alpha: np.ndarray | None = None,
+        sight: Sight | None = None,
     ) -> None:
         n = int(levels[0].shape[1])
-        self.alpha = alpha  # a sky mask's distances (volume.py), for the chain above it
+        self.sight = sight  # what a sky mask's volume rays see (volume.py), for the bounces
         if len(levels) != int(math.log2(n)) + 1:
             raise ValueError("an environment needs the whole chain down to 1x1")
         self.texture = ctx.texture_cube((n, n), 4, dtype="f4")
