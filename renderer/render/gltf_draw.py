@@ -30,6 +30,7 @@ from .layer_shaders import SHEEN_UNIT
 # Alpha stays 1 in every face texel: blend colour only.
 BLEND_FUNC = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE)
 ONE, ZERO = moderngl.ONE, moderngl.ZERO
+MASK_BLEND_FUNC = (ONE, ZERO, ZERO, ONE)  # the sky mask: blended items solid black
 SRC1_COLOR = 0x88F9  # GL_SRC1_COLOR (dual-source blending, core in OpenGL 3.3)
 
 
@@ -65,9 +66,11 @@ class GltfDraw:
         lights: Sequence[Any],
         shadows: bool = False,
         env: bool = False,
+        sky_mask: bool = False,
     ) -> None:
         self.ctx, self.gpu = ctx, gpu
         self.multi = MultiDraw(ctx, scope)
+        self.sky_mask = sky_mask  # blended items drawn solid black, the alpha kept
         counts = light_uniforms.counts(lights)
         self.vaos: dict[Variant, moderngl.VertexArray] = {}
         self.dual: set[Variant] = set()  # programs with a transmittance output (f_trans)
@@ -134,8 +137,9 @@ class GltfDraw:
                 vao = self.vaos[v]
                 if v in self.dual:  # dst * f_trans: what is behind, filtered
                     ctx.blend_func = (ONE, SRC1_COLOR, ZERO, ONE)  # type: ignore[assignment]
-                elif blend:
-                    ctx.blend_func = BLEND_FUNC  # type: ignore[assignment]
+                elif blend:  # the sky mask's alpha is a distance (shaders.BLACK_FS): kept
+                    func = MASK_BLEND_FUNC if self.sky_mask else BLEND_FUNC
+                    ctx.blend_func = func  # type: ignore[assignment]
                 self._bind_material(vao.program, m)
                 if m.double_sided:
                     ctx.disable(moderngl.CULL_FACE)
