@@ -201,6 +201,7 @@ _TAGS = {
     "gradient",
     "direction",
     "image",
+    "physical",
     "directional",
     "point",
     "spot",

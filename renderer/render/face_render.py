@@ -125,6 +125,7 @@ class CubeRenderer(FacePasses):
                     req.scene.lights,
                     gltf.imported.lights if gltf is not None and ref and ref.lights else (),
                     shadows=ref.shadows if ref is not None else True,
+                    background=req.scene.background,
                 )
                 if sky_mask:
                     lights = []

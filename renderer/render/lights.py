@@ -17,8 +17,16 @@ import moderngl
 import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
+from .. import sky
 from ..gltf.model import GltfError, LightData
-from ..request import DirectionalLight, Light, PointLight, SpotLight
+from ..request import (
+    Background,
+    DirectionalLight,
+    Light,
+    PhysicalBackground,
+    PointLight,
+    SpotLight,
+)
 
 _LIGHT = TypeAdapter(Light)
 
@@ -48,12 +56,16 @@ def request_light(
 
 
 def scene_lights(
-    own: Sequence[Any], from_file: Sequence[LightData] = (), shadows: bool = True
+    own: Sequence[Any],
+    from_file: Sequence[LightData] = (),
+    shadows: bool = True,
+    background: Background | None = None,
 ) -> list[DirectionalLight | PointLight | SpotLight]:
     """The file's lights first (casting shadows when `shadows`, GltfRef.shadows), then the
-    request's own (which add to the file)."""
+    request's own (which add to the file), then a physical sky's sun."""
     from_file_lights = [request_light(light, i, shadows) for i, light in enumerate(from_file)]
-    return from_file_lights + list(own)
+    sun = sky.sun_light(background) if isinstance(background, PhysicalBackground) else []
+    return from_file_lights + list(own) + sun
 
 
 def split(

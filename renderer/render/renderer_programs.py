@@ -6,14 +6,22 @@ from __future__ import annotations
 from typing import Any
 
 import moderngl
+import numpy as np
 
-from ..request import ColorBackground, GradientBackground, ImageBackground, RenderRequest
+from .. import sky
+from ..request import (
+    ColorBackground,
+    GradientBackground,
+    ImageBackground,
+    PhysicalBackground,
+    RenderRequest,
+)
 from ..skylight import Environment
 from . import lights as light_uniforms
 from . import shaders
 from .environment import SkyImageCache, sky_uniforms
 from .gl_cache import GLCache, Scope
-from .gl_state import set_uniform
+from .gl_state import set_uniform, uniform
 from .gltf_draw import GltfDraw
 from .gltf_scene import GpuScene
 from .passes import Pass
@@ -102,6 +110,7 @@ class RendererPrograms:
             return None  # the clear colour
         env = self.sky_images.require(bg.image) if isinstance(bg, ImageBackground) else None
         kind = "gradient" if isinstance(bg, GradientBackground) else "direction"
+        kind = "physical" if isinstance(bg, PhysicalBackground) else kind
         kind = env.kind if env is not None else kind
         entry = self._program_entry(
             shaders.sky_fs(kind, snapped=p.antialias), shaders.FULLSCREEN_VS
@@ -113,6 +122,13 @@ class RendererPrograms:
             env.texture.use(uniforms["u_env"])
             for name, value in uniforms.items():
                 set_uniform(prog, name, value)
+        if isinstance(bg, PhysicalBackground):
+            for name, value in sky.uniforms(bg).items():
+                if isinstance(value, np.ndarray):
+                    if name in prog:
+                        uniform(prog, name).write(value.tobytes())
+                else:
+                    set_uniform(prog, name, value)
         if isinstance(bg, GradientBackground):
             set_uniform(prog, "u_zenith", tuple(bg.zenith))
             set_uniform(prog, "u_horizon", tuple(bg.horizon))

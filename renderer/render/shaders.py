@@ -259,6 +259,17 @@ _ROTATE = "    vec3 e = vec3(u_rot.x * d.x - u_rot.y * d.z, d.y, u_rot.y * d.x +
 _SKY_COLOUR = {
     "gradient": "    vec3 c = mix(u_horizon, d.y >= 0.0 ? u_zenith : u_ground, abs(d.y));",
     "direction": "    vec3 c = 0.5 * d + 0.5;",
+    # Hosek-Wilkie 2012 (parameters: renderer/sky/hosek.py), 0 below the horizon.
+    "physical": """    vec3 c = vec3(0.0);
+    if (d.y >= 0.0) {
+        float cg = clamp(dot(d, u_sun), -1.0, 1.0);
+        float g = acos(cg);
+        vec3 chi = (1.0 + cg * cg) / pow(1.0 + u_hw[8] * u_hw[8] - 2.0 * u_hw[8] * cg, vec3(1.5));
+        c = (1.0 + u_hw[0] * exp(u_hw[1] / (d.y + 0.01)))
+            * (u_hw[2] + u_hw[3] * exp(u_hw[4] * g) + u_hw[5] * (cg * cg) + u_hw[6] * chi
+               + u_hw[7] * sqrt(d.y)) * u_hw_rad;
+        if (cg >= u_sun_cos) c += u_sun_radiance;
+    }""",
     # Equirect: the README's mapping of our own equirect output, at level 0 (the
     # longitude wrap would fool implicit derivatives). Beyond the centre of the first and
     # last rows the value goes linearly in latitude to the pole's, the row's mean.
@@ -286,6 +297,11 @@ uniform vec3 u_pole_top;
 uniform vec3 u_pole_bottom;""",
     "cube": "uniform samplerCube u_env;",
 }
+_PHYSICAL_UNIFORMS = """uniform vec3 u_hw[9];  // A..G, I, H per channel, as the dataset orders them
+uniform vec3 u_hw_rad;
+uniform vec3 u_sun;
+uniform float u_sun_cos;
+uniform vec3 u_sun_radiance;"""
 _ENV_COMMON = """
 uniform vec2 u_rot;  // cos, sin of the rotation
 uniform float u_intensity;
@@ -293,9 +309,10 @@ uniform float u_env_k;"""
 
 
 def sky_fs(kind: str, snapped: bool) -> str:
-    """Sky for `kind` 'gradient', 'direction', 'equirect' or 'cube' (an image background;
-    a constant sky is the clear colour)."""
+    """Sky for `kind` 'gradient', 'direction', 'physical', 'equirect' or 'cube' (an image
+    background; a constant sky is the clear colour)."""
     env = _ENV_UNIFORMS[kind] + _ENV_COMMON if kind in _ENV_UNIFORMS else ""
+    env = _PHYSICAL_UNIFORMS if kind == "physical" else env
     return _SKY_FS.format(
         direction=_DIR_SNAPPED if snapped else _DIR_INTERPOLATED,
         colour=_SKY_COLOUR[kind],

@@ -14,6 +14,7 @@ from .background import (
     DirectionBackground,
     GradientBackground,
     ImageBackground,
+    PhysicalBackground,
 )
 from .examples import LIGHTS_EXAMPLE, MATERIAL_EXAMPLE, OBJECTS_EXAMPLE
 from .fields import (
@@ -80,6 +81,7 @@ __all__ = [
     "Material",
     "Mesh",
     "NonNeg",
+    "PhysicalBackground",
     "Plane",
     "PointLight",
     "RenderRequest",

@@ -1,4 +1,5 @@
-"""The sky: a colour, a gradient, the debug direction sky or an uploaded image."""
+"""The sky: a colour, a gradient, the debug direction sky, an uploaded image or the
+physical (Hosek-Wilkie) sky with its sun."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field
 
-from .fields import Color, Float, NonNeg, Strict
+from .fields import Albedo, Bool, Color, Float, NonNeg, Strict
 
 
 class ColorBackground(Strict):
@@ -66,7 +67,50 @@ class ImageBackground(Strict):
     )
 
 
+class PhysicalBackground(Strict):
+    """The Hosek-Wilkie 2012 clear sky (RGB) with the sun: its disc in the sky and a
+    directional light of its irradiance that casts shadows (docs/lighting.md)."""
+
+    type: Literal["physical"] = Field(description="Background kind.", examples=["physical"])
+    sun_elevation: Annotated[Float, Field(ge=0, le=90)] = Field(
+        45.0, description="Degrees of the sun above the horizon.", examples=[45.0]
+    )
+    sun_azimuth: Annotated[Float, Field(ge=-360, le=360)] = Field(
+        0.0,
+        description="Degrees about +Y from -Z towards +X (clockwise seen from above): "
+        "0 puts the sun towards -Z, 90 towards +X.",
+        examples=[0.0],
+    )
+    turbidity: Annotated[Float, Field(ge=1, le=10)] = Field(
+        3.0, description="Haze: 1 a very clear sky, 10 a hazy one.", examples=[3.0]
+    )
+    albedo: Albedo = Field(
+        (0.3, 0.3, 0.3),
+        description="Ground albedo the sky's light is modelled with, linear RGB 0..1.",
+        examples=[(0.3, 0.3, 0.3)],
+    )
+    intensity: NonNeg = Field(
+        1.0, description="Scale of the sky's and the sun's radiance.", examples=[1.0]
+    )
+    sun: Bool = Field(
+        True,
+        description="Add the sun: its disc in the sky and a directional light (with "
+        "shadows) of its irradiance; false leaves the sky without a sun.",
+        examples=[True],
+    )
+    sun_disc: Bool = Field(
+        True,
+        description="Draw the sun's disc in the sky when `sun` is on; its light reaches "
+        "surfaces through the directional light either way.",
+        examples=[True],
+    )
+
+
 Background = Annotated[
-    ColorBackground | GradientBackground | DirectionBackground | ImageBackground,
+    ColorBackground
+    | GradientBackground
+    | DirectionBackground
+    | ImageBackground
+    | PhysicalBackground,
     Field(discriminator="type"),
 ]

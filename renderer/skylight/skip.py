@@ -19,7 +19,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from ..request import ColorBackground, GradientBackground, ImageBackground, RenderRequest
+from ..request import (
+    ColorBackground,
+    GradientBackground,
+    ImageBackground,
+    PhysicalBackground,
+    RenderRequest,
+)
 
 if TYPE_CHECKING:
     from ..render.environment import SkyImageCache
@@ -47,6 +53,8 @@ def sky_is_black(req: RenderRequest, sky_images: SkyImageCache) -> bool:
         return not any((*bg.zenith, *bg.horizon, *bg.ground))
     if isinstance(bg, ImageBackground):
         return bg.intensity == 0.0 or sky_images.require(bg.image).black
+    if isinstance(bg, PhysicalBackground):
+        return bg.intensity == 0.0  # the model is positive above the horizon
     return False  # the direction sky is never black
 
 
