@@ -114,3 +114,42 @@ def test_sun_is_the_shadow_casting_directional_light() -> None:
     centre = shaded[down, N // 2 - 1 : N // 2 + 1, N // 2 - 1 : N // 2 + 1]
     assert lit[down, N // 2, N // 2].sum() > 0.05
     assert centre.max() == 0.0, "the floor under the box must be in the sun's shadow"
+
+
+def test_sun_disc_radiance_matches_mitsuba_sunsky() -> None:
+    """The sun at the zenith, seen by the centre texel of the +Y face of an odd-sized probe:
+    the disc adds Mitsuba's sun radiance there (within 2%)."""
+    n = 15
+    bg = {**background(90.0, 3.0), "sun_azimuth": 0.0}
+    req = {**probe(bg), "size": n}
+    with_disc, _ = service(req)
+    without, _ = service(
+        {**req, "scene": {**req["scene"], "background": {**bg, "sun_disc": False}}}
+    )
+    ours = (with_disc - without)[2, n // 2, n // 2]
+    ref = radiance(emitter(bg, sky=False), np.array([[0.0, 1.0, 0.0]]))[0]
+    assert ref.min() > 0
+    assert np.abs(ours / ref - 1).max() <= 0.02, (ours, ref)
+    off_disc = np.ones((6, n, n), bool)
+    off_disc[2, n // 2, n // 2] = False
+    assert np.array_equal(with_disc[off_disc], without[off_disc])
+
+
+def test_sky_lights_surfaces_without_the_disc() -> None:
+    """The physical sky reaches surfaces through the sky-light chain, and its environment
+    leaves the disc out (the sun's light is the directional light's): a scene lit by sky
+    and sun gives the same surface texels with and without the disc. The sun lies on a
+    texel centre of the environment's +Y face (ENV_SIZE 32, seam 'none'), where a disc
+    drawn into it would be seen."""
+    centre = 1 / 32  # texel 16's centre: 2 * 16.5 / 32 - 1
+    bg = {
+        **background(math.degrees(math.atan2(1.0, math.hypot(centre, centre))), 3.0),
+        "sun_azimuth": 135.0,  # towards (+x, +z): (centre, 1, centre) normalised
+    }
+    floor = {"type": "plane", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [20, 20]}
+    sky_lit, _ = service(probe({**bg, "sun": False}, objects=[floor], bounces=0))
+    assert sky_lit[3].min() > 0.005, "the floor is lit by the sky alone"
+    scene = {"objects": [floor], "bounces": 0}  # bounces >= 1 share bounce_request's copy
+    a, _ = service(probe(bg, **scene))
+    b, _ = service(probe({**bg, "sun_disc": False}, **scene))
+    assert np.array_equal(a[3], b[3]), "the floor must not see the disc through the sky light"
