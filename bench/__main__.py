@@ -20,6 +20,7 @@ SECTIONS = [
     ("Skip and share: the defaults against the plain probe", "bench.share_bench"),
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
     ("Lighting against Mitsuba 3: error and cost per scene and light", "bench.lighting_reference"),
+    ("Physical sky against Mitsuba 3's sunsky: error and cost", "bench.sky_bench"),
 ]
 
 

@@ -17,74 +17,24 @@ import math
 import numpy as np
 import pytest
 
-from tests.reference.compare import errors, relative, service
-from tests.reference.render import direct, texel_directions
-from tests.reference.sunsky import emitter, radiance, sun_irradiance, sun_vector
+from tests.reference.compare import service
+from tests.reference.sky_compare import (
+    ELEVATIONS,
+    TURBIDITIES,
+    background,
+    dome_error,
+    probe,
+    sun_error,
+)
+from tests.reference.sunsky import emitter, radiance, sun_vector
 
 N = 16
-ELEVATIONS = (5.0, 30.0, 70.0)
-TURBIDITIES = (2.5, 6.5)  # between the data's integer levels: the interpolation counts
 CASES = [(e, t) for e in ELEVATIONS for t in TURBIDITIES]
-AWAY_FROM_SUN = math.cos(math.radians(2.0))
-
-
-def background(elevation: float, turbidity: float) -> dict:
-    return {
-        "type": "physical",
-        "sun_elevation": elevation,
-        "sun_azimuth": 35.0,
-        "turbidity": turbidity,
-        "albedo": [0.2, 0.3, 0.4],
-    }
-
-
-def probe(bg: dict, **scene: object) -> dict:
-    return {
-        "size": N,
-        "seam": "none",
-        "format": "ktx2",
-        "pixel": "rgba16f",
-        "scene": {"background": bg, "ambient": [0.0, 0.0, 0.0], **scene},
-    }
-
-
-def dome_error(elevation: float, turbidity: float) -> tuple[float, int]:
-    """(mean relative error over the dome away from the sun, texels); also checks the
-    lower hemisphere is 0 in both."""
-    bg = background(elevation, turbidity)
-    ours, _ = service(probe(bg))
-    dirs = texel_directions(N)
-    ref = radiance(emitter(bg), dirs)
-    above = dirs[..., 1] > 0
-    assert not ref[~above].any() and not ours[~above].any()
-    dome = above & (dirs @ sun_vector(bg) < AWAY_FROM_SUN)
-    return float(relative(ours, ref)[dome].mean()), int(dome.sum())
-
-
-def sun_error(elevation: float, turbidity: float) -> float:
-    """Relative error of the sun's light on a plane facing it (mean over lit texels)."""
-    bg = background(elevation, turbidity)
-    s = sun_vector(bg)
-    plane = {
-        "type": "plane",
-        "center": (-2.0 * s).tolist(),
-        "normal": s.tolist(),
-        "size": [6.0, 6.0],
-        "material": {"color": [0.8, 0.8, 0.8], "roughness": 0.7, "metallic": 0.0},
-    }
-    ours, _ = service(probe(bg, objects=[plane], sky_light=0.0, bounces=0))
-    e = sun_irradiance(bg)
-    sun = {"type": "directional", "direction": (-s).tolist(), "color": e.tolist(), "intensity": 1.0}
-    ref_req = probe({"type": "color", "color": [0, 0, 0]}, objects=[plane], lights=[sun])
-    ref = direct(ref_req, N)
-    err = errors(ours, ref.rgb, ref.hit, ref.edge)
-    assert err.texels > 100, "the plane must fill the view"
-    return err.mre
 
 
 @pytest.mark.parametrize(("elevation", "turbidity"), CASES)
 def test_sky_dome_matches_mitsuba_sunsky(elevation: float, turbidity: float) -> None:
-    mre, texels = dome_error(elevation, turbidity)
+    mre, texels = dome_error(elevation, turbidity, N)
     print(f"elevation {elevation} turbidity {turbidity}: {100 * mre:.3f}% over {texels}")
     assert texels > 600
     assert mre <= 0.03, f"mean relative error {100 * mre:.2f}% over the dome"
@@ -92,7 +42,7 @@ def test_sky_dome_matches_mitsuba_sunsky(elevation: float, turbidity: float) -> 
 
 @pytest.mark.parametrize(("elevation", "turbidity"), CASES)
 def test_sun_irradiance_matches_mitsuba_sunsky(elevation: float, turbidity: float) -> None:
-    mre = sun_error(elevation, turbidity)
+    mre = sun_error(elevation, turbidity, N)
     print(f"elevation {elevation} turbidity {turbidity}: sun {100 * mre:.3f}%")
     assert mre <= 0.02, f"sun irradiance off by {100 * mre:.2f}%"
 
@@ -108,8 +58,8 @@ def test_sun_is_the_shadow_casting_directional_light() -> None:
         "center": (np.array([0, -1, 0]) + 0.6 * s).tolist(),
         "size": [0.5, 0.5, 0.5],
     }
-    lit, _ = service(probe(bg, objects=[floor], sky_light=0.0, bounces=0))
-    shaded, _ = service(probe(bg, objects=[floor, caster], sky_light=0.0, bounces=0))
+    lit, _ = service(probe(bg, N, objects=[floor], sky_light=0.0, bounces=0))
+    shaded, _ = service(probe(bg, N, objects=[floor, caster], sky_light=0.0, bounces=0))
     down = 3  # the -Y face: the floor under the probe, where the box's shadow falls
     centre = shaded[down, N // 2 - 1 : N // 2 + 1, N // 2 - 1 : N // 2 + 1]
     assert lit[down, N // 2, N // 2].sum() > 0.05
@@ -121,7 +71,7 @@ def test_sun_disc_radiance_matches_mitsuba_sunsky() -> None:
     the disc adds Mitsuba's sun radiance there (within 2%)."""
     n = 15
     bg = {**background(90.0, 3.0), "sun_azimuth": 0.0}
-    req = {**probe(bg), "size": n}
+    req = probe(bg, n)
     with_disc, _ = service(req)
     without, _ = service(
         {**req, "scene": {**req["scene"], "background": {**bg, "sun_disc": False}}}
@@ -147,9 +97,9 @@ def test_sky_lights_surfaces_without_the_disc() -> None:
         "sun_azimuth": 135.0,  # towards (+x, +z): (centre, 1, centre) normalised
     }
     floor = {"type": "plane", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [20, 20]}
-    sky_lit, _ = service(probe({**bg, "sun": False}, objects=[floor], bounces=0))
+    sky_lit, _ = service(probe({**bg, "sun": False}, N, objects=[floor], bounces=0))
     assert sky_lit[3].min() > 0.005, "the floor is lit by the sky alone"
     scene = {"objects": [floor], "bounces": 0}  # bounces >= 1 share bounce_request's copy
-    a, _ = service(probe(bg, **scene))
-    b, _ = service(probe({**bg, "sun_disc": False}, **scene))
+    a, _ = service(probe(bg, N, **scene))
+    b, _ = service(probe({**bg, "sun_disc": False}, N, **scene))
     assert np.array_equal(a[3], b[3]), "the floor must not see the disc through the sky light"
