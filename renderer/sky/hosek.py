@@ -7,7 +7,6 @@ Radiance"; 2013, "Adding a Solar-Radiance Function to the Hosek-Wilkie Skylight 
 the coefficients are the authors' published data (hosek_rgb.npz, see README.md here).
 No maintained Python package ships the model. Radiance comes in the units of Mitsuba 3's
 `sunsky` (RGB mode), so the two can be compared directly.
-
 """
 
 from __future__ import annotations
@@ -43,10 +42,9 @@ class SkyState:
     radiance: np.ndarray  # (3,)
 
 
-def _bezier(ctrl: np.ndarray, x: float) -> np.ndarray:
-    """Quintic Bezier over the last-but-one axis of `ctrl` (6 control points) at x."""
-    w = np.array([math.comb(5, i) * (1 - x) ** (5 - i) * x**i for i in range(6)])
-    return np.tensordot(w, ctrl, axes=([0], [-2])) if ctrl.ndim > 1 else w @ ctrl
+def _bernstein(x: float) -> np.ndarray:
+    """The six quintic Bernstein weights at x (the control points' weights)."""
+    return np.array([math.comb(5, i) * (1 - x) ** (5 - i) * x**i for i in range(6)])
 
 
 def _levels(turbidity: float) -> tuple[int, int, float]:
@@ -63,17 +61,14 @@ def sky_state(elevation: float, turbidity: float, albedo: tuple[float, float, fl
     i0, i1, t = _levels(turbidity)
     params = np.empty((3, 9))
     rad = np.empty(3)
+    w = _bernstein(x)
     for c in range(3):
         p = (1 - t) * d["sky_params"][c, :, i0] + t * d["sky_params"][c, :, i1]  # (2, 6, 9)
         r = (1 - t) * d["sky_radiance"][c, :, i0] + t * d["sky_radiance"][c, :, i1]  # (2, 6)
         a = albedo[c]
-        params[c] = (1 - a) * _bezier(p[0], x) + a * _bezier(p[1], x)
-        rad[c] = (1 - a) * float(r[0] @ _bernstein(x)) + a * float(r[1] @ _bernstein(x))
+        params[c] = (1 - a) * (w @ p[0]) + a * (w @ p[1])
+        rad[c] = (1 - a) * float(w @ r[0]) + a * float(w @ r[1])
     return SkyState(params, rad * CIE_Y_NORMALIZATION)
-
-
-def _bernstein(x: float) -> np.ndarray:
-    return np.array([math.comb(5, i) * (1 - x) ** (5 - i) * x**i for i in range(6)])
 
 
 def _solar(elevation: np.ndarray, cos_psi: np.ndarray, turbidity: float) -> np.ndarray:
@@ -103,8 +98,8 @@ def sun_irradiance(sun_elevation: float, turbidity: float, n: int = 24) -> np.nd
     el = np.arcsin(
         np.clip(st * np.sin(ph) * math.cos(sun_elevation) + ct * math.sin(sun_elevation), -1.0, 1.0)
     )
-    sin_g = st
-    cos_psi = np.sqrt(np.maximum(1 - (sin_g / math.sin(SUN_HALF_APERTURE)) ** 2, 0.0))
+    # The angle from the disc's centre seen from the sun's centre, for limb darkening.
+    cos_psi = np.sqrt(np.maximum(1 - (st / math.sin(SUN_HALF_APERTURE)) ** 2, 0.0))
     rad = _solar(el, cos_psi, turbidity) * (SUN_RGB_SCALE * CIE_Y_NORMALIZATION)
     w = np.outer(weights, weights)[..., None] * ct[..., None]
     jac = 0.5 * (1 - cos_cut) * math.pi
