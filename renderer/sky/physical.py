@@ -26,7 +26,8 @@ def _state(elevation: float, turbidity: float, albedo: tuple[float, ...]) -> hos
 
 @lru_cache(maxsize=64)
 def _sun(elevation: float, turbidity: float) -> tuple[float, float, float]:
-    e = hosek.sun_irradiance(math.radians(elevation), turbidity)
+    # The solar fit dips below 0 in blue for a clear sun on the horizon: no light there.
+    e = np.maximum(hosek.sun_irradiance(math.radians(elevation), turbidity), 0.0)
     return (float(e[0]), float(e[1]), float(e[2]))
 
 
@@ -50,8 +51,10 @@ def sun_light(bg: PhysicalBackground) -> list[DirectionalLight]:
         return []
     travel = tuple(-c for c in sun_direction(bg))
     colour = tuple(c / peak for c in e)
+    # Built from validated fields, not validated again: `intensity` may scale the sun past
+    # a request light's bound (MAX_RADIANCE), which is a bound on what users write.
     return [
-        DirectionalLight(
+        DirectionalLight.model_construct(
             type="directional", direction=travel, color=colour, intensity=peak, shadows=True
         )
     ]

@@ -103,3 +103,18 @@ def test_sky_lights_surfaces_without_the_disc() -> None:
     a, _ = service(probe(bg, N, **scene))
     b, _ = service(probe({**bg, "sun_disc": False}, N, **scene))
     assert np.array_equal(a[3], b[3]), "the floor must not see the disc through the sky light"
+
+
+@pytest.mark.parametrize(
+    "bg",
+    [
+        {"type": "physical", "sun_elevation": 0.0, "turbidity": 1.0},  # fit < 0 in blue
+        {"type": "physical", "sun_elevation": 90.0, "turbidity": 10.0, "albedo": [1, 1, 1]},
+        {"type": "physical", "intensity": 1e5},  # the sun past a request light's bound
+    ],
+    ids=["horizon-clear", "zenith-hazy", "bright"],
+)
+def test_extreme_skies_render(bg: dict) -> None:
+    floor = {"type": "plane", "center": [0, -1, 0], "normal": [0, 1, 0], "size": [20, 20]}
+    ours, _ = service(probe(bg, 8, objects=[floor]))
+    assert np.isfinite(ours).all() and ours.min() >= 0.0
