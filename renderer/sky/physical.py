@@ -49,8 +49,9 @@ def sun_light(bg: PhysicalBackground) -> list[DirectionalLight]:
     peak = max(e)
     if peak <= 0.0:
         return []
-    travel = tuple(-c for c in sun_direction(bg))
-    colour = tuple(c / peak for c in e)
+    x, y, z = sun_direction(bg)
+    travel = (-x, -y, -z)
+    colour = (e[0] / peak, e[1] / peak, e[2] / peak)
     # Built from validated fields, not validated again: `intensity` may scale the sun past
     # a request light's bound (MAX_RADIANCE), which is a bound on what users write.
     return [
