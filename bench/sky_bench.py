@@ -25,7 +25,7 @@ from tests.reference.sky_compare import ELEVATIONS, TURBIDITIES, dome_error, sun
 
 N_ERROR = 16
 GRADIENT = {"type": "gradient"}
-PHYSICAL = {"type": "physical", "sun_elevation": 30.0, "turbidity": 3.0, "sun": False}
+SKY = {"type": "sky", "sun_elevation": 30.0, "turbidity": 3.0, "sun": False}
 
 
 def _render_ms(req: dict[str, Any]) -> float:
@@ -49,22 +49,22 @@ def error_rows() -> list[str]:
 
 
 def cost_rows(sizes: tuple[int, ...], repeat: int) -> list[str]:
-    lines = [f"{'scene':28s} {'N':>5s} {'gradient ms':>11s} {'physical ms':>11s} {'ratio':>6s}"]
+    lines = [f"{'scene':28s} {'N':>5s} {'gradient ms':>11s} {'sky ms':>11s} {'ratio':>6s}"]
     scenes: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
-        "sky only": ({"objects": []}, PHYSICAL),
-        "bench scene": (bench_scene(), PHYSICAL),
-        "bench scene + the sky's sun": (bench_scene(), {**PHYSICAL, "sun": True}),
+        "sky only": ({"objects": []}, SKY),
+        "bench scene": (bench_scene(), SKY),
+        "bench scene + the sky's sun": (bench_scene(), {**SKY, "sun": True}),
     }
-    for name, (scene, physical) in scenes.items():
+    for name, (scene, sky_bg) in scenes.items():
         for n in sizes:
             best = interleaved_best(
                 {
                     "gradient": partial(_render_ms, _request(scene, GRADIENT, n)),
-                    "physical": partial(_render_ms, _request(scene, physical, n)),
+                    "sky": partial(_render_ms, _request(scene, sky_bg, n)),
                 },
                 repeat,
             )
-            g, p = best["gradient"], best["physical"]
+            g, p = best["gradient"], best["sky"]
             lines.append(f"{name:28s} {n:5d} {g:11.1f} {p:11.1f} {p / g:6.2f}")
     return lines
 

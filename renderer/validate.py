@@ -201,7 +201,7 @@ _TAGS = {
     "gradient",
     "direction",
     "image",
-    "physical",
+    "sky",
     "directional",
     "point",
     "spot",

@@ -68,15 +68,15 @@ BAD = {
     "bad background": ({"scene": {"background": {"type": "sunset"}}}, "scene.background"),
     "samples true": ({"samples": True}, "samples"),
     "turbidity 11": (
-        {"scene": {"background": {"type": "physical", "turbidity": 11}}},
+        {"scene": {"background": {"type": "sky", "turbidity": 11}}},
         "scene.background.turbidity",
     ),
     "sun below the horizon": (
-        {"scene": {"background": {"type": "physical", "sun_elevation": -5}}},
+        {"scene": {"background": {"type": "sky", "sun_elevation": -5}}},
         "scene.background.sun_elevation",
     ),
     "ground albedo above 1": (
-        {"scene": {"background": {"type": "physical", "albedo": [0.3, 1.5, 0.3]}}},
+        {"scene": {"background": {"type": "sky", "albedo": [0.3, 1.5, 0.3]}}},
         "scene.background.albedo[1]",
     ),
     "integral float index": (

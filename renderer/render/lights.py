@@ -23,8 +23,8 @@ from ..request import (
     Background,
     DirectionalLight,
     Light,
-    PhysicalBackground,
     PointLight,
+    SkyBackground,
     SpotLight,
 )
 
@@ -64,7 +64,7 @@ def scene_lights(
     """The file's lights first (casting shadows when `shadows`, GltfRef.shadows), then the
     request's own (which add to the file), then a physical sky's sun."""
     from_file_lights = [request_light(light, i, shadows) for i, light in enumerate(from_file)]
-    sun = sky.sun_light(background) if isinstance(background, PhysicalBackground) else []
+    sun = sky.sun_light(background) if isinstance(background, SkyBackground) else []
     return from_file_lights + list(own) + sun
 
 

@@ -13,8 +13,8 @@ from ..request import (
     ColorBackground,
     GradientBackground,
     ImageBackground,
-    PhysicalBackground,
     RenderRequest,
+    SkyBackground,
 )
 from ..skylight import Environment
 from . import lights as light_uniforms
@@ -110,7 +110,7 @@ class RendererPrograms:
             return None  # the clear colour
         env = self.sky_images.require(bg.image) if isinstance(bg, ImageBackground) else None
         kind = "gradient" if isinstance(bg, GradientBackground) else "direction"
-        kind = "physical" if isinstance(bg, PhysicalBackground) else kind
+        kind = "sky" if isinstance(bg, SkyBackground) else kind
         kind = env.kind if env is not None else kind
         entry = self._program_entry(
             shaders.sky_fs(kind, snapped=p.antialias), shaders.FULLSCREEN_VS
@@ -122,7 +122,7 @@ class RendererPrograms:
             env.texture.use(uniforms["u_env"])
             for name, value in uniforms.items():
                 set_uniform(prog, name, value)
-        if isinstance(bg, PhysicalBackground):
+        if isinstance(bg, SkyBackground):
             for name, value in sky.uniforms(bg).items():
                 if isinstance(value, np.ndarray):
                     if name in prog:

@@ -260,7 +260,7 @@ _SKY_COLOUR = {
     "gradient": "    vec3 c = mix(u_horizon, d.y >= 0.0 ? u_zenith : u_ground, abs(d.y));",
     "direction": "    vec3 c = 0.5 * d + 0.5;",
     # Hosek-Wilkie 2012 (parameters: renderer/sky/hosek.py), 0 below the horizon.
-    "physical": """    vec3 c = vec3(0.0);
+    "sky": """    vec3 c = vec3(0.0);
     if (d.y >= 0.0) {
         float cg = clamp(dot(d, u_sun), -1.0, 1.0);
         float g = acos(cg);
@@ -297,7 +297,7 @@ uniform vec3 u_pole_top;
 uniform vec3 u_pole_bottom;""",
     "cube": "uniform samplerCube u_env;",
 }
-_PHYSICAL_UNIFORMS = """uniform vec3 u_hw[9];  // A..G, I, H per channel, as the dataset orders them
+_HOSEK_UNIFORMS = """uniform vec3 u_hw[9];  // A..G, I, H per channel, as the dataset orders them
 uniform vec3 u_hw_rad;
 uniform vec3 u_sun;
 uniform float u_sun_cos;
@@ -309,10 +309,10 @@ uniform float u_env_k;"""
 
 
 def sky_fs(kind: str, snapped: bool) -> str:
-    """Sky for `kind` 'gradient', 'direction', 'physical', 'equirect' or 'cube' (an image
+    """Sky for `kind` 'gradient', 'direction', 'sky', 'equirect' or 'cube' (an image
     background; a constant sky is the clear colour)."""
     env = _ENV_UNIFORMS[kind] + _ENV_COMMON if kind in _ENV_UNIFORMS else ""
-    env = _PHYSICAL_UNIFORMS if kind == "physical" else env
+    env = _HOSEK_UNIFORMS if kind == "sky" else env
     return _SKY_FS.format(
         direction=_DIR_SNAPPED if snapped else _DIR_INTERPOLATED,
         colour=_SKY_COLOUR[kind],

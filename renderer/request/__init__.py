@@ -14,7 +14,7 @@ from .background import (
     DirectionBackground,
     GradientBackground,
     ImageBackground,
-    PhysicalBackground,
+    SkyBackground,
 )
 from .examples import LIGHTS_EXAMPLE, MATERIAL_EXAMPLE, OBJECTS_EXAMPLE
 from .fields import (
@@ -81,12 +81,12 @@ __all__ = [
     "Material",
     "Mesh",
     "NonNeg",
-    "PhysicalBackground",
     "Plane",
     "PointLight",
     "RenderRequest",
     "Scene",
     "SceneObject",
+    "SkyBackground",
     "Sphere",
     "SpotLight",
     "Strict",

@@ -67,11 +67,11 @@ class ImageBackground(Strict):
     )
 
 
-class PhysicalBackground(Strict):
+class SkyBackground(Strict):
     """The Hosek-Wilkie 2012 clear sky (RGB) with the sun: its disc in the sky and a
     directional light of its irradiance that casts shadows (docs/lighting.md)."""
 
-    type: Literal["physical"] = Field(description="Background kind.", examples=["physical"])
+    type: Literal["sky"] = Field(description="Background kind.", examples=["sky"])
     sun_elevation: Annotated[Float, Field(ge=0, le=90)] = Field(
         45.0, description="Degrees of the sun above the horizon.", examples=[45.0]
     )
@@ -111,6 +111,6 @@ Background = Annotated[
     | GradientBackground
     | DirectionBackground
     | ImageBackground
-    | PhysicalBackground,
+    | SkyBackground,
     Field(discriminator="type"),
 ]

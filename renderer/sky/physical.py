@@ -1,4 +1,4 @@
-"""A `physical` background as the renderer uses it: the sun's direction, the sky's model
+"""A `sky` background as the renderer uses it: the sun's direction, the sky's model
 parameters and the sun as a directional light (the one sun: its shadows are the
 directional light's, renderer/render/shadows.py)."""
 
@@ -9,11 +9,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..request import DirectionalLight, PhysicalBackground
+from ..request import DirectionalLight, SkyBackground
 from . import hosek
 
 
-def sun_direction(bg: PhysicalBackground) -> tuple[float, float, float]:
+def sun_direction(bg: SkyBackground) -> tuple[float, float, float]:
     """Unit vector towards the sun: azimuth from -Z towards +X, elevation above y = 0."""
     el, az = math.radians(bg.sun_elevation), math.radians(bg.sun_azimuth)
     return (math.cos(el) * math.sin(az), math.sin(el), -math.cos(el) * math.cos(az))
@@ -31,11 +31,11 @@ def _sun(elevation: float, turbidity: float) -> tuple[float, float, float]:
     return (float(e[0]), float(e[1]), float(e[2]))
 
 
-def sky_state(bg: PhysicalBackground) -> hosek.SkyState:
+def sky_state(bg: SkyBackground) -> hosek.SkyState:
     return _state(bg.sun_elevation, bg.turbidity, tuple(bg.albedo))
 
 
-def sun_irradiance(bg: PhysicalBackground) -> tuple[float, float, float]:
+def sun_irradiance(bg: SkyBackground) -> tuple[float, float, float]:
     """RGB irradiance of the sun on a plane facing it (0 without `sun`)."""
     if not bg.sun:
         return (0.0, 0.0, 0.0)
@@ -43,7 +43,7 @@ def sun_irradiance(bg: PhysicalBackground) -> tuple[float, float, float]:
     return (e[0] * bg.intensity, e[1] * bg.intensity, e[2] * bg.intensity)
 
 
-def sun_light(bg: PhysicalBackground) -> list[DirectionalLight]:
+def sun_light(bg: SkyBackground) -> list[DirectionalLight]:
     """The sun as the scene's directional light (none without `sun` or at intensity 0)."""
     e = sun_irradiance(bg)
     peak = max(e)
@@ -61,8 +61,8 @@ def sun_light(bg: PhysicalBackground) -> list[DirectionalLight]:
     ]
 
 
-def uniforms(bg: PhysicalBackground) -> dict[str, object]:
-    """The sky shader's uniforms (shaders.sky_fs('physical')). The sun's disc has the
+def uniforms(bg: SkyBackground) -> dict[str, object]:
+    """The sky shader's uniforms (shaders.sky_fs('sky')). The sun's disc has the
     uniform radiance that gives the sun's irradiance over its solid angle."""
     state = sky_state(bg)
     e = sun_irradiance(bg) if bg.sun_disc else (0.0, 0.0, 0.0)

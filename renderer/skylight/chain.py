@@ -30,7 +30,7 @@ from ..conventions import level_sizes
 from ..ibl.cube import RadianceCube
 from ..ibl.prefilter import prefilter_ggx
 from ..ibl.sh import sh9
-from ..request import PhysicalBackground, RenderRequest
+from ..request import RenderRequest, SkyBackground
 from .environment import Environment, EnvironmentCache
 
 if TYPE_CHECKING:
@@ -66,7 +66,7 @@ def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
     """The probe of bounce level `bounces` for `req`: what only its radiance depends on.
     A physical sky's sun disc is left out: the sun's light is its directional light's."""
     bg = req.scene.background
-    if isinstance(bg, PhysicalBackground) and bg.sun_disc:
+    if isinstance(bg, SkyBackground) and bg.sun_disc:
         bg = bg.model_copy(update={"sun_disc": False})
     return req.model_copy(
         update={

@@ -23,8 +23,8 @@ from ..request import (
     ColorBackground,
     GradientBackground,
     ImageBackground,
-    PhysicalBackground,
     RenderRequest,
+    SkyBackground,
 )
 
 if TYPE_CHECKING:
@@ -53,7 +53,7 @@ def sky_is_black(req: RenderRequest, sky_images: SkyImageCache) -> bool:
         return not any((*bg.zenith, *bg.horizon, *bg.ground))
     if isinstance(bg, ImageBackground):
         return bg.intensity == 0.0 or sky_images.require(bg.image).black
-    if isinstance(bg, PhysicalBackground):
+    if isinstance(bg, SkyBackground):
         return bg.intensity == 0.0  # the model is positive above the horizon
     return False  # the direction sky is never black
 

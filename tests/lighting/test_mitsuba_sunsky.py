@@ -1,4 +1,4 @@
-"""Issue 19: the `physical` sky against Mitsuba 3's `sunsky` (tests/reference/sunsky.py),
+"""Issue 19: the `sky` background against Mitsuba 3's `sunsky` (tests/reference/sunsky.py),
 at three sun elevations and two turbidities, both evaluated through texel centres (no
 noise; the reference computed here, never stored).
 
@@ -108,9 +108,9 @@ def test_sky_lights_surfaces_without_the_disc() -> None:
 @pytest.mark.parametrize(
     "bg",
     [
-        {"type": "physical", "sun_elevation": 0.0, "turbidity": 1.0},  # fit < 0 in blue
-        {"type": "physical", "sun_elevation": 90.0, "turbidity": 10.0, "albedo": [1, 1, 1]},
-        {"type": "physical", "intensity": 1e5},  # the sun past a request light's bound
+        {"type": "sky", "sun_elevation": 0.0, "turbidity": 1.0},  # fit < 0 in blue
+        {"type": "sky", "sun_elevation": 90.0, "turbidity": 10.0, "albedo": [1, 1, 1]},
+        {"type": "sky", "intensity": 1e5},  # the sun past a request light's bound
     ],
     ids=["horizon-clear", "zenith-hazy", "bright"],
 )

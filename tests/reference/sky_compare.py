@@ -26,7 +26,7 @@ AWAY_FROM_SUN = math.cos(math.radians(2.0))
 
 def background(elevation: float, turbidity: float) -> dict:
     return {
-        "type": "physical",
+        "type": "sky",
         "sun_elevation": elevation,
         "sun_azimuth": 35.0,
         "turbidity": turbidity,

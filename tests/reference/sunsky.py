@@ -1,4 +1,4 @@
-"""Mitsuba 3's `sunsky` emitter for a request's `physical` background, evaluated directly
+"""Mitsuba 3's `sunsky` emitter for a request's `sky` background, evaluated directly
 (no sampling, so no noise): its radiance through texel centres, and the sun's irradiance.
 
 Written from docs/request.md and docs/lighting.md, never from renderer/: the sun is at

@@ -90,10 +90,10 @@ BAD_REQUESTS: list[tuple[str, str, str]] = [
     ("bounces -1", '{"scene": {"bounces": -1}}', "scene.bounces"),
     ("bounces 1.5", '{"scene": {"bounces": 1.5}}', "scene.bounces"),
     ("negative sky_light", '{"scene": {"sky_light": -0.5}}', "scene.sky_light"),
-    ("physical turbidity 0.5", '{"scene": {"background": {"type": "physical", "turbidity": 0.5}}}',
+    ("sky turbidity 0.5", '{"scene": {"background": {"type": "sky", "turbidity": 0.5}}}',
      "scene.background.turbidity"),
-    ("physical sun at 95 degrees",
-     '{"scene": {"background": {"type": "physical", "sun_elevation": 95}}}',
+    ("sky sun at 95 degrees",
+     '{"scene": {"background": {"type": "sky", "sun_elevation": 95}}}',
      "scene.background.sun_elevation"),
 ]  # fmt: skip
 
