@@ -10,7 +10,17 @@ from pydantic import ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from .limits import RenderLimits, default_limits
-from .request import Box, Mesh, Plane, RenderRequest, Sphere, SpotLight
+from .request import (
+    Box,
+    DirectionalLight,
+    Mesh,
+    Plane,
+    RenderRequest,
+    Scene,
+    SkyBackground,
+    Sphere,
+    SpotLight,
+)
 
 
 def triangle_count(obj: Sphere | Box | Plane | Mesh) -> int:
@@ -78,6 +88,7 @@ def semantic_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorD
                     light.inner_cone_angle,
                 )
             )
+    errors.extend(_sun_errors(scene))
     total = 0
     for i, obj in enumerate(scene.objects):
         total += triangle_count(obj)
@@ -127,6 +138,46 @@ def _ibl_errors(req: RenderRequest, limits: RenderLimits) -> list[InitErrorDetai
         errors.append(
             _err(("filter",), "'ggx' needs format 'ktx2' (it is a mip chain)", req.filter)
         )
+    return errors
+
+
+def _sun_errors(scene: Scene) -> list[InitErrorDetails]:
+    """Light names unique; a `sky` background's sun given one way at most, above the horizon."""
+    errors: list[InitErrorDetails] = []
+    seen: set[str] = set()
+    for i, light in enumerate(scene.lights):
+        name = getattr(light, "name", None)
+        if name is not None and name in seen:
+            errors.append(_err(("scene", "lights", i, "name"), "must be unique", name))
+        seen.add(name or "")
+    bg = scene.background
+    if not isinstance(bg, SkyBackground):
+        return errors
+    ways = [
+        f
+        for f, given in (
+            ("sun_elevation", bg.sun_elevation is not None or bg.sun_azimuth is not None),
+            ("sun_direction", bg.sun_direction is not None),
+            ("sun_light", bg.sun_light is not None),
+        )
+        if given
+    ]
+    loc: tuple[str | int, ...] = ("scene", "background")
+    if len(ways) > 1:
+        msg = "give the sun one way: sun_elevation/sun_azimuth, sun_direction or sun_light"
+        errors.append(_err((*loc, ways[1]), msg, getattr(bg, ways[1])))
+        return errors
+    below = "must travel level or downwards (y <= 0): the sun at or above the horizon"
+    if bg.sun_direction is not None and bg.sun_direction[1] > 0.0:
+        errors.append(_err((*loc, "sun_direction"), below, bg.sun_direction))
+    if bg.sun_light is not None:
+        sun = [x for x in scene.lights if isinstance(x, DirectionalLight)]
+        named = next((x for x in sun if x.name == bg.sun_light), None)
+        if named is None:
+            msg = f"no directional light named {bg.sun_light!r} in scene.lights"
+            errors.append(_err((*loc, "sun_light"), msg, bg.sun_light))
+        elif named.direction[1] > 0.0:
+            errors.append(_err((*loc, "sun_light"), f"the light's direction {below}", bg.sun_light))
     return errors
 
 

@@ -15,6 +15,8 @@ from renderer.validate import error_lines, validate_request
 
 TRI = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
 SPHERE = {"type": "sphere", "center": [0, 0, -3], "radius": 1}
+SKY = {"type": "sky"}
+SUN = {"type": "directional", "name": "sun", "direction": [0, -1, 0]}
 
 BAD = {
     "size 0": ({"size": 0}, "size"),
@@ -75,6 +77,41 @@ BAD = {
         {"scene": {"background": {"type": "sky", "sun_elevation": -5}}},
         "scene.background.sun_elevation",
     ),
+    "sun angles and direction": (
+        {"scene": {"background": {**SKY, "sun_azimuth": 10, "sun_direction": [0, -1, 0]}}},
+        "scene.background.sun_direction",
+    ),
+    "sun direction and light": (
+        {
+            "scene": {
+                "background": {**SKY, "sun_direction": [0, -1, 0], "sun_light": "sun"},
+                "lights": [SUN],
+            }
+        },
+        "scene.background.sun_light",
+    ),
+    "sun light unknown": (
+        {"scene": {"background": {**SKY, "sun_light": "moon"}, "lights": [SUN]}},
+        "scene.background.sun_light",
+    ),
+    "sun light below the horizon": (
+        {
+            "scene": {
+                "background": {**SKY, "sun_light": "sun"},
+                "lights": [{**SUN, "direction": [0, 1, 0]}],
+            }
+        },
+        "scene.background.sun_light",
+    ),
+    "sun direction upwards": (
+        {"scene": {"background": {**SKY, "sun_direction": [0.2, 0.5, 0]}}},
+        "scene.background.sun_direction",
+    ),
+    "zero sun direction": (
+        {"scene": {"background": {**SKY, "sun_direction": [0, 0, 0]}}},
+        "scene.background.sun_direction",
+    ),
+    "light names twice": ({"scene": {"lights": [SUN, SUN]}}, "scene.lights[1].name"),
     "ground albedo above 1": (
         {"scene": {"background": {"type": "sky", "albedo": [0.3, 1.5, 0.3]}}},
         "scene.background.albedo[1]",

@@ -123,7 +123,7 @@ class RendererPrograms:
             for name, value in uniforms.items():
                 set_uniform(prog, name, value)
         if isinstance(bg, SkyBackground):
-            for name, value in sky.uniforms(bg).items():
+            for name, value in sky.uniforms(bg, req.scene.lights).items():
                 if isinstance(value, np.ndarray):
                     if name in prog:
                         uniform(prog, name).write(value.tobytes())

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
-from .fields import Albedo, Bool, Color, Float, NonNeg, Strict
+from .fields import Albedo, Bool, Color, Direction, Float, NonNeg, Strict, nonzero
 
 
 class ColorBackground(Strict):
@@ -72,14 +72,29 @@ class SkyBackground(Strict):
     directional light of its irradiance that casts shadows (docs/lighting.md)."""
 
     type: Literal["sky"] = Field(description="Background kind.", examples=["sky"])
-    sun_elevation: Annotated[Float, Field(ge=0, le=90)] = Field(
-        45.0, description="Degrees of the sun above the horizon.", examples=[45.0]
+    # The sun one way at most (renderer/validate.py); none of them: elevation 45, azimuth 0.
+    sun_elevation: Annotated[Float, Field(ge=0, le=90)] | None = Field(
+        None, description="Degrees of the sun above the horizon (default 45).", examples=[45.0]
     )
-    sun_azimuth: Annotated[Float, Field(ge=-360, le=360)] = Field(
-        0.0,
+    sun_azimuth: Annotated[Float, Field(ge=-360, le=360)] | None = Field(
+        None,
         description="Degrees about +Y from -Z towards +X (clockwise seen from above): "
-        "0 puts the sun towards -Z, 90 towards +X.",
+        "0 puts the sun towards -Z, 90 towards +X (default 0).",
         examples=[0.0],
+    )
+    sun_direction: Direction | None = Field(
+        None,
+        description="Instead of the angles: the way the sunlight travels (normalised; a "
+        "directional light's `direction`), level or downwards (y <= 0).",
+        examples=[(-0.5, -0.7, -0.5)],
+    )
+    sun_light: str | None = Field(
+        None,
+        max_length=64,
+        description="Instead of the angles: the `name` of a directional light in "
+        "`scene.lights` that is the sun; its direction sets the sky's sun, its colour "
+        "and intensity stay as written, and no second sun light is added.",
+        examples=["sun"],
     )
     turbidity: Annotated[Float, Field(ge=1, le=10)] = Field(
         3.0, description="Haze: 1 a very clear sky, 10 a hazy one.", examples=[3.0]
@@ -104,6 +119,11 @@ class SkyBackground(Strict):
         "surfaces through the directional light either way.",
         examples=[True],
     )
+
+    @field_validator("sun_direction")
+    @classmethod
+    def _unit(cls, v: tuple[float, float, float] | None) -> tuple[float, ...] | None:
+        return None if v is None else nonzero(v)
 
 
 Background = Annotated[

@@ -14,6 +14,12 @@ class DirectionalLight(Strict):
     """Light arriving from infinitely far away; `direction` is the way the light travels."""
 
     type: Literal["directional"] = Field(description="Light kind.", examples=["directional"])
+    name: str | None = Field(
+        None,
+        max_length=64,
+        description="Optional name, unique in `scene.lights` (a `sky` background's `sun_light`).",
+        examples=["sun"],
+    )
     direction: Direction = Field(
         (0.0, -1.0, 0.0),
         description="Direction the light travels (normalised).",

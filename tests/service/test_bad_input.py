@@ -95,6 +95,12 @@ BAD_REQUESTS: list[tuple[str, str, str]] = [
     ("sky sun at 95 degrees",
      '{"scene": {"background": {"type": "sky", "sun_elevation": 95}}}',
      "scene.background.sun_elevation"),
+    ("sky sun two ways",
+     '{"scene": {"background": {"type": "sky", "sun_elevation": 20, "sun_light": "sun"}}}',
+     "scene.background.sun_light"),
+    ("sky sun light unknown",
+     '{"scene": {"background": {"type": "sky", "sun_light": "sun"}}}',
+     "scene.background.sun_light"),
 ]  # fmt: skip
 
 
