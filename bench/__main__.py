@@ -24,6 +24,7 @@ SECTIONS = [
     ("Scale-out: remote path and shared tier against the local pool", "bench.scaleout_bench"),
     ("Failover: a stopped worker's task redelivered; the remote miss", "bench.failover_bench"),
     ("Lighting against Mitsuba 3: error and cost per scene and light", "bench.lighting_reference"),
+    ("Physical sky against Mitsuba 3's sunsky: error and cost", "bench.sky_bench"),
 ]
 
 

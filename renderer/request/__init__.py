@@ -14,6 +14,7 @@ from .background import (
     DirectionBackground,
     GradientBackground,
     ImageBackground,
+    SkyBackground,
 )
 from .examples import LIGHTS_EXAMPLE, MATERIAL_EXAMPLE, OBJECTS_EXAMPLE
 from .fields import (
@@ -85,6 +86,7 @@ __all__ = [
     "RenderRequest",
     "Scene",
     "SceneObject",
+    "SkyBackground",
     "Sphere",
     "SpotLight",
     "Strict",

@@ -1,12 +1,13 @@
-"""The sky: a colour, a gradient, the debug direction sky or an uploaded image."""
+"""The sky: a colour, a gradient, the debug direction sky, an uploaded image or the
+physical (Hosek-Wilkie) sky with its sun."""
 
 from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
-from .fields import Color, Float, NonNeg, Strict
+from .fields import Albedo, Bool, Color, Direction, Float, NonNeg, Strict, nonzero
 
 
 class ColorBackground(Strict):
@@ -66,7 +67,70 @@ class ImageBackground(Strict):
     )
 
 
+class SkyBackground(Strict):
+    """The Hosek-Wilkie 2012 clear sky (RGB) with the sun: its disc in the sky and a
+    directional light of its irradiance that casts shadows (docs/lighting.md)."""
+
+    type: Literal["sky"] = Field(description="Background kind.", examples=["sky"])
+    # The sun one way at most (renderer/validate.py); none of them: elevation 45, azimuth 0.
+    sun_elevation: Annotated[Float, Field(ge=0, le=90)] | None = Field(
+        None, description="Degrees of the sun above the horizon (default 45).", examples=[45.0]
+    )
+    sun_azimuth: Annotated[Float, Field(ge=-360, le=360)] | None = Field(
+        None,
+        description="Degrees about +Y from -Z towards +X (clockwise seen from above): "
+        "0 puts the sun towards -Z, 90 towards +X (default 0).",
+        examples=[0.0],
+    )
+    sun_direction: Direction | None = Field(
+        None,
+        description="Instead of the angles: the way the sunlight travels (normalised; a "
+        "directional light's `direction`), level or downwards (y <= 0).",
+        examples=[(-0.5, -0.7, -0.5)],
+    )
+    sun_light: str | None = Field(
+        None,
+        max_length=64,
+        description="Instead of the angles: the `name` of a directional light in "
+        "`scene.lights` that is the sun; its direction sets the sky's sun, its colour "
+        "and intensity stay as written, and no second sun light is added.",
+        examples=["sun"],
+    )
+    turbidity: Annotated[Float, Field(ge=1, le=10)] = Field(
+        3.0, description="Haze: 1 a very clear sky, 10 a hazy one.", examples=[3.0]
+    )
+    albedo: Albedo = Field(
+        (0.3, 0.3, 0.3),
+        description="Ground albedo the sky's light is modelled with, linear RGB 0..1.",
+        examples=[(0.3, 0.3, 0.3)],
+    )
+    intensity: NonNeg = Field(
+        1.0, description="Scale of the sky's and the sun's radiance.", examples=[1.0]
+    )
+    sun: Bool = Field(
+        True,
+        description="Add the sun: its disc in the sky and a directional light (with "
+        "shadows) of its irradiance; false leaves the sky without a sun.",
+        examples=[True],
+    )
+    sun_disc: Bool = Field(
+        True,
+        description="Draw the sun's disc in the sky when `sun` is on; its light reaches "
+        "surfaces through the directional light either way.",
+        examples=[True],
+    )
+
+    @field_validator("sun_direction")
+    @classmethod
+    def _unit(cls, v: tuple[float, float, float] | None) -> tuple[float, ...] | None:
+        return None if v is None else nonzero(v)
+
+
 Background = Annotated[
-    ColorBackground | GradientBackground | DirectionBackground | ImageBackground,
+    ColorBackground
+    | GradientBackground
+    | DirectionBackground
+    | ImageBackground
+    | SkyBackground,
     Field(discriminator="type"),
 ]

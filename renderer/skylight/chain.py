@@ -30,7 +30,7 @@ from ..conventions import level_sizes
 from ..ibl.cube import RadianceCube
 from ..ibl.prefilter import prefilter_ggx
 from ..ibl.sh import sh9
-from ..request import RenderRequest
+from ..request import RenderRequest, SkyBackground
 from .environment import Environment, EnvironmentCache
 from .volume import Sight, irradiance_volume, sight
 
@@ -64,7 +64,11 @@ class BounceRenderer:
 
 
 def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
-    """The probe of bounce level `bounces` for `req`: what only its radiance depends on."""
+    """The probe of bounce level `bounces` for `req`: what only its radiance depends on.
+    A physical sky's sun disc is left out: the sun's light is its directional light's."""
+    bg = req.scene.background
+    if isinstance(bg, SkyBackground) and bg.sun_disc:
+        bg = bg.model_copy(update={"sun_disc": False})
     return req.model_copy(
         update={
             "size": ENV_SIZE,
@@ -81,6 +85,7 @@ def bounce_request(req: RenderRequest, bounces: int) -> RenderRequest:
                 update={
                     "bounces": bounces,
                     "shadow_map_size": min(req.scene.shadow_map_size, BOUNCE_SHADOW_MAP_SIZE),
+                    "background": bg,
                 }
             ),
         }

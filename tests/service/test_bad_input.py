@@ -90,6 +90,17 @@ BAD_REQUESTS: list[tuple[str, str, str]] = [
     ("bounces -1", '{"scene": {"bounces": -1}}', "scene.bounces"),
     ("bounces 1.5", '{"scene": {"bounces": 1.5}}', "scene.bounces"),
     ("negative sky_light", '{"scene": {"sky_light": -0.5}}', "scene.sky_light"),
+    ("sky turbidity 0.5", '{"scene": {"background": {"type": "sky", "turbidity": 0.5}}}',
+     "scene.background.turbidity"),
+    ("sky sun at 95 degrees",
+     '{"scene": {"background": {"type": "sky", "sun_elevation": 95}}}',
+     "scene.background.sun_elevation"),
+    ("sky sun two ways",
+     '{"scene": {"background": {"type": "sky", "sun_elevation": 20, "sun_light": "sun"}}}',
+     "scene.background.sun_light"),
+    ("sky sun light unknown",
+     '{"scene": {"background": {"type": "sky", "sun_light": "sun"}}}',
+     "scene.background.sun_light"),
 ]  # fmt: skip
 
 
