@@ -53,10 +53,16 @@ def test_every_texel_matches_its_direction(size: int, seam: str, output: dict) -
             assert not cell.any(), "empty cells must be transparent black"
 
 
+# Every size with both pixel formats; zstd (lossless: the same levels once inflated) at a
+# power of two and an odd size, not again at 512, the costliest reference.
+MIP_CASES = [(n, p, False) for n in (64, 257, 512) for p in ("rgba8", "rgba16f")] + [
+    (64, "rgba8", True),
+    (257, "rgba16f", True),
+]
+
+
 @pytest.mark.parametrize("seam", SEAMS)
-@pytest.mark.parametrize("size", [64, 257, 512])
-@pytest.mark.parametrize("pixel", ["rgba8", "rgba16f"])
-@pytest.mark.parametrize("zstd", [False, True])
+@pytest.mark.parametrize(("size", "pixel", "zstd"), MIP_CASES)
 def test_mip_levels(size: int, seam: str, pixel: str, zstd: bool) -> None:
     req = sky_request(
         size,

@@ -11,6 +11,7 @@ boundary passes by it): rasteriser and ray cast may then rightly differ.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -216,6 +217,7 @@ def reference(
     return linear_to_srgb8(rgb), ambiguous
 
 
+@functools.cache  # project() asks for it for every point it places
 def _face_axes() -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """(forward, right, down) of each face, read off the table above."""
     zero, one = np.zeros(1), np.ones(1)
