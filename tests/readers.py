@@ -4,12 +4,14 @@ not renderer/layouts.py, so a wrong layout cannot be hidden by a matching invers
 
 from __future__ import annotations
 
+import atexit
 import base64
 import io
 import json
 import shutil
 import subprocess
 import tempfile
+import threading
 import zipfile
 from pathlib import Path
 
@@ -17,7 +19,7 @@ import numpy as np
 from PIL import Image
 
 ROOT = Path(__file__).resolve().parents[1]
-KTX_DUMP = ROOT / "tests" / "js" / "ktx_dump.mjs"
+SERVE = ROOT / "tests" / "js" / "serve.mjs"  # ktx_dump.mjs and gltf_validate.mjs, kept running
 # Every face output the service offers; equirect is checked on its own.
 FACE_OUTPUTS = [
     {"format": "png", "layout": "cross-horizontal"},
@@ -85,30 +87,58 @@ def faces_from_zip(data: bytes) -> np.ndarray:
         return np.stack([png_pixels(zf.read(name)) for name in FACE_FILES])
 
 
-def _node_json(script: Path, package: str, data: bytes, suffix: str, what: str) -> dict:
-    """What a Node script prints (JSON) for `data` written to a temporary file; fails, never
+class _Node:
+    """One long-lived Node process (tests/js/serve.mjs) for this pytest process: a node start
+    costs more than most reads. Requests go one at a time, in order."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen[str] | None = None
+        self.lock = threading.Lock()
+
+    def ask(self, tool: str, path: str) -> dict:
+        with self.lock:
+            if self.proc is None or self.proc.poll() is not None:
+                self.proc = subprocess.Popen(
+                    [self.node(), str(SERVE)], cwd=ROOT, text=True, bufsize=1,
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                )  # fmt: skip
+                atexit.register(self.proc.kill)
+            assert self.proc.stdin and self.proc.stdout
+            self.proc.stdin.write(json.dumps({"tool": tool, "file": path}) + "\n")
+            line = self.proc.stdout.readline()
+        assert line, f"the Node reader exited ({self.proc.poll()}) reading {path}"
+        answer = json.loads(line)
+        assert "error" not in answer, f"{tool} failed: {answer.get('error')}"
+        return dict(answer["result"])
+
+    @staticmethod
+    def node() -> str:
+        node = shutil.which("node")
+        assert node, "node is required for the tests' readers (make test installs it)"
+        return node
+
+
+_NODE = _Node()
+
+
+def _node_json(tool: str, package: str, data: bytes, suffix: str) -> dict:
+    """What a reader in tests/js answers for `data` written to a temporary file; fails, never
     skips, when Node or the npm package is missing."""
-    node = shutil.which("node")
-    assert node, f"node is required for {what} (make test installs it)"
     assert (ROOT / "node_modules" / package).is_dir(), "run `make test-deps` (npm install)"
     with tempfile.NamedTemporaryFile(suffix=suffix) as f:
         f.write(data)
         f.flush()
-        out = subprocess.run(
-            [node, str(script), f.name], capture_output=True, check=True, cwd=ROOT, timeout=120
-        )
-    return json.loads(out.stdout)
+        return _NODE.ask(tool, f.name)
 
 
 def ktx_parse(data: bytes) -> dict:
     """ktx-parse's view of a KTX2 file."""
-    return _node_json(KTX_DUMP, "ktx-parse", data, ".ktx2", "the KTX2 reader")
+    return _node_json("ktx_dump", "ktx-parse", data, ".ktx2")
 
 
 def gltf_validator(data: bytes) -> dict:
     """The Khronos glTF-Validator's report on a GLB: {errors, warnings, messages}."""
-    script = ROOT / "tests" / "js" / "gltf_validate.mjs"
-    return _node_json(script, "gltf-validator", data, ".glb", "the glTF validator")
+    return _node_json("gltf_validate", "gltf-validator", data, ".glb")
 
 
 def levels_from_ktx2(data: bytes) -> list[np.ndarray]:
