@@ -65,10 +65,9 @@ bench-deps:
 	@$(MAKE) --no-print-directory system-deps EXTRA_PACKAGES="$(BENCH_SYSTEM_PACKAGES)"
 	@$(MAKE) --no-print-directory $(VENV)/.installed-bench
 
-# PYTEST_FLAGS="-n 2 --dist loadgroup" runs pytest on two processes (pytest-xdist; each file,
-# and the browser package, stays on one: tests/conftest.py). Not the default: beside other
-# jobs it paid for server-bound directories and cost for render-bound ones (docs/testing.md).
-PYTEST_FLAGS ?=
+# pytest runs on two processes (pytest-xdist, -n 2; each file, and the browser package, stays
+# on one: tests/conftest.py). PYTEST_FLAGS= (empty) runs it on one, e.g. to debug.
+PYTEST_FLAGS ?= -n 2 --dist loadgroup
 test: test-deps
 	$(BIN)/ruff check renderer app tests bench
 	$(BIN)/mypy
