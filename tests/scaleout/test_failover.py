@@ -1,17 +1,23 @@
 """A lost worker machine costs seconds (issue 23): every process of a `cubeprobe worker`
 (its main process and its pool) killed with SIGKILL or stopped with SIGSTOP mid-render; its
-tasks go to a worker started afterwards within 10 s. A long render on a live worker is
-never handed to another (app/scaleout/task_lease.py, reaper.py)."""
+tasks go to a live worker within 10 s. A long render on a live worker is never handed to
+another (app/scaleout/task_lease.py, reaper.py).
+
+The live worker is one module-wide `spare`, started beside the replica: it takes no task
+(its consumers cancelled through Celery's remote control) until a test has its doomed
+machine holding the request, so each test starts one worker, not two."""
 
 from __future__ import annotations
 
 import json
 import os
 import signal
+import socket
 import threading
 import time
 from collections.abc import Iterator
-from contextlib import ExitStack
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +25,8 @@ from typing import Any
 import httpx
 import pytest
 
+from app.scaleout.celery_app import QUEUES
+from app.settings import ServiceSettings
 from tests.service.conftest import LiveServer, run_server, unique_request
 from tests.waiting import DEFAULT_S, wait_until
 
@@ -29,6 +37,37 @@ pytestmark = pytest.mark.slow
 SPEC_S = 10.0  # issue 23: answered (or redelivered) within 10 s of the machine's loss
 HELD_S = 120  # render delay of the machine that is lost: it never finishes by itself
 LEASES = "cubeprobe:task-lease:*"
+SPARE_N = 2  # the spare's pool processes
+# the replica's reaper puts a task back once its lease has been gone this long (the default)
+GRACE_S = ServiceSettings.model_fields["task_lease_s"].default
+
+
+@dataclass
+class Spare:
+    """The live machine: a worker whose consumers are off unless a test turns them on."""
+
+    worker: Worker
+    control: Any  # a Celery app on the broker, for remote control only
+
+    @property
+    def name(self) -> str:
+        return f"cubeprobe@{socket.gethostname()}-{self.worker.proc.pid}"  # worker_cli's
+
+    def _tell(self, command: str) -> None:
+        for queue in QUEUES:
+            replies = getattr(self.control.control, command)(
+                queue, destination=[self.name], reply=True, timeout=DEFAULT_S
+            )
+            assert replies, f"{command} {queue}: no reply from {self.name}"
+
+    @contextmanager
+    def taking(self) -> Iterator[None]:
+        """Its consumers on for the block."""
+        self._tell("add_consumer")
+        try:
+            yield
+        finally:
+            self._tell("cancel_consumer")
 
 
 @dataclass
@@ -36,20 +75,29 @@ class Env:
     redis: RedisServer
     api: LiveServer
     tmp: Path
+    spare: Spare
 
 
 @pytest.fixture(scope="module")
 def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Env]:
-    """Redis and one replica (no worker: each test starts the machines it loses)."""
+    """Redis, one replica and the spare, the two started side by side (the replica is
+    ready once it has seen a worker). Each test starts the machine it loses."""
+    from celery import Celery
+
     tmp = tmp_path_factory.mktemp("failover")
     (tmp / "api").mkdir()
     with ExitStack() as stack:
         r = stack.enter_context(run_redis(tmp))
-        with run_worker(r, tmp):  # the replica is ready once it has seen a worker
-            api = stack.enter_context(
-                run_server(tmp / "api", broker_url=r.url, workers=0, render_deadline_s=150)
-            )
-        yield Env(r, api, tmp)
+        api_cm = run_server(tmp / "api", broker_url=r.url, workers=0, render_deadline_s=150)
+        with ThreadPoolExecutor(2) as starts:
+            spare_f = starts.submit(stack.enter_context, run_worker(r, tmp, SPARE_N))
+            api_f = starts.submit(stack.enter_context, api_cm)
+            worker, api = spare_f.result(), api_f.result()
+        control = Celery(broker=r.url)
+        stack.callback(control.close)
+        spare = Spare(worker, control)
+        spare._tell("cancel_consumer")
+        yield Env(r, api, tmp, spare)
 
 
 def requeued(api: LiveServer) -> float:
@@ -101,6 +149,12 @@ def pids(worker: Worker) -> set[int]:
     return found
 
 
+def pool_pids(worker: Worker, n: int) -> set[int]:
+    found = pids(worker)
+    assert len(found) == n, f"worker {worker.proc.pid}: pool {found}, not {n} processes"
+    return found
+
+
 def pool(r: RedisServer, worker: Worker, n: int = 1) -> set[int]:
     """Until `worker`'s n pool processes are ready (run_worker counts the whole cluster's
     heartbeat records, where a stopped worker's may linger a moment); their pids."""
@@ -129,21 +183,24 @@ def misses(api: LiveServer, key: str) -> int:
 
 
 def test_a_machine_killed_mid_render_costs_seconds_and_its_batch_finishes(env: Env) -> None:
-    """The replacement machine is up before the kill, so the figure is the failover's
+    """The live machine (the spare) is up before the kill, so the figure is the failover's
     (detection, redelivery, render), not a cold start's."""
     from tests.batches.conftest import all_items, grid_batch, submit, wait_for
 
     r, api = env.redis, env.api
     before = requeued(api)
-    with run_worker(r, env.tmp, concurrency=2, test_render_delay_s=HELD_S) as lost:
+    with run_worker(
+        r, env.tmp, concurrency=2, expect=2 + SPARE_N, test_render_delay_s=HELD_S
+    ) as lost:
         pool(r, lost, 2)
         call = Call(api.url, unique_request(size=8))
         wait_until(lambda: leases(r, lost) == 1, what="the lost machine holding the request")
         with api.client() as http:
             batch = submit(http, grid_batch((2, 1, 2), size=8))
             wait_until(lambda: leases(r, lost) == 2, what="the lost machine holding a batch item")
-            with run_worker(r, env.tmp, concurrency=2, expect=4) as fresh:
-                rendered = pool(r, fresh, 2)
+            live = pool_pids(env.spare.worker, SPARE_N)
+            done_before = renders_of(r, live)
+            with env.spare.taking():
                 os.killpg(lost.proc.pid, signal.SIGKILL)  # every process of the machine
                 killed = time.monotonic()
                 answer = call.wait()
@@ -151,8 +208,8 @@ def test_a_machine_killed_mid_render_costs_seconds_and_its_batch_finishes(env: E
                 assert call.at - killed <= SPEC_S, f"answered {call.at - killed:.1f} s after"
                 final = wait_for(http, batch["id"], timeout=120)
                 items = all_items(http, batch["id"])
-                # each of the 4 items and the request rendered once, all by the fresh machine
-                assert renders_of(r, rendered) == 5
+                # each of the 4 items and the request rendered once, all by the live machine
+                assert renders_of(r, live) - done_before == 5
     assert final["status"] == "done", final
     assert len(items) == 4 and all(i["status"] == "done" for i in items), items
     assert requeued(api) - before == 2  # the request and the batch item, once each
@@ -163,12 +220,11 @@ def test_a_stopped_machine_s_task_is_redelivered_and_its_late_result_changes_not
 ) -> None:
     r, api = env.redis, env.api
     hold = env.tmp / f"release-{time.monotonic_ns()}"
-    with run_worker(r, env.tmp, test_render_hold_file=hold) as stopped:
+    with run_worker(r, env.tmp, expect=1 + SPARE_N, test_render_hold_file=hold) as stopped:
         held = pool(r, stopped)
         call = Call(api.url, unique_request(size=8))
         wait_until(lambda: leases(r, stopped) == 1, what="the stopped machine holding the request")
-        with run_worker(r, env.tmp, expect=2) as live:
-            pool(r, live)
+        with env.spare.taking():
             os.killpg(stopped.proc.pid, signal.SIGSTOP)
             stopped_at = time.monotonic()
             try:
@@ -191,20 +247,22 @@ def test_a_stopped_machine_s_task_is_redelivered_and_its_late_result_changes_not
 
 
 def test_a_long_render_on_a_live_machine_is_never_handed_on(env: Env) -> None:
-    """The render lasts while a second worker starts, then six lease lengths more
-    (CUBEPROBE_TASK_LEASE_S=0.5 on that worker): the second worker gets nothing."""
+    """The render lasts the replica's reaper grace and two seconds more, with the spare
+    taking tasks (CUBEPROBE_TASK_LEASE_S=0.5 on the busy worker, eight renewals a grace):
+    the spare gets nothing."""
     r, api = env.redis, env.api
     before = requeued(api)
     hold = env.tmp / f"release-{time.monotonic_ns()}"
-    settings: dict[str, Any] = {"task_lease_s": 0.5, "test_render_delay_s": 3}
-    with run_worker(r, env.tmp, test_render_hold_file=hold, **settings) as busy:
+    settings: dict[str, Any] = {"task_lease_s": 0.5, "test_render_delay_s": GRACE_S + 2}
+    with run_worker(r, env.tmp, expect=1 + SPARE_N, test_render_hold_file=hold, **settings) as busy:
         busy_pids = pool(r, busy)
         call = Call(api.url, unique_request(size=8))
         wait_until(lambda: leases(r, busy) == 1, what="the busy machine holding the request")
-        with run_worker(r, env.tmp, expect=2) as idle:
-            idle_pids = pool(r, idle)
+        idle_pids = pool_pids(env.spare.worker, SPARE_N)
+        idle_before = renders_of(r, idle_pids)
+        with env.spare.taking():
             hold.touch()
             answer = call.wait()
             assert answer.status_code == 200, answer.text
-            assert renders_of(r, busy_pids) == 1 and renders_of(r, idle_pids) == 0
+            assert renders_of(r, busy_pids) == 1 and renders_of(r, idle_pids) == idle_before
     assert requeued(api) == before
