@@ -124,6 +124,24 @@ def _geomean(xs: list[float]) -> float:
 def run(quick: bool = False, names: list[str] | None = None, size: int = N) -> str:
     from playwright.sync_api import sync_playwright
 
+    with tempfile.TemporaryDirectory(prefix="cubeprobe-three-") as tmp:
+        proc, url = _server(tmp)
+        try:
+            with sync_playwright() as pw:
+                browser = pw.chromium.launch(executable_path=chromium(), args=CHROMIUM_ARGS)
+                try:
+                    return table(browser, url, quick, names, size)
+                finally:
+                    browser.close()
+        finally:
+            stop_server(proc)
+
+
+def table(
+    browser: Any, url: str, quick: bool = False, names: list[str] | None = None, size: int = N
+) -> str:
+    """The bench's table, from a launched Chromium and a running `cubeprobe serve` at url
+    (the browser tests pass their shared ones)."""
     if not (ROOT / "node_modules" / "three").is_dir():
         raise SystemExit("no node_modules/three: run `make test-deps` (npm install)")
     repeats = 2 if quick else 4
@@ -137,42 +155,34 @@ def run(quick: bool = False, names: list[str] | None = None, size: int = N) -> s
         "|---|---|---|---|---|---|---|",
     ]
     ratios: dict[str, list[float]] = {"plain": [], "defaults": []}
-    with tempfile.TemporaryDirectory(prefix="cubeprobe-three-") as tmp:
-        proc, url = _server(tmp)
+    with httpx.Client(base_url=url, timeout=600) as http:
+        page = browser.new_page()
         try:
-            with httpx.Client(base_url=url, timeout=600) as http, sync_playwright() as pw:
-                browser = pw.chromium.launch(executable_path=chromium(), args=CHROMIUM_ARGS)
-                page = browser.new_page()
-                page.route(
-                    f"{ORIGIN}/**", lambda r: _route(r, {k: f.data for k, f in files.items()})
+            page.route(f"{ORIGIN}/**", lambda r: _route(r, {k: f.data for k, f in files.items()}))
+            page.goto(f"{ORIGIN}/peer/index.html")
+            page.wait_for_selector("body[data-ready=true]", state="attached")
+            for name, sf in files.items():
+                up = http.post("/scenes", content=sf.data, headers={"Content-Type": sf.media_type})
+                assert up.status_code in (200, 201), up.text
+                scene_id, pos = up.json()["id"], _position(up.json())
+                first = page.evaluate("([a, n, p]) => loadScene(a, n, p)", [name, size, pos])
+                _ours(http, scene_id, pos, True, -1, size)  # the worker imports it
+                t: dict[str, list[float]] = {"three": [], "plain": [], "defaults": []}
+                for i in range(repeats):
+                    t["three"].append(
+                        page.evaluate("([a, n, p]) => probeScene(a, n, p)", [name, size, pos])
+                    )
+                    t["plain"].append(_ours(http, scene_id, pos, True, 2 * i, size))
+                    t["defaults"].append(_ours(http, scene_id, pos, False, 2 * i + 1, size))
+                three, plain, dflt = (min(t[k]) for k in ("three", "plain", "defaults"))
+                ratios["plain"].append(plain / three)
+                ratios["defaults"].append(dflt / three)
+                rows.append(
+                    f"| {name} | {first:.0f} | {three:.1f} | {plain:.1f} | {dflt:.1f} "
+                    f"| {plain / three:.2f} | {dflt / three:.2f} |"
                 )
-                page.goto(f"{ORIGIN}/peer/index.html")
-                page.wait_for_selector("body[data-ready=true]", state="attached")
-                for name, sf in files.items():
-                    up = http.post(
-                        "/scenes", content=sf.data, headers={"Content-Type": sf.media_type}
-                    )
-                    assert up.status_code in (200, 201), up.text
-                    scene_id, pos = up.json()["id"], _position(up.json())
-                    first = page.evaluate("([a, n, p]) => loadScene(a, n, p)", [name, size, pos])
-                    _ours(http, scene_id, pos, True, -1, size)  # the worker imports it
-                    t: dict[str, list[float]] = {"three": [], "plain": [], "defaults": []}
-                    for i in range(repeats):
-                        t["three"].append(
-                            page.evaluate("([a, n, p]) => probeScene(a, n, p)", [name, size, pos])
-                        )
-                        t["plain"].append(_ours(http, scene_id, pos, True, 2 * i, size))
-                        t["defaults"].append(_ours(http, scene_id, pos, False, 2 * i + 1, size))
-                    three, plain, dflt = (min(t[k]) for k in ("three", "plain", "defaults"))
-                    ratios["plain"].append(plain / three)
-                    ratios["defaults"].append(dflt / three)
-                    rows.append(
-                        f"| {name} | {first:.0f} | {three:.1f} | {plain:.1f} | {dflt:.1f} "
-                        f"| {plain / three:.2f} | {dflt / three:.2f} |"
-                    )
-                browser.close()
         finally:
-            stop_server(proc)
+            page.close()
     rows.append(
         f"\ngeometric mean over {len(files)} assets: plain / three.js "
         f"{_geomean(ratios['plain']):.2f} (goal <= 1.0), defaults / three.js "
