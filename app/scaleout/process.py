@@ -33,6 +33,19 @@ class WorkerConfig:
     image_cache_bytes: int = 1024 << 20  # the renderer's LRU of decoded images, per process
 
 
+def preload_renderer() -> None:
+    """Import the renderer in the main process, before Celery forks its pool: each pool
+    process (a recycled one too) then starts with it, shared copy-on-write, instead of
+    importing it again. No GL context here: each process creates its own."""
+    import renderer.gltf.model  # noqa: F401
+    import renderer.images  # noqa: F401
+    import renderer.pipeline  # noqa: F401
+    import renderer.render.gl_context  # noqa: F401
+    import renderer.request  # noqa: F401
+
+    from .. import respond  # noqa: F401
+
+
 class ProcessState:
     """What one pool process holds: its GL renderer string, Redis clients, its counters."""
 

@@ -61,7 +61,7 @@ def run_worker(args: argparse.Namespace) -> int:
         return 2
     try:
         from .celery_app import QUEUES, make_celery
-        from .process import WorkerConfig
+        from .process import WorkerConfig, preload_renderer
         from .task import install_worker
         from .task_lease import install_leases
     except ImportError as exc:
@@ -90,5 +90,6 @@ def run_worker(args: argparse.Namespace) -> int:
         "--without-gossip",
         "--without-mingle",
     ]
+    preload_renderer()
     app.worker_main(argv)
     return 0
