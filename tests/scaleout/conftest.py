@@ -11,7 +11,8 @@ import signal
 import subprocess
 import time
 from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import AbstractContextManager, ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -149,6 +150,14 @@ def wait_for_processes(r: RedisServer, n: int, worker: Worker | None = None) -> 
         time.sleep(0.1)
 
 
+def enter_together(stack: ExitStack, *managers: AbstractContextManager[Any]) -> list[Any]:
+    """Enter the managers side by side (process starts that wait for one another, such as a
+    replica that is ready once it sees a worker); what each yields, in order."""
+    with ThreadPoolExecutor(len(managers)) as starts:
+        futures = [starts.submit(stack.enter_context, m) for m in managers]
+        return [f.result() for f in futures]
+
+
 @dataclass
 class Cluster:
     redis: RedisServer
@@ -163,13 +172,15 @@ def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
     with ExitStack() as stack:
         r = stack.enter_context(run_redis(tmp))
         slow = {"test_render_delay_s": SLOW_S, "test_kill_on_exposure": KILL_EXPOSURE}
-        stack.enter_context(run_worker(r, tmp, expect=1, **slow))
-        stack.enter_context(run_worker(r, tmp, expect=2, **slow))
-        replicas = [
-            stack.enter_context(
+        for name in ("a", "b"):
+            (tmp / name).mkdir()
+        started = enter_together(
+            stack,
+            run_worker(r, tmp, expect=2, **slow),
+            run_worker(r, tmp, expect=2, **slow),
+            *(
                 run_server(tmp / name, broker_url=r.url, workers=0, render_deadline_s=20)
-            )
-            for name in ("a", "b")
-            if (tmp / name).mkdir() is None
-        ]
-        yield Cluster(r, *replicas)
+                for name in ("a", "b")
+            ),
+        )
+        yield Cluster(r, *started[2:])

@@ -16,7 +16,6 @@ import socket
 import threading
 import time
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,14 @@ from app.settings import ServiceSettings
 from tests.service.conftest import LiveServer, run_server, unique_request
 from tests.waiting import DEFAULT_S, wait_until
 
-from .conftest import RedisServer, Worker, run_redis, run_worker, worker_processes
+from .conftest import (
+    RedisServer,
+    Worker,
+    enter_together,
+    run_redis,
+    run_worker,
+    worker_processes,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -88,11 +94,11 @@ def env(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Env]:
     (tmp / "api").mkdir()
     with ExitStack() as stack:
         r = stack.enter_context(run_redis(tmp))
-        api_cm = run_server(tmp / "api", broker_url=r.url, workers=0, render_deadline_s=150)
-        with ThreadPoolExecutor(2) as starts:
-            spare_f = starts.submit(stack.enter_context, run_worker(r, tmp, SPARE_N))
-            api_f = starts.submit(stack.enter_context, api_cm)
-            worker, api = spare_f.result(), api_f.result()
+        worker, api = enter_together(
+            stack,
+            run_worker(r, tmp, SPARE_N),
+            run_server(tmp / "api", broker_url=r.url, workers=0, render_deadline_s=150),
+        )
         control = Celery(broker=r.url)
         stack.callback(control.close)
         spare = Spare(worker, control)
