@@ -39,8 +39,8 @@ if TYPE_CHECKING:
 
 VOLUME_CELLS = 8  # grid points along the volume's longest side
 RAY_FACE = 6  # a grid point's rays: the texel centres of a cube of this face size
-RAY_STEPS = 8  # steps of a ray to the scene's extent (the last one just beyond it; 12 cost
-# half as much march again for no gain against Mitsuba: tests/lighting/test_mitsuba_sky_bounce.py)
+RAY_STEPS = 6  # steps of a ray to the scene's extent (the last one just beyond it; 12 cost
+# twice the march for no gain against Mitsuba: tests/lighting/test_mitsuba_sky_bounce.py)
 THICKNESS = 0.15  # of the distance from the probe: how deep a surface it sees is solid
 _SKY = 1.5  # alpha under this: the probe sees the sky there
 
