@@ -131,4 +131,8 @@ def test_no_request_field_can_name_a_file_or_a_host() -> None:
             # compared with the names in the uploaded file's JSON, never used to open anything
             assert spec.get("maxLength") == 256, spec
             continue
+        if path in (".scene.lights[].name", ".scene.background.sun_light"):  # a light's name,
+            # and the sky's sun naming one: only compared with the request's own light names
+            assert spec.get("maxLength") == 64, spec
+            continue
         assert "enum" in spec or "const" in spec, f"{path} is a free-form string"
