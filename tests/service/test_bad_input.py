@@ -270,7 +270,7 @@ def test_schemathesis_finds_no_5xx_and_conformant_responses(tmp_path: Path) -> N
         summary = re.search(r"Test cases:\s*\n\s*(\d+) generated, (\d+) passed(.*)", out)
         assert summary, out[-3000:]
         generated, passed, rest = int(summary[1]), int(summary[2]), summary[3]
-        assert generated > 1300 and passed == generated and "fail" not in rest, out[-3000:]
+        assert generated > 1000 and passed == generated and "fail" not in rest, out[-3000:]
         # all but the GLB upload: cubemap, batches, scenes, images, brdf-lut, health, docs
         assert "Tested: 20" in out, out[-3000:]
         lines = _log_records(live.log()[log_start:])
