@@ -59,8 +59,14 @@ def test_redis_down_gives_only_503_with_retry_after_then_full_service(tmp_path: 
             # a result the replica holds itself still serves while Redis is down
             hit = httpx.post(f"{api.url}/cubemap", json=stored, timeout=30)
             assert hit.status_code == 200 and hit.headers["x-cache"] == "hit"
-            ready = httpx.get(f"{api.url}/readyz", timeout=10)
-            assert ready.status_code == 503 and ready.json()["dependencies"]["broker"] == "down"
+            # readiness reads the health snapshot the replica refreshes each second
+            ready = wait_until(
+                lambda: (got := httpx.get(f"{api.url}/readyz", timeout=10)).status_code == 503
+                and got,
+                timeout=15,
+                what="/readyz reporting the broker down",
+            )
+            assert ready.json()["dependencies"]["broker"] == "down"
             phase[0] = "restarting"
             r.start()
             wait_for_processes(r, 1)  # the worker reconnects and heartbeats again
