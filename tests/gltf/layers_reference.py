@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import numpy as np
 
@@ -49,18 +50,22 @@ def _hemisphere(m: int = 96) -> tuple[np.ndarray, np.ndarray, float]:
     return np.stack([st * np.cos(p), st * np.sin(p), c], -1), c, (1 / m) * (math.pi / m)
 
 
-@lru_cache(maxsize=8)
-def _ess_grid(rough: float) -> tuple[np.ndarray, np.ndarray]:
-    """Ess(n.v) = A + B: the GGX lobe's directional albedo at F0 = 1 (the energy
-    compensation's), by quadrature at the service's DFG texel centres in n.v."""
-    cosv = (np.arange(32) + 0.5) / 32
+def _albedo(cosv: np.ndarray, brdf: Any, rough: float) -> tuple[np.ndarray, np.ndarray]:
+    """A white lobe's directional albedo at each n.v in `cosv`, by hemisphere quadrature."""
     dirs, c, dw = _hemisphere()
     out = []
     for cv in cosv:
         v = np.array([math.sqrt(1 - cv * cv), 0.0, cv])
         h = (dirs + v) / np.linalg.norm(dirs + v, axis=-1, keepdims=True)
-        out.append(float(np.sum(ggx(c, np.array(cv), h[..., 2], rough) * c) * dw))
+        out.append(float(np.sum(brdf(c, np.array(cv), h[..., 2], rough) * c) * dw))
     return cosv, np.array(out)
+
+
+@lru_cache(maxsize=8)
+def _ess_grid(rough: float) -> tuple[np.ndarray, np.ndarray]:
+    """Ess(n.v) = A + B: the GGX lobe's directional albedo at F0 = 1 (the energy
+    compensation's), by quadrature at the service's DFG texel centres in n.v."""
+    return _albedo((np.arange(32) + 0.5) / 32, ggx, rough)
 
 
 def split_sum(cos: float, rough: float) -> tuple[float, float]:
@@ -108,14 +113,7 @@ def sheen_brdf(nl: np.ndarray, nv: np.ndarray, nh: np.ndarray, rough: float) -> 
 @lru_cache(maxsize=8)
 def _sheen_e_grid(rough: float) -> tuple[np.ndarray, np.ndarray]:
     """E(n.v) of the white sheen lobe, the albedo scaling's, by the same quadrature."""
-    cosv = np.linspace(0.02, 1.0, 33)
-    dirs, c, dw = _hemisphere()
-    out = []
-    for cv in cosv:
-        v = np.array([math.sqrt(1 - cv * cv), 0.0, cv])
-        h = (dirs + v) / np.linalg.norm(dirs + v, axis=-1, keepdims=True)
-        out.append(float(np.sum(sheen_brdf(c, np.array(cv), h[..., 2], rough) * c) * dw))
-    return cosv, np.array(out)
+    return _albedo(np.linspace(0.02, 1.0, 33), sheen_brdf, rough)
 
 
 def sheen_e(cos: np.ndarray, rough: float) -> np.ndarray:
